@@ -1,0 +1,1 @@
+//! lmi-dsl (under construction).

@@ -1,0 +1,332 @@
+//! The problem data in SDPA form.
+//!
+//! Primal: minimise `cᵀx` subject to `X = Σᵢ xᵢ Fᵢ − F₀ ⪰ 0`.
+//! Dual: maximise `⟨F₀, Y⟩` subject to `⟨Fᵢ, Y⟩ = cᵢ` (i = 1..m), `Y ⪰ 0`.
+//!
+//! `X`, `Y` and every `Fᵢ` are block diagonal with the same structure: dense symmetric
+//! blocks ([`Block::Psd`]) and diagonal blocks ([`Block::Diag`], SDPA's negative block size,
+//! the nonnegative orthant of an LP). Each `Fᵢ` is stored sparsely as a list of upper-triangle
+//! [`Entry`]s.
+
+use crate::error::ProblemError;
+use serde::{Deserialize, Serialize};
+
+/// One diagonal block of the block structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Block {
+    /// A dense symmetric `n×n` block constrained to the positive semidefinite cone.
+    Psd(usize),
+    /// A diagonal `n×n` block: `n` scalars constrained to be nonnegative (an LP block).
+    Diag(usize),
+}
+
+impl Block {
+    /// The order `n` of the block.
+    pub fn dim(&self) -> usize {
+        match *self {
+            Block::Psd(n) | Block::Diag(n) => n,
+        }
+    }
+
+    /// The block size as SDPA writes it: positive for [`Block::Psd`], negative for [`Block::Diag`].
+    pub fn sdpa_size(&self) -> i64 {
+        match *self {
+            Block::Psd(n) => n as i64,
+            Block::Diag(n) => -(n as i64),
+        }
+    }
+
+    /// `true` for a diagonal (LP) block.
+    pub fn is_diag(&self) -> bool {
+        matches!(self, Block::Diag(_))
+    }
+}
+
+/// One nonzero entry of a constraint matrix `Fᵢ`, in 0-based block coordinates with
+/// `row ≤ col` (the upper triangle; the lower one follows by symmetry).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    /// Index of the block in [`Problem::blocks`].
+    pub block: usize,
+    /// Row inside the block, `row ≤ col`.
+    pub row: usize,
+    /// Column inside the block.
+    pub col: usize,
+    /// The value; never zero, NaN or infinite in a built [`Problem`].
+    pub value: f64,
+}
+
+/// A validated SDP in SDPA form (see the [module documentation](self)).
+///
+/// Built with [`ProblemBuilder`]; every entry list is sorted by `(block, row, col)`, has no
+/// duplicates, no zeros and no non-finite values.
+///
+/// ```
+/// use sdp_core::{Block, ProblemBuilder};
+/// // minimise x subject to [x 1; 1 x] ⪰ 0  (optimum x = 1)
+/// let mut b = ProblemBuilder::new(vec![Block::Psd(2)], 1);
+/// b.set_objective(0, 1.0).unwrap();
+/// b.add_entry(1, 0, 0, 0, 1.0).unwrap(); // F1 = I
+/// b.add_entry(1, 0, 1, 1, 1.0).unwrap();
+/// b.add_entry(0, 0, 0, 1, -1.0).unwrap(); // F0 = [0 -1; -1 0]
+/// let p = b.build().unwrap();
+/// assert_eq!(p.num_vars(), 1);
+/// assert_eq!(p.entries(1).len(), 2);
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Problem {
+    blocks: Vec<Block>,
+    c: Vec<f64>,
+    /// `matrices[0]` is `F₀`, `matrices[i]` is `Fᵢ`.
+    matrices: Vec<Vec<Entry>>,
+}
+
+impl Problem {
+    /// Number of variables `m` (the length of `x` and `c`).
+    pub fn num_vars(&self) -> usize {
+        self.c.len()
+    }
+
+    /// The block structure.
+    pub fn blocks(&self) -> &[Block] {
+        &self.blocks
+    }
+
+    /// The objective vector `c`.
+    pub fn c(&self) -> &[f64] {
+        &self.c
+    }
+
+    /// The entries of `F_matrix` (`matrix = 0` is `F₀`, `1..=m` are `F₁..F_m`), sorted by
+    /// `(block, row, col)`.
+    ///
+    /// # Panics
+    /// If `matrix > m`.
+    pub fn entries(&self, matrix: usize) -> &[Entry] {
+        &self.matrices[matrix]
+    }
+
+    /// Total order of the block-diagonal matrices (sum of block dimensions).
+    pub fn total_dim(&self) -> usize {
+        self.blocks.iter().map(Block::dim).sum()
+    }
+
+    /// Number of stored nonzeros over `F₀..F_m`.
+    pub fn nnz(&self) -> usize {
+        self.matrices.iter().map(Vec::len).sum()
+    }
+
+    /// Returns a copy with a new objective vector `c` (same structure), for re-solving with
+    /// new data.
+    pub fn with_objective(&self, c: Vec<f64>) -> Result<Problem, ProblemError> {
+        if c.len() != self.c.len() {
+            return Err(ProblemError::ObjectiveLength {
+                expected: self.c.len(),
+                found: c.len(),
+            });
+        }
+        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+            return Err(ProblemError::NonFiniteObjective { var: i + 1 });
+        }
+        let mut p = self.clone();
+        p.c = c;
+        Ok(p)
+    }
+
+    /// `true` when `other` has the same blocks and the same sparsity pattern in every `Fᵢ`
+    /// (values may differ). A solver set up for one can be re-used for the other.
+    pub fn same_structure(&self, other: &Problem) -> bool {
+        self.blocks == other.blocks
+            && self.c.len() == other.c.len()
+            && self.matrices.iter().zip(&other.matrices).all(|(a, b)| {
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(x, y)| (x.block, x.row, x.col) == (y.block, y.row, y.col))
+            })
+    }
+}
+
+/// Builds a [`Problem`] entry by entry, validating every index and value.
+///
+/// Entries given twice for the same position are summed (as SDPA readers do); `(row, col)`
+/// may be given in either order; zeros are dropped.
+#[derive(Clone, Debug)]
+pub struct ProblemBuilder {
+    blocks: Vec<Block>,
+    c: Vec<f64>,
+    matrices: Vec<Vec<Entry>>,
+}
+
+impl ProblemBuilder {
+    /// A builder for `m` variables over the given block structure, with `c = 0` and all
+    /// `Fᵢ = 0`.
+    pub fn new(blocks: Vec<Block>, m: usize) -> Self {
+        ProblemBuilder {
+            blocks,
+            c: vec![0.0; m],
+            matrices: vec![Vec::new(); m + 1],
+        }
+    }
+
+    /// Number of variables `m`.
+    pub fn num_vars(&self) -> usize {
+        self.c.len()
+    }
+
+    /// Sets `c_var` (0-based `var`, so `var = 0` is `c₁`).
+    pub fn set_objective(&mut self, var: usize, value: f64) -> Result<(), ProblemError> {
+        if var >= self.c.len() {
+            return Err(ProblemError::VariableIndex {
+                var: var + 1,
+                m: self.c.len(),
+            });
+        }
+        if !value.is_finite() {
+            return Err(ProblemError::NonFiniteObjective { var: var + 1 });
+        }
+        self.c[var] = value;
+        Ok(())
+    }
+
+    /// Adds `value` at `(row, col)` and `(col, row)` of block `block` of `F_matrix`
+    /// (`matrix = 0` is `F₀`); all indices 0-based.
+    pub fn add_entry(
+        &mut self,
+        matrix: usize,
+        block: usize,
+        row: usize,
+        col: usize,
+        value: f64,
+    ) -> Result<(), ProblemError> {
+        let m = self.c.len();
+        if matrix > m {
+            return Err(ProblemError::MatrixIndex { matrix, m });
+        }
+        let Some(&b) = self.blocks.get(block) else {
+            return Err(ProblemError::BlockIndex {
+                matrix,
+                block: block + 1,
+                nblocks: self.blocks.len(),
+            });
+        };
+        let n = b.dim();
+        if row >= n || col >= n {
+            return Err(ProblemError::EntryIndex {
+                matrix,
+                block: block + 1,
+                row: row + 1,
+                col: col + 1,
+                size: n,
+            });
+        }
+        if b.is_diag() && row != col {
+            return Err(ProblemError::OffDiagonal {
+                matrix,
+                block: block + 1,
+                row: row + 1,
+                col: col + 1,
+            });
+        }
+        if !value.is_finite() {
+            return Err(ProblemError::NonFiniteEntry {
+                matrix,
+                block: block + 1,
+                row: row + 1,
+                col: col + 1,
+            });
+        }
+        let (row, col) = if row <= col { (row, col) } else { (col, row) };
+        self.matrices[matrix].push(Entry {
+            block,
+            row,
+            col,
+            value,
+        });
+        Ok(())
+    }
+
+    /// Validates the block structure, merges duplicates and returns the [`Problem`].
+    pub fn build(mut self) -> Result<Problem, ProblemError> {
+        if self.blocks.is_empty() {
+            return Err(ProblemError::NoBlocks);
+        }
+        if let Some(k) = self.blocks.iter().position(|b| b.dim() == 0) {
+            return Err(ProblemError::EmptyBlock { block: k + 1 });
+        }
+        for list in &mut self.matrices {
+            canonicalize(list);
+        }
+        for (matrix, list) in self.matrices.iter().enumerate() {
+            if let Some(e) = list.iter().find(|e| !e.value.is_finite()) {
+                return Err(ProblemError::NonFiniteEntry {
+                    matrix,
+                    block: e.block + 1,
+                    row: e.row + 1,
+                    col: e.col + 1,
+                });
+            }
+        }
+        Ok(Problem {
+            blocks: self.blocks,
+            c: self.c,
+            matrices: self.matrices,
+        })
+    }
+}
+
+/// Sorts by `(block, row, col)`, sums duplicates and drops exact zeros.
+fn canonicalize(list: &mut Vec<Entry>) {
+    list.sort_by_key(|e| (e.block, e.row, e.col));
+    let mut out: Vec<Entry> = Vec::with_capacity(list.len());
+    for e in list.drain(..) {
+        match out.last_mut() {
+            Some(last) if (last.block, last.row, last.col) == (e.block, e.row, e.col) => {
+                last.value += e.value
+            }
+            _ => out.push(e),
+        }
+    }
+    out.retain(|e| e.value != 0.0);
+    *list = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicates_are_summed_and_zeros_dropped() {
+        let mut b = ProblemBuilder::new(vec![Block::Psd(3)], 1);
+        b.add_entry(1, 0, 2, 1, 1.5).unwrap();
+        b.add_entry(1, 0, 1, 2, 0.5).unwrap();
+        b.add_entry(1, 0, 0, 0, 1.0).unwrap();
+        b.add_entry(1, 0, 0, 0, -1.0).unwrap();
+        let p = b.build().unwrap();
+        assert_eq!(
+            p.entries(1),
+            &[Entry {
+                block: 0,
+                row: 1,
+                col: 2,
+                value: 2.0
+            }]
+        );
+    }
+
+    #[test]
+    fn bad_indices_are_errors_naming_the_place() {
+        let mut b = ProblemBuilder::new(vec![Block::Psd(2), Block::Diag(3)], 2);
+        let e = b.add_entry(2, 0, 2, 0, 1.0).unwrap_err();
+        assert!(e.to_string().contains("block 1"), "{e}");
+        assert!(e.to_string().contains("2×2"), "{e}");
+        assert!(b.add_entry(3, 0, 0, 0, 1.0).is_err());
+        assert!(b.add_entry(1, 2, 0, 0, 1.0).is_err());
+        let e = b.add_entry(1, 1, 0, 1, 1.0).unwrap_err();
+        assert!(matches!(e, ProblemError::OffDiagonal { .. }));
+        assert!(b.add_entry(1, 1, 0, 0, f64::NAN).is_err());
+        assert!(b.set_objective(0, f64::INFINITY).is_err());
+        assert!(ProblemBuilder::new(vec![], 1).build().is_err());
+        assert!(ProblemBuilder::new(vec![Block::Psd(0)], 1).build().is_err());
+    }
+}

@@ -1,0 +1,160 @@
+//! Solver settings, built with validation.
+
+use crate::error::SettingsError;
+use serde::{Deserialize, Serialize};
+
+/// How much the solver prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Verbosity {
+    /// Nothing.
+    Quiet,
+    /// One line per iteration and a summary (to stderr).
+    Iterations,
+}
+
+/// Settings of the interior-point method. Defaults follow CSDP and SDPT3.
+///
+/// ```
+/// use sdp_core::Settings;
+/// let s = Settings::builder().tol_gap(1e-9).max_iterations(80).build().unwrap();
+/// assert_eq!(s.max_iterations, 80);
+/// assert!(Settings::builder().tol_gap(-1.0).build().is_err());
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Relative duality gap `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)` for `optimal` (default 1e-8).
+    pub tol_gap: f64,
+    /// Relative primal infeasibility for `optimal` (default 1e-8).
+    pub tol_primal: f64,
+    /// Relative dual infeasibility for `optimal` (default 1e-8).
+    pub tol_dual: f64,
+    /// Below this (but above the tolerances) a stalled solve reports `reduced_accuracy`
+    /// (default 1e-6).
+    pub tol_reduced: f64,
+    /// Tolerance on a normalised infeasibility certificate (default 1e-8).
+    pub tol_infeasible: f64,
+    /// Iteration limit (default 100).
+    pub max_iterations: usize,
+    /// Wall-clock limit in seconds (default: none).
+    pub time_limit: Option<f64>,
+    /// Worker threads; 1 is sequential, 0 means all cores (default 0).
+    pub threads: usize,
+    /// Whether the data are equilibrated before solving (default true). Results are always
+    /// reported in the user's units.
+    pub scaling: bool,
+    /// What is printed.
+    pub verbosity: Verbosity,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            tol_gap: 1e-8,
+            tol_primal: 1e-8,
+            tol_dual: 1e-8,
+            tol_reduced: 1e-6,
+            tol_infeasible: 1e-8,
+            max_iterations: 100,
+            time_limit: None,
+            threads: 0,
+            scaling: true,
+            verbosity: Verbosity::Quiet,
+        }
+    }
+}
+
+impl Settings {
+    /// A builder starting from the defaults.
+    pub fn builder() -> SettingsBuilder {
+        SettingsBuilder(Settings::default())
+    }
+}
+
+/// Builds [`Settings`]; [`SettingsBuilder::build`] checks every value.
+#[derive(Clone, Debug)]
+pub struct SettingsBuilder(Settings);
+
+impl SettingsBuilder {
+    /// Sets all three optimality tolerances (gap, primal, dual) at once.
+    pub fn tolerance(mut self, tol: f64) -> Self {
+        self.0.tol_gap = tol;
+        self.0.tol_primal = tol;
+        self.0.tol_dual = tol;
+        self
+    }
+    /// Relative duality gap tolerance.
+    pub fn tol_gap(mut self, tol: f64) -> Self {
+        self.0.tol_gap = tol;
+        self
+    }
+    /// Relative primal infeasibility tolerance.
+    pub fn tol_primal(mut self, tol: f64) -> Self {
+        self.0.tol_primal = tol;
+        self
+    }
+    /// Relative dual infeasibility tolerance.
+    pub fn tol_dual(mut self, tol: f64) -> Self {
+        self.0.tol_dual = tol;
+        self
+    }
+    /// Tolerance for `reduced_accuracy`.
+    pub fn tol_reduced(mut self, tol: f64) -> Self {
+        self.0.tol_reduced = tol;
+        self
+    }
+    /// Iteration limit.
+    pub fn max_iterations(mut self, n: usize) -> Self {
+        self.0.max_iterations = n;
+        self
+    }
+    /// Wall-clock limit in seconds.
+    pub fn time_limit(mut self, seconds: f64) -> Self {
+        self.0.time_limit = Some(seconds);
+        self
+    }
+    /// Worker threads (0 = all cores).
+    pub fn threads(mut self, n: usize) -> Self {
+        self.0.threads = n;
+        self
+    }
+    /// Turns automatic scaling on or off.
+    pub fn scaling(mut self, on: bool) -> Self {
+        self.0.scaling = on;
+        self
+    }
+    /// Output level.
+    pub fn verbosity(mut self, v: Verbosity) -> Self {
+        self.0.verbosity = v;
+        self
+    }
+    /// Validates and returns the settings.
+    pub fn build(self) -> Result<Settings, SettingsError> {
+        let s = self.0;
+        for (name, value) in [
+            ("tol_gap", s.tol_gap),
+            ("tol_primal", s.tol_primal),
+            ("tol_dual", s.tol_dual),
+            ("tol_reduced", s.tol_reduced),
+            ("tol_infeasible", s.tol_infeasible),
+        ] {
+            if !(value > 0.0 && value < 1.0) {
+                return Err(SettingsError::Tolerance { name, value });
+            }
+        }
+        if s.max_iterations == 0 {
+            return Err(SettingsError::NotPositive {
+                name: "max_iterations",
+                value: 0.0,
+            });
+        }
+        if let Some(t) = s.time_limit {
+            if !(t > 0.0) {
+                return Err(SettingsError::NotPositive {
+                    name: "time_limit",
+                    value: t,
+                });
+            }
+        }
+        Ok(s)
+    }
+}

@@ -1,0 +1,309 @@
+//! What a solve returns: status, point, objectives, DIMACS errors and certificates.
+
+use crate::problem::{Block, Problem};
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// Outcome of a solve. Never [`Status::Optimal`] unless every tolerance holds in the
+/// user's units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Relative gap, primal and dual infeasibility all within the tolerances, measured on
+    /// the data as given (not the internally scaled copy).
+    Optimal,
+    /// No `x` makes `Σ xᵢFᵢ − F₀ ⪰ 0`. [`Solution::certificate`] holds `Y ⪰ 0` with
+    /// `⟨Fᵢ,Y⟩ = 0` for all i and `⟨F₀,Y⟩ = 1`.
+    PrimalInfeasible,
+    /// The dual has no feasible `Y` (the primal is unbounded if feasible).
+    /// [`Solution::certificate`] holds `x` with `Σ xᵢFᵢ ⪰ 0` and `cᵀx = −1`.
+    DualInfeasible,
+    /// The iterates stalled with every measure below `tol_reduced` (1e-6 by default) but
+    /// not all below the tolerances; like CSDP's partial success.
+    ReducedAccuracy,
+    /// The iteration limit was reached first.
+    MaxIterations,
+    /// The time limit was reached first.
+    TimeLimit,
+    /// The method broke down (Schur complement not factorable, no progress possible)
+    /// before any of the above could be claimed.
+    NumericalError,
+}
+
+impl Status {
+    /// The snake-case name used in JSON and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::Optimal => "optimal",
+            Status::PrimalInfeasible => "primal_infeasible",
+            Status::DualInfeasible => "dual_infeasible",
+            Status::ReducedAccuracy => "reduced_accuracy",
+            Status::MaxIterations => "max_iterations",
+            Status::TimeLimit => "time_limit",
+            Status::NumericalError => "numerical_error",
+        }
+    }
+
+    /// Process exit code for `lmi solve`: 0 for optimal, a distinct non-zero code otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Status::Optimal => 0,
+            Status::PrimalInfeasible => 10,
+            Status::DualInfeasible => 11,
+            Status::ReducedAccuracy => 12,
+            Status::MaxIterations => 13,
+            Status::TimeLimit => 14,
+            Status::NumericalError => 15,
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The value of one block of a block-diagonal matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BlockValue {
+    /// A dense symmetric block.
+    Dense(Mat<f64>),
+    /// The diagonal of a diagonal (LP) block.
+    Diag(Vec<f64>),
+}
+
+impl BlockValue {
+    /// Entry `(i, j)` of the block (0 off the diagonal of a diagonal block).
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        match self {
+            BlockValue::Dense(m) => m[(i, j)],
+            BlockValue::Diag(d) => {
+                if i == j {
+                    d[i]
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// The smallest eigenvalue of the block (`+∞` for an empty block, NaN if the
+    /// eigen-solver fails).
+    pub fn min_eigenvalue(&self) -> f64 {
+        match self {
+            BlockValue::Dense(m) => crate::linalg::min_eigenvalue(m.as_ref()),
+            BlockValue::Diag(d) => d.iter().copied().fold(f64::INFINITY, f64::min),
+        }
+    }
+}
+
+/// A block-diagonal symmetric matrix with the problem's block structure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockMatrix {
+    /// One value per block, in the order of [`Problem::blocks`].
+    pub blocks: Vec<BlockValue>,
+}
+
+impl BlockMatrix {
+    /// The zero matrix with this block structure.
+    pub fn zeros(structure: &[Block]) -> Self {
+        BlockMatrix {
+            blocks: structure
+                .iter()
+                .map(|b| match *b {
+                    Block::Psd(n) => BlockValue::Dense(Mat::zeros(n, n)),
+                    Block::Diag(n) => BlockValue::Diag(vec![0.0; n]),
+                })
+                .collect(),
+        }
+    }
+
+    /// `⟨F_matrix, self⟩ = tr(F_matrix · self)` for the problem's sparse `F_matrix`.
+    pub fn inner_with(&self, problem: &Problem, matrix: usize) -> f64 {
+        problem
+            .entries(matrix)
+            .iter()
+            .map(|e| {
+                let v = self.blocks[e.block].get(e.row, e.col);
+                if e.row == e.col {
+                    e.value * v
+                } else {
+                    2.0 * e.value * v
+                }
+            })
+            .sum()
+    }
+
+    /// The smallest eigenvalue over all blocks.
+    pub fn min_eigenvalue(&self) -> f64 {
+        self.blocks
+            .iter()
+            .map(BlockValue::min_eigenvalue)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Frobenius norm.
+    pub fn norm_fro(&self) -> f64 {
+        self.blocks
+            .iter()
+            .map(|b| match b {
+                BlockValue::Dense(m) => m.squared_norm_l2(),
+                BlockValue::Diag(d) => d.iter().map(|v| v * v).sum(),
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+/// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form).
+pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
+    let mut out = BlockMatrix::zeros(problem.blocks());
+    let mut add = |matrix: usize, scale: f64| {
+        for e in problem.entries(matrix) {
+            let v = scale * e.value;
+            match &mut out.blocks[e.block] {
+                BlockValue::Dense(m) => {
+                    m[(e.row, e.col)] += v;
+                    if e.row != e.col {
+                        m[(e.col, e.row)] += v;
+                    }
+                }
+                BlockValue::Diag(d) => d[e.row] += v,
+            }
+        }
+    };
+    add(0, -1.0);
+    for (i, &xi) in x.iter().enumerate() {
+        if xi != 0.0 {
+            add(i + 1, xi);
+        }
+    }
+    out
+}
+
+/// A certificate of infeasibility, in SDPA's convention; check it with
+/// [`Certificate::violation`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Certificate {
+    /// `Y ⪰ 0` with `⟨Fᵢ,Y⟩ = 0` (i ≥ 1) and `⟨F₀,Y⟩ = 1`: the primal is infeasible.
+    PrimalInfeasible {
+        /// The dual ray.
+        y: BlockMatrix,
+    },
+    /// `x` with `Σ xᵢFᵢ ⪰ 0` and `cᵀx = −1`: the dual is infeasible.
+    DualInfeasible {
+        /// The primal ray.
+        x: Vec<f64>,
+    },
+}
+
+impl Certificate {
+    /// How far the certificate is from exact, relative to the data: for a primal
+    /// certificate `max(maxᵢ |⟨Fᵢ,Y⟩| / ‖Fᵢ‖, max(0, −λmin(Y)))` after normalising
+    /// `⟨F₀,Y⟩ = 1`; for a dual one `max(0, −λmin(Σ xᵢFᵢ)) / Σ|xᵢ|‖Fᵢ‖` after normalising
+    /// `cᵀx = −1`. Infinite when the normalising value has the wrong sign.
+    pub fn violation(&self, problem: &Problem) -> f64 {
+        match self {
+            Certificate::PrimalInfeasible { y } => {
+                let t = y.inner_with(problem, 0);
+                if !(t > 0.0) {
+                    return f64::INFINITY;
+                }
+                let mut worst = (-y.min_eigenvalue() / t).max(0.0);
+                for i in 1..=problem.num_vars() {
+                    let norm = entry_norm(problem, i).max(f64::MIN_POSITIVE);
+                    worst = worst.max((y.inner_with(problem, i) / t).abs() / norm);
+                }
+                worst
+            }
+            Certificate::DualInfeasible { x } => {
+                let t: f64 = -x.iter().zip(problem.c()).map(|(a, b)| a * b).sum::<f64>();
+                if !(t > 0.0) {
+                    return f64::INFINITY;
+                }
+                let mut s = primal_slack(problem, x);
+                // primal_slack subtracts F0; add it back: we want Σ xᵢ Fᵢ.
+                let f0 = primal_slack(problem, &vec![0.0; problem.num_vars()]);
+                for (a, b) in s.blocks.iter_mut().zip(&f0.blocks) {
+                    match (a, b) {
+                        (BlockValue::Dense(a), BlockValue::Dense(b)) => *a = &*a - b,
+                        (BlockValue::Diag(a), BlockValue::Diag(b)) => {
+                            a.iter_mut().zip(b).for_each(|(u, v)| *u -= v)
+                        }
+                        _ => unreachable!("same block structure"),
+                    }
+                }
+                let scale: f64 = x
+                    .iter()
+                    .enumerate()
+                    .map(|(i, xi)| xi.abs() * entry_norm(problem, i + 1))
+                    .sum::<f64>()
+                    .max(f64::MIN_POSITIVE);
+                (-s.min_eigenvalue() / scale).max(0.0)
+            }
+        }
+    }
+}
+
+/// Frobenius norm of the sparse `F_matrix`.
+pub(crate) fn entry_norm(problem: &Problem, matrix: usize) -> f64 {
+    problem
+        .entries(matrix)
+        .iter()
+        .map(|e| {
+            if e.row == e.col {
+                e.value * e.value
+            } else {
+                2.0 * e.value * e.value
+            }
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Diagnostics of a solve, with public fields (after Clarabel's `DefaultInfo`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Info {
+    /// Interior-point iterations taken.
+    pub iterations: usize,
+    /// Wall-clock seconds spent in the solve (set-up, scaling and iterations).
+    pub solve_seconds: f64,
+    /// The six DIMACS error measures, in the user's units. With the SDPA pair mapped to the
+    /// standard form `min ⟨C,Y⟩, 𝒜(Y) = b` (`C = −F₀`, `b = c`, dual slack `X`):
+    /// 1. `‖𝒜(Y) − c‖₂ / (1 + ‖c‖∞)`, 2. `max(0, −λmin(Y)) / (1 + ‖c‖∞)`,
+    /// 3. `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖max)`, 4. `max(0, −λmin(X)) / (1 + ‖F₀‖max)`,
+    /// 5. `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)`, 6. `⟨X,Y⟩ / (1 + |cᵀx| + |⟨F₀,Y⟩|)`.
+    pub dimacs: [f64; 6],
+    /// Relative duality gap `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)` in the user's units.
+    pub rel_gap: f64,
+    /// Relative primal infeasibility `‖𝒜(Y) − c‖₂ / (1 + ‖c‖₂)`.
+    pub rel_primal_infeasibility: f64,
+    /// Relative dual infeasibility `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖_F)`.
+    pub rel_dual_infeasibility: f64,
+    /// Final barrier parameter `⟨X,Y⟩ / n`.
+    pub mu: f64,
+    /// Times the Schur complement needed regularisation or an LDLᵀ fallback.
+    pub schur_fallbacks: usize,
+}
+
+/// The result of a solve, in the user's units.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// How the solve ended.
+    pub status: Status,
+    /// The primal variables `x` (length m).
+    pub x: Vec<f64>,
+    /// The primal slack `X = Σ xᵢFᵢ − F₀`.
+    pub primal_slack: BlockMatrix,
+    /// The dual matrix `Y`.
+    pub dual: BlockMatrix,
+    /// `cᵀx`.
+    pub primal_objective: f64,
+    /// `⟨F₀, Y⟩`.
+    pub dual_objective: f64,
+    /// Diagnostics.
+    pub info: Info,
+    /// Present exactly when `status` is an infeasibility status.
+    pub certificate: Option<Certificate>,
+}
