@@ -29,6 +29,7 @@
 pub mod error;
 pub mod linalg;
 pub mod problem;
+pub mod sdpa;
 pub mod settings;
 pub mod solution;
 

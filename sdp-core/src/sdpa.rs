@@ -1,0 +1,1 @@
+//! Reading and writing SDPA sparse files (`.dat-s`). (Under construction.)
