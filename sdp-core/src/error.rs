@@ -123,3 +123,130 @@ pub enum SolveError {
     #[error("the new problem data has a different structure (blocks or sparsity) from the one the solver was set up for")]
     StructureChanged,
 }
+
+/// An error reading or writing an SDPA sparse file (`.dat-s`); see [`crate::sdpa`].
+///
+/// Every parse error names the 1-based line of the file and what was expected there.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum SdpaError {
+    /// The file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The operating system's message.
+        message: String,
+    },
+    /// The file ended before the data were complete.
+    #[error("line {line}: unexpected end of file: expected {expected}")]
+    Truncated {
+        /// The last line of the file.
+        line: usize,
+        /// What was still missing.
+        expected: String,
+    },
+    /// Something other than what the format requires at this place.
+    #[error("line {line}: expected {expected}, found {found}")]
+    Expected {
+        /// 1-based line.
+        line: usize,
+        /// What the format requires here.
+        expected: String,
+        /// What the file has.
+        found: String,
+    },
+    /// A token that should be a number is not one.
+    #[error("line {line}: {what} `{token}` is not a number")]
+    NotANumber {
+        /// 1-based line.
+        line: usize,
+        /// Which field (`value`, `c1`, ...).
+        what: String,
+        /// The offending text.
+        token: String,
+    },
+    /// A token that should be an integer is not one (or is out of range).
+    #[error("line {line}: {what} `{token}` is not an integer")]
+    NotAnInteger {
+        /// 1-based line.
+        line: usize,
+        /// Which field (`m`, `matno`, ...).
+        what: String,
+        /// The offending text.
+        token: String,
+    },
+    /// A NaN or infinite number (also numbers overflowing `f64`).
+    #[error("line {line}: {what} `{token}` is NaN or infinite")]
+    NonFinite {
+        /// 1-based line.
+        line: usize,
+        /// Which field.
+        what: String,
+        /// The offending text.
+        token: String,
+    },
+    /// A block size of zero.
+    #[error("line {line}: block size 0 (block {block}); sizes must be nonzero")]
+    ZeroBlockSize {
+        /// 1-based line.
+        line: usize,
+        /// 1-based block.
+        block: usize,
+    },
+    /// A declared size beyond what the reader accepts (guards against unbounded allocation).
+    #[error("line {line}: {what} = {value} is too large (the limit is {limit})")]
+    TooLarge {
+        /// 1-based line.
+        line: usize,
+        /// Which quantity (`m`, `nblocks`, `total block size`).
+        what: String,
+        /// The value declared.
+        value: u128,
+        /// The limit.
+        limit: u128,
+    },
+    /// A negative count or index where the format needs a nonnegative or positive one.
+    #[error("line {line}: {what} = {value} is out of range ({expected})")]
+    OutOfRange {
+        /// 1-based line.
+        line: usize,
+        /// Which field.
+        what: String,
+        /// The value given.
+        value: i64,
+        /// The admissible range, in words.
+        expected: String,
+    },
+    /// A block number beyond the block structure.
+    #[error("line {line}: block {block} does not exist (nblocks = {nblocks})")]
+    BlockIndex {
+        /// 1-based line.
+        line: usize,
+        /// The 1-based block given.
+        block: i64,
+        /// Number of blocks.
+        nblocks: usize,
+    },
+    /// An entry outside its block.
+    #[error("line {line}: entry ({row}, {col}) outside block {block} of size {size}×{size}")]
+    EntryOutside {
+        /// 1-based line.
+        line: usize,
+        /// 1-based block.
+        block: usize,
+        /// Row as given.
+        row: i64,
+        /// Column as given.
+        col: i64,
+        /// Block order.
+        size: usize,
+    },
+    /// The data are well formed but describe an invalid problem.
+    #[error("line {line}: {source}")]
+    Problem {
+        /// 1-based line.
+        line: usize,
+        /// What the problem builder reported.
+        source: ProblemError,
+    },
+}

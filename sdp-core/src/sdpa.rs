@@ -1,1 +1,618 @@
-//! Reading and writing SDPA sparse files (`.dat-s`). (Under construction.)
+//! Reading and writing SDPA sparse files (`.dat-s`).
+//!
+//! The format (SDPA, CSDP and SDPLIB all use it) describes the pair of the
+//! [`problem`](crate::problem) module:
+//!
+//! ```text
+//! "optional comment lines, starting with a double quote or a star
+//! 2                 m, the number of variables
+//! 2                 nblocks
+//! 2 -3              block sizes; a negative size is a diagonal (LP) block
+//! 1.0 -2.5          c (m numbers, may span several lines)
+//! 0 1 1 2 -1.0      entry lines: matno blkno i j value (1-based; matno 0 is F0)
+//! 1 1 1 1 1.0
+//! 2 2 3 3 1e-3
+//! ```
+//!
+//! What the reader accepts, and how it decides the unclear cases:
+//!
+//! * The characters `{ } ( ) ,` count as white space anywhere, as in SDPA.
+//! * A `"`, `*` or `=` starts a comment running to the end of its line, at the start of a
+//!   line (the usual title lines) or after data (SDPA's own examples write `2 = mDIM`).
+//!   These characters never occur in a number, so this is unambiguous.
+//! * The header (m, nblocks, block sizes, c) is a stream of numbers that may be spread over
+//!   lines in any way, but the c vector must end at the end of a line: the entry lines follow
+//!   on lines of their own. A c vector with a missing or extra number is therefore reported at
+//!   the line where the entries start, instead of silently shifting every entry.
+//! * Every entry line has exactly the five fields `matno blkno i j value`; more or fewer is an
+//!   error naming the line (trailing *comments* after a comment character are fine). SDPLIB
+//!   has no trailing text, and a stray sixth number usually means two lines were merged.
+//! * Integers may be written `3`, `+3` or as an integral float (`3.0`, `3e0`); numbers follow
+//!   Rust's float syntax (`1.0e+00`, `-1E-6`, `.5`) plus Fortran's `1.0D+00`. NaN and infinite
+//!   values (including overflowing literals such as `1e999`) are rejected.
+//! * Entries with `i > j` are taken as `(j, i)` (the matrices are symmetric), duplicates are
+//!   summed and zeros dropped, as [`ProblemBuilder`] does.
+//! * No input makes the reader allocate more than a small multiple of the input's length:
+//!   the variables are allocated only after all `m` objective coefficients have been read,
+//!   and m, nblocks and the total block order are capped at [`MAX_DECLARED`].
+//!
+//! The writer prints every number in Rust's shortest round-trip exponent form, so
+//! `read_str(&write_string(&p)) == Ok(p)` exactly.
+//!
+//! ```
+//! use sdp_core::sdpa;
+//! let p = sdpa::read_str("1\n1\n2\n1.0\n1 1 1 1 1\n1 1 2 2 1\n0 1 1 2 -1\n").unwrap();
+//! assert_eq!(p.num_vars(), 1);
+//! assert_eq!(sdpa::read_str(&sdpa::write_string(&p)).unwrap(), p);
+//! let e = sdpa::read_str("1\n1\n2\n1.0\n1 1 1 1\n").unwrap_err();
+//! assert_eq!(e.to_string(), "line 5: expected 5 fields `matno blkno i j value`, found 4");
+//! ```
+
+use crate::problem::{Block, Problem, ProblemBuilder};
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub use crate::error::SdpaError;
+
+/// The largest m, nblocks or total block order (sum of |block sizes|) the reader accepts.
+pub const MAX_DECLARED: u64 = 10_000_000;
+
+/// Parses an SDPA sparse file held in a string. See the [module documentation](self) for the
+/// exact format accepted. Never panics.
+pub fn read_str(text: &str) -> Result<Problem, SdpaError> {
+    Reader::new(text).read()
+}
+
+/// Reads and parses an SDPA sparse file.
+pub fn read_file(path: &Path) -> Result<Problem, SdpaError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SdpaError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    read_str(&text)
+}
+
+/// Writes `p` in SDPA sparse format, every number at full precision so that reading the
+/// result gives back `p` exactly.
+pub fn write_string(p: &Problem) -> String {
+    let mut s = String::with_capacity(64 + 40 * p.nnz() + 24 * p.num_vars());
+    // Writing to a String cannot fail; the results are ignored.
+    let _ = writeln!(
+        s,
+        "\"SDPA sparse format written by sdp-core: m = {}, nblocks = {}",
+        p.num_vars(),
+        p.blocks().len()
+    );
+    let _ = writeln!(s, "{}", p.num_vars());
+    let _ = writeln!(s, "{}", p.blocks().len());
+    let sizes: Vec<String> = p
+        .blocks()
+        .iter()
+        .map(|b| b.sdpa_size().to_string())
+        .collect();
+    let _ = writeln!(s, "{}", sizes.join(" "));
+    let c: Vec<String> = p.c().iter().map(|v| format!("{v:e}")).collect();
+    let _ = writeln!(s, "{}", c.join(" "));
+    for matrix in 0..=p.num_vars() {
+        for e in p.entries(matrix) {
+            let _ = writeln!(
+                s,
+                "{} {} {} {} {:e}",
+                matrix,
+                e.block + 1,
+                e.row + 1,
+                e.col + 1,
+                e.value
+            );
+        }
+    }
+    s
+}
+
+/// Writes `p` to `path` in SDPA sparse format (see [`write_string`]).
+pub fn write_file(p: &Problem, path: &Path) -> Result<(), SdpaError> {
+    std::fs::write(path, write_string(p)).map_err(|e| SdpaError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+fn is_separator(c: char) -> bool {
+    c.is_whitespace() || matches!(c, '{' | '}' | '(' | ')' | ',')
+}
+
+fn strip_comment(line: &str) -> &str {
+    match line.find(['"', '*', '=']) {
+        Some(k) => &line[..k],
+        None => line,
+    }
+}
+
+/// The next token of `rest`, advancing it.
+fn next_token<'a>(rest: &mut &'a str) -> Option<&'a str> {
+    let s = rest.trim_start_matches(is_separator);
+    if s.is_empty() {
+        *rest = s;
+        return None;
+    }
+    let end = s.find(is_separator).unwrap_or(s.len());
+    let (token, tail) = s.split_at(end);
+    *rest = tail;
+    Some(token)
+}
+
+/// A lazy tokenizer over the lines of the input (no allocation proportional to the input).
+struct Reader<'a> {
+    text: &'a str,
+    lines: std::str::Split<'a, char>,
+    /// 1-based number of the current line (0 before the first).
+    line: usize,
+    /// The unread, comment-stripped rest of the current line.
+    rest: &'a str,
+}
+
+impl<'a> Reader<'a> {
+    fn new(text: &'a str) -> Self {
+        Reader {
+            text,
+            lines: text.split('\n'),
+            line: 0,
+            rest: "",
+        }
+    }
+
+    /// The next token of the stream with its line, crossing line breaks.
+    fn token(&mut self) -> Option<(usize, &'a str)> {
+        loop {
+            if let Some(t) = next_token(&mut self.rest) {
+                return Some((self.line, t));
+            }
+            let l = self.lines.next()?;
+            self.line += 1;
+            self.rest = strip_comment(l);
+        }
+    }
+
+    /// Moves to the next line and returns its number and comment-stripped text.
+    fn next_line(&mut self) -> Option<(usize, &'a str)> {
+        let l = self.lines.next()?;
+        self.line += 1;
+        self.rest = "";
+        Some((self.line, strip_comment(l)))
+    }
+
+    fn eof_line(&self) -> usize {
+        self.text.lines().count().max(1)
+    }
+
+    fn truncated(&self, expected: impl Into<String>) -> SdpaError {
+        SdpaError::Truncated {
+            line: self.eof_line(),
+            expected: expected.into(),
+        }
+    }
+
+    fn header_int(&mut self, what: &str) -> Result<(usize, i64), SdpaError> {
+        let Some((line, tok)) = self.token() else {
+            return Err(self.truncated(what.to_string()));
+        };
+        Ok((line, parse_int(tok, line, what)?))
+    }
+
+    fn read(mut self) -> Result<Problem, SdpaError> {
+        let (line, m) = self.header_int("m (the number of variables)")?;
+        let m = check_count(m, line, "m", 0)?;
+
+        let (line, nblocks) = self.header_int("nblocks (the number of blocks)")?;
+        let nblocks = check_count(nblocks, line, "nblocks", 1)?;
+
+        let mut blocks = Vec::new();
+        let mut total: u64 = 0;
+        for k in 0..nblocks {
+            let Some((line, tok)) = self.token() else {
+                return Err(self.truncated(format!("{nblocks} block sizes, found {k}")));
+            };
+            let size = parse_int(tok, line, "block size")?;
+            if size == 0 {
+                return Err(SdpaError::ZeroBlockSize { line, block: k + 1 });
+            }
+            let n = size.unsigned_abs();
+            total = total.saturating_add(n);
+            if total > MAX_DECLARED {
+                return Err(SdpaError::TooLarge {
+                    line,
+                    what: "total block size".into(),
+                    value: total.into(),
+                    limit: MAX_DECLARED.into(),
+                });
+            }
+            // n ≤ MAX_DECLARED fits in usize on every supported target.
+            let n = n as usize;
+            blocks.push(if size > 0 {
+                Block::Psd(n)
+            } else {
+                Block::Diag(n)
+            });
+        }
+
+        let mut c = Vec::new();
+        let mut c_end_line = self.line;
+        for k in 0..m {
+            let Some((line, tok)) = self.token() else {
+                return Err(self.truncated(format!("the c vector of m = {m} numbers, found {k}")));
+            };
+            c.push(parse_f64(tok, line, &format!("c{}", k + 1))?);
+            c_end_line = line;
+        }
+        if let Some(extra) = next_token(&mut self.rest) {
+            return Err(SdpaError::Expected {
+                line: c_end_line,
+                expected: format!(
+                    "the c vector (m = {m} numbers) to end at the end of a line \
+                     (a missing or extra c entry?)"
+                ),
+                found: format!("`{extra}` after it"),
+            });
+        }
+
+        let mut builder = ProblemBuilder::new(blocks.clone(), m);
+        for (k, &v) in c.iter().enumerate() {
+            builder
+                .set_objective(k, v)
+                .map_err(|source| SdpaError::Problem {
+                    line: c_end_line,
+                    source,
+                })?;
+        }
+        drop(c);
+
+        while let Some((line, mut rest)) = self.next_line() {
+            let mut fields = [""; 5];
+            let mut count = 0usize;
+            while let Some(t) = next_token(&mut rest) {
+                if count < 5 {
+                    fields[count] = t;
+                }
+                count += 1;
+            }
+            if count == 0 {
+                continue;
+            }
+            if count != 5 {
+                return Err(SdpaError::Expected {
+                    line,
+                    expected: "5 fields `matno blkno i j value`".into(),
+                    found: count.to_string(),
+                });
+            }
+            Self::entry(&mut builder, &blocks, line, fields)?;
+        }
+        let line = self.eof_line();
+        builder
+            .build()
+            .map_err(|source| SdpaError::Problem { line, source })
+    }
+
+    fn entry(
+        builder: &mut ProblemBuilder,
+        blocks: &[Block],
+        line: usize,
+        fields: [&str; 5],
+    ) -> Result<(), SdpaError> {
+        let matno = parse_int(fields[0], line, "matno")?;
+        let blkno = parse_int(fields[1], line, "blkno")?;
+        let i = parse_int(fields[2], line, "i")?;
+        let j = parse_int(fields[3], line, "j")?;
+        let value = parse_f64(fields[4], line, "value")?;
+        let m = builder.num_vars();
+        if matno < 0 || matno as u64 > m as u64 {
+            return Err(SdpaError::OutOfRange {
+                line,
+                what: "matno".into(),
+                value: matno,
+                expected: format!("0..={m}: F0 and F1..F{m}"),
+            });
+        }
+        let nblocks = blocks.len();
+        if blkno < 1 || blkno as u64 > nblocks as u64 {
+            return Err(SdpaError::BlockIndex {
+                line,
+                block: blkno,
+                nblocks,
+            });
+        }
+        let block = (blkno - 1) as usize;
+        let size = blocks[block].dim();
+        if i < 1 || j < 1 || i as u64 > size as u64 || j as u64 > size as u64 {
+            return Err(SdpaError::EntryOutside {
+                line,
+                block: block + 1,
+                row: i,
+                col: j,
+                size,
+            });
+        }
+        builder
+            .add_entry(
+                matno as usize,
+                block,
+                (i - 1) as usize,
+                (j - 1) as usize,
+                value,
+            )
+            .map_err(|source| SdpaError::Problem { line, source })
+    }
+}
+
+/// `value` as a count ≥ `min`, capped at [`MAX_DECLARED`].
+fn check_count(value: i64, line: usize, what: &str, min: i64) -> Result<usize, SdpaError> {
+    if value < min {
+        return Err(SdpaError::OutOfRange {
+            line,
+            what: what.into(),
+            value,
+            expected: if min == 0 {
+                "must be nonnegative".into()
+            } else {
+                format!("must be at least {min}")
+            },
+        });
+    }
+    if value as u64 > MAX_DECLARED {
+        return Err(SdpaError::TooLarge {
+            line,
+            what: what.into(),
+            value: value as u128,
+            limit: MAX_DECLARED.into(),
+        });
+    }
+    Ok(value as usize)
+}
+
+fn parse_float_syntax(tok: &str) -> Option<f64> {
+    if let Ok(v) = tok.parse::<f64>() {
+        return Some(v);
+    }
+    if tok.contains(['d', 'D']) {
+        return tok.replace(['d', 'D'], "e").parse::<f64>().ok();
+    }
+    None
+}
+
+fn parse_f64(tok: &str, line: usize, what: &str) -> Result<f64, SdpaError> {
+    match parse_float_syntax(tok) {
+        Some(v) if v.is_finite() => Ok(v),
+        Some(_) => Err(SdpaError::NonFinite {
+            line,
+            what: what.into(),
+            token: tok.into(),
+        }),
+        None => Err(SdpaError::NotANumber {
+            line,
+            what: what.into(),
+            token: tok.into(),
+        }),
+    }
+}
+
+fn parse_int(tok: &str, line: usize, what: &str) -> Result<i64, SdpaError> {
+    if let Ok(v) = tok.parse::<i64>() {
+        return Ok(v);
+    }
+    const LIMIT: f64 = 9.0e15; // below 2^53: every integer is exact
+    match parse_float_syntax(tok) {
+        Some(v) if v.is_finite() && v.fract() == 0.0 && v.abs() <= LIMIT => Ok(v as i64),
+        _ => Err(SdpaError::NotAnInteger {
+            line,
+            what: what.into(),
+            token: tok.into(),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::ProblemError;
+    use crate::problem::Entry;
+
+    const SMALL: &str = "\"a comment\n* another\n2\n2\n2 -3\n1.0 -2.5\n0 1 1 2 -1.0\n1 1 1 1 1.0\n1 1 2 2 1\n2 2 3 3 1e-3\n";
+
+    fn err(text: &str) -> String {
+        read_str(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn reads_a_small_file() {
+        let p = read_str(SMALL).unwrap();
+        assert_eq!(p.num_vars(), 2);
+        assert_eq!(p.blocks(), &[Block::Psd(2), Block::Diag(3)]);
+        assert_eq!(p.c(), &[1.0, -2.5]);
+        assert_eq!(
+            p.entries(0),
+            &[Entry {
+                block: 0,
+                row: 0,
+                col: 1,
+                value: -1.0
+            }]
+        );
+        assert_eq!(p.entries(1).len(), 2);
+        assert_eq!(
+            p.entries(2),
+            &[Entry {
+                block: 1,
+                row: 2,
+                col: 2,
+                value: 1e-3
+            }]
+        );
+    }
+
+    #[test]
+    fn punctuation_split_header_and_number_forms() {
+        let text = "  2 = mDIM\n 2 =nBLOCK\n{2, -3}\n{1.0e+00,\n -25E-1}\n(0) 1 1 2 -1.0\n+1 1 1 1 +1\n1,1,2,2,1.\n2 2 3 3 1D-3 \"trailing comment\n";
+        assert_eq!(read_str(text).unwrap(), read_str(SMALL).unwrap());
+        // integral floats are accepted as integers
+        let text = "2.0\n2\n2 -3\n1.0 -2.5\n0 1 1 2 -1.0\n1 1 1 1 1.0\n1 1 2e0 2 1\n2 2 3 3 1e-3\n";
+        assert_eq!(read_str(text).unwrap(), read_str(SMALL).unwrap());
+        // CRLF line ends
+        assert_eq!(
+            read_str(&SMALL.replace('\n', "\r\n")).unwrap(),
+            read_str(SMALL).unwrap()
+        );
+    }
+
+    #[test]
+    fn lower_triangle_and_duplicates() {
+        let a = read_str("1\n1\n3\n1\n1 1 3 1 2.0\n1 1 1 3 0.5\n1 1 2 2 1\n1 1 2 2 -1\n").unwrap();
+        assert_eq!(
+            a.entries(1),
+            &[Entry {
+                block: 0,
+                row: 0,
+                col: 2,
+                value: 2.5
+            }]
+        );
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let mut b = ProblemBuilder::new(vec![Block::Psd(3), Block::Diag(2)], 2);
+        b.set_objective(0, 0.1 + 0.2).unwrap();
+        b.set_objective(1, -1e-300).unwrap();
+        b.add_entry(0, 0, 0, 2, std::f64::consts::PI).unwrap();
+        b.add_entry(1, 1, 1, 1, f64::MIN_POSITIVE / 8.0).unwrap();
+        b.add_entry(2, 0, 1, 1, f64::MAX).unwrap();
+        b.add_entry(2, 0, 2, 2, -1.0 / 3.0).unwrap();
+        let p = b.build().unwrap();
+        assert_eq!(read_str(&write_string(&p)).unwrap(), p);
+    }
+
+    #[test]
+    fn file_round_trip() {
+        let p = read_str(SMALL).unwrap();
+        let path = std::env::temp_dir().join(format!("sdpa-test-{}.dat-s", std::process::id()));
+        write_file(&p, &path).unwrap();
+        assert_eq!(read_file(&path).unwrap(), p);
+        let _ = std::fs::remove_file(&path);
+        let e = read_file(Path::new("/nonexistent/dir/x.dat-s")).unwrap_err();
+        assert!(matches!(e, SdpaError::Io { .. }));
+        assert!(e.to_string().contains("/nonexistent/dir/x.dat-s"), "{e}");
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 1 1\n"),
+            "line 5: expected 5 fields `matno blkno i j value`, found 3"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 1 1 1 1 7\n"),
+            "line 5: expected 5 fields `matno blkno i j value`, found 6"
+        );
+        assert_eq!(
+            err("1\n2\n2 0\n1.0\n"),
+            "line 3: block size 0 (block 2); sizes must be nonzero"
+        );
+        assert_eq!(
+            err("1\n2\n2 3\n1.0\n1 1 1 1 1\n1 2 4 1 1\n"),
+            "line 6: entry (4, 1) outside block 2 of size 3×3"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 1 1 1 abc\n"),
+            "line 5: value `abc` is not a number"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 1 1 1 NaN\n"),
+            "line 5: value `NaN` is NaN or infinite"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 1 1 1 1e999\n"),
+            "line 5: value `1e999` is NaN or infinite"
+        );
+        assert_eq!(err("1\n1\n2\ninf\n"), "line 4: c1 `inf` is NaN or infinite");
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 x 1 1 1\n"),
+            "line 5: blkno `x` is not an integer"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 3 1 1 1\n"),
+            "line 5: block 3 does not exist (nblocks = 1)"
+        );
+        assert_eq!(
+            err("1\n1\n2\n1.0\n1 0 1 1 1\n"),
+            "line 5: block 0 does not exist (nblocks = 1)"
+        );
+        assert!(err("1\n1\n2\n1.0\n2 1 1 1 1\n").starts_with("line 5: matno = 2 is out of range"));
+        assert!(err("1\n1\n2\n1.0\n-1 1 1 1 1\n").starts_with("line 5: matno = -1"));
+        assert_eq!(
+            err("1\n1\n-2\n1.0\n1 1 1 2 1\n"),
+            format!(
+                "line 5: {}",
+                ProblemError::OffDiagonal {
+                    matrix: 1,
+                    block: 1,
+                    row: 1,
+                    col: 2
+                }
+            )
+        );
+    }
+
+    #[test]
+    fn truncated_and_missing_c_entries() {
+        assert!(err("").starts_with("line 1: unexpected end of file: expected m"));
+        assert!(err("\"only a comment\n").contains("expected m"));
+        assert!(err("3\n").starts_with("line 1: unexpected end of file: expected nblocks"));
+        assert_eq!(
+            err("3\n2\n4\n"),
+            "line 3: unexpected end of file: expected 2 block sizes, found 1"
+        );
+        assert_eq!(
+            err("3\n1\n4\n1 2\n"),
+            "line 4: unexpected end of file: expected the c vector of m = 3 numbers, found 2"
+        );
+        // a c vector one short: the first entry line is swallowed and reported
+        let e = err("3\n1\n4\n1 2\n0 1 1 1 1\n");
+        assert!(
+            e.starts_with("line 5: expected the c vector (m = 3 numbers) to end"),
+            "{e}"
+        );
+        // one too many, on the same line
+        let e = err("2\n1\n4\n1 2 3\n0 1 1 1 1\n");
+        assert!(
+            e.starts_with("line 4: expected the c vector (m = 2 numbers)"),
+            "{e}"
+        );
+        assert!(e.contains("found `3` after it"), "{e}");
+    }
+
+    #[test]
+    fn absurd_sizes_are_rejected_without_allocating() {
+        assert!(err("100000000000\n1\n1\n").contains("m = 100000000000 is too large"));
+        assert!(err("99999999999999999999999\n1\n1\n")
+            .contains("m (the number of variables) `99999999999999999999999` is not an integer"));
+        // m within the cap but far beyond the file: truncated, not a huge allocation
+        assert!(err("9000000\n1\n1\n1 2 3\n")
+            .contains("expected the c vector of m = 9000000 numbers, found 3"));
+        assert!(err("1\n9000000\n1\n").contains("expected 9000000 block sizes, found 1"));
+        assert!(
+            err("1\n2\n9000000 -9000000\n").contains("total block size = 18000000 is too large")
+        );
+        assert!(err("1\n1\n-9223372036854775808\n").contains("too large"));
+        assert!(err("-1\n1\n1\n").contains("m = -1 is out of range"));
+        assert!(err("1\n0\n1\n").contains("nblocks = 0 is out of range"));
+    }
+
+    #[test]
+    fn zero_variables_and_empty_matrices() {
+        let p = read_str("0\n1\n2\n0 1 1 1 1\n").unwrap();
+        assert_eq!(p.num_vars(), 0);
+        assert_eq!(read_str(&write_string(&p)).unwrap(), p);
+        let p = read_str("2\n1\n2\n0 0\n").unwrap();
+        assert_eq!(p.nnz(), 0);
+        assert_eq!(read_str(&write_string(&p)).unwrap(), p);
+    }
+}
