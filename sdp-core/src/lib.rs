@@ -27,11 +27,15 @@
 //! ```
 
 pub mod error;
+mod ipm;
 pub mod linalg;
 pub mod problem;
+pub mod scaling;
+mod schur;
 pub mod sdpa;
 pub mod settings;
 pub mod solution;
+mod stdform;
 
 pub use error::{ProblemError, SettingsError, SolveError};
 pub use problem::{Block, Entry, Problem, ProblemBuilder};
@@ -40,6 +44,5 @@ pub use solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status}
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
-    let _ = (problem, settings);
-    Err(SolveError::StructureChanged)
+    Ok(ipm::run(problem, settings))
 }

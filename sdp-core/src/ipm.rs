@@ -1,0 +1,867 @@
+//! The interior-point method: infeasible-start primal-dual path following with the HKM
+//! direction and Mehrotra's predictor-corrector, on the standard form of
+//! [`crate::stdform`].
+
+use crate::problem::{Block, Problem};
+use crate::scaling::Scaling;
+use crate::schur;
+use crate::settings::{Settings, Verbosity};
+use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status};
+use crate::stdform::StdForm;
+use faer::linalg::solvers::DenseSolveCore;
+use faer::{Mat, MatRef, Side};
+use std::time::Instant;
+
+type Blocks = Vec<BlockValue>;
+
+/// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (for a possibly non-symmetric dense `H`, its symmetric part).
+fn op_a(sf: &StdForm, h: &[BlockValue]) -> Vec<f64> {
+    (0..sf.m)
+        .map(|i| {
+            sf.var_blocks[i]
+                .iter()
+                .map(|&(blk, idx)| {
+                    let cb = &sf.blocks[blk].cons[idx];
+                    match &h[blk] {
+                        BlockValue::Dense(g) => cb
+                            .upper
+                            .iter()
+                            .map(|&(a, b, v)| {
+                                if a == b {
+                                    v * g[(a, a)]
+                                } else {
+                                    v * (g[(a, b)] + g[(b, a)])
+                                }
+                            })
+                            .sum::<f64>(),
+                        BlockValue::Diag(d) => {
+                            cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>()
+                        }
+                    }
+                })
+                .sum()
+        })
+        .collect()
+}
+
+/// `𝒜*(y) = Σ yᵢ Aᵢ`.
+fn op_at(sf: &StdForm, y: &[f64]) -> Blocks {
+    let mut out = zeros(sf);
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        for cb in &bd.cons {
+            let yi = y[cb.var];
+            if yi == 0.0 {
+                continue;
+            }
+            add_sparse(&mut out[blk], &cb.upper, yi);
+        }
+    }
+    out
+}
+
+fn add_sparse(target: &mut BlockValue, upper: &[(usize, usize, f64)], alpha: f64) {
+    match target {
+        BlockValue::Dense(g) => {
+            for &(a, b, v) in upper {
+                g[(a, b)] += alpha * v;
+                if a != b {
+                    g[(b, a)] += alpha * v;
+                }
+            }
+        }
+        BlockValue::Diag(d) => {
+            for &(a, _, v) in upper {
+                d[a] += alpha * v;
+            }
+        }
+    }
+}
+
+fn zeros(sf: &StdForm) -> Blocks {
+    BlockMatrix::zeros(&sf.blocks.iter().map(|b| b.block).collect::<Vec<_>>()).blocks
+}
+
+fn identity(sf: &StdForm, scale: &[f64]) -> Blocks {
+    sf.blocks
+        .iter()
+        .zip(scale)
+        .map(|(b, &s)| match b.block {
+            Block::Psd(n) => {
+                BlockValue::Dense(Mat::from_fn(n, n, |i, j| if i == j { s } else { 0.0 }))
+            }
+            Block::Diag(n) => BlockValue::Diag(vec![s; n]),
+        })
+        .collect()
+}
+
+fn inner(a: &[BlockValue], b: &[BlockValue]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(u, v)| match (u, v) {
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                let mut s = 0.0;
+                for j in 0..p.ncols() {
+                    for i in 0..p.nrows() {
+                        s += p[(i, j)] * q[(i, j)];
+                    }
+                }
+                s
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q)) => p.iter().zip(q).map(|(x, y)| x * y).sum(),
+            _ => unreachable!("same structure"),
+        })
+        .sum()
+}
+
+fn norm(a: &[BlockValue]) -> f64 {
+    inner(a, a).sqrt()
+}
+
+/// `a + alpha·b`.
+fn axpy(a: &[BlockValue], alpha: f64, b: &[BlockValue]) -> Blocks {
+    a.iter()
+        .zip(b)
+        .map(|(u, v)| match (u, v) {
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                BlockValue::Dense(Mat::from_fn(p.nrows(), p.ncols(), |i, j| {
+                    p[(i, j)] + alpha * q[(i, j)]
+                }))
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q)) => {
+                BlockValue::Diag(p.iter().zip(q).map(|(x, y)| x + alpha * y).collect())
+            }
+            _ => unreachable!("same structure"),
+        })
+        .collect()
+}
+
+fn symmetrize(g: &Mat<f64>) -> Mat<f64> {
+    Mat::from_fn(g.nrows(), g.ncols(), |i, j| 0.5 * (g[(i, j)] + g[(j, i)]))
+}
+
+/// Cholesky factors (lower) and inverses of a block matrix; `None` if not positive definite.
+struct Factor {
+    l: Vec<Option<Mat<f64>>>,
+    inv: Blocks,
+}
+
+fn factor(a: &[BlockValue]) -> Option<Factor> {
+    let mut l = Vec::with_capacity(a.len());
+    let mut inv = Vec::with_capacity(a.len());
+    for b in a {
+        match b {
+            BlockValue::Dense(g) => {
+                let llt = g.llt(Side::Lower).ok()?;
+                let lm = llt.L().to_owned();
+                if (0..lm.nrows()).any(|i| !(lm[(i, i)] > 0.0) || !lm[(i, i)].is_finite()) {
+                    return None;
+                }
+                let mut gi = llt.inverse();
+                gi = symmetrize(&gi);
+                l.push(Some(lm));
+                inv.push(BlockValue::Dense(gi));
+            }
+            BlockValue::Diag(d) => {
+                if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+                    return None;
+                }
+                l.push(None);
+                inv.push(BlockValue::Diag(d.iter().map(|v| 1.0 / v).collect()));
+            }
+        }
+    }
+    Some(Factor { l, inv })
+}
+
+/// Largest α with `A + α ΔA ⪰ 0` given the Cholesky factor of `A` (∞ if unbounded).
+fn max_step(a: &[BlockValue], fac: &Factor, da: &[BlockValue]) -> f64 {
+    let mut alpha = f64::INFINITY;
+    for ((blk, l), d) in a.iter().zip(&fac.l).zip(da) {
+        match (blk, d) {
+            (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
+                let l = l.as_ref().expect("dense block has a factor");
+                // W = L⁻¹ ΔA L⁻ᵀ
+                let mut w = dm.clone();
+                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                    l.as_ref(),
+                    w.as_mut(),
+                    faer::Par::Seq,
+                );
+                let mut wt = w.transpose().to_owned();
+                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+                    l.as_ref(),
+                    wt.as_mut(),
+                    faer::Par::Seq,
+                );
+                let lam = crate::linalg::min_eigenvalue(symmetrize(&wt).as_ref());
+                if lam.is_nan() {
+                    return 0.0;
+                }
+                if lam < 0.0 {
+                    alpha = alpha.min(-1.0 / lam);
+                }
+            }
+            (BlockValue::Diag(av), BlockValue::Diag(dv)) => {
+                for (x, dx) in av.iter().zip(dv) {
+                    if *dx < 0.0 {
+                        alpha = alpha.min(-x / dx);
+                    }
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+    alpha
+}
+
+/// `P Q R` for dense blocks, elementwise for diagonal ones.
+fn triple(p: &BlockValue, q: &BlockValue, r: &BlockValue) -> BlockValue {
+    match (p, q, r) {
+        (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r)) => {
+            BlockValue::Dense(p * (q * r))
+        }
+        (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r)) => BlockValue::Diag(
+            p.iter()
+                .zip(q)
+                .zip(r)
+                .map(|((a, b), c)| a * b * c)
+                .collect(),
+        ),
+        _ => unreachable!("same structure"),
+    }
+}
+
+fn scale_blocks(a: &[BlockValue], s: f64) -> Blocks {
+    axpy(&zeros_like(a), s, a)
+}
+
+fn zeros_like(a: &[BlockValue]) -> Blocks {
+    a.iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => BlockValue::Dense(Mat::zeros(g.nrows(), g.ncols())),
+            BlockValue::Diag(d) => BlockValue::Diag(vec![0.0; d.len()]),
+        })
+        .collect()
+}
+
+fn sym_blocks(a: Blocks) -> Blocks {
+    a.into_iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => BlockValue::Dense(symmetrize(&g)),
+            d => d,
+        })
+        .collect()
+}
+
+/// The factorised Schur complement with its fallback.
+struct SchurFactor {
+    m: Mat<f64>,
+    kind: SchurKind,
+}
+
+enum SchurKind {
+    Llt(faer::linalg::solvers::Llt<f64>),
+    Lblt(faer::linalg::solvers::Lblt<f64>),
+}
+
+impl SchurFactor {
+    /// Cholesky; on failure add a growing multiple of the diagonal, then Bunch–Kaufman.
+    fn new(m: Mat<f64>, fallbacks: &mut usize) -> Option<Self> {
+        if let Ok(l) = m.llt(Side::Lower) {
+            return Some(SchurFactor {
+                m,
+                kind: SchurKind::Llt(l),
+            });
+        }
+        *fallbacks += 1;
+        let dmax = (0..m.nrows()).map(|i| m[(i, i)].abs()).fold(0.0, f64::max);
+        for k in [1e-14, 1e-12, 1e-10] {
+            let mut reg = m.clone();
+            for i in 0..m.nrows() {
+                reg[(i, i)] += k * dmax.max(1e-300);
+            }
+            if let Ok(l) = reg.llt(Side::Lower) {
+                return Some(SchurFactor {
+                    m,
+                    kind: SchurKind::Llt(l),
+                });
+            }
+        }
+        if m.as_ref().norm_max().is_finite() {
+            let lb = m.lblt(Side::Lower);
+            return Some(SchurFactor {
+                m,
+                kind: SchurKind::Lblt(lb),
+            });
+        }
+        None
+    }
+
+    /// Solves `M v = rhs` with two steps of iterative refinement.
+    fn solve(&self, rhs: &[f64]) -> Vec<f64> {
+        use faer::linalg::solvers::Solve;
+        let n = rhs.len();
+        let solve1 = |r: &Mat<f64>| -> Mat<f64> {
+            let mut v = r.clone();
+            match &self.kind {
+                SchurKind::Llt(l) => l.solve_in_place(v.as_mut()),
+                SchurKind::Lblt(l) => l.solve_in_place(v.as_mut()),
+            }
+            v
+        };
+        let b = Mat::from_fn(n, 1, |i, _| rhs[i]);
+        let mut v = solve1(&b);
+        for _ in 0..2 {
+            let r = &b - &self.m * &v;
+            let rn = r.norm_l2();
+            if !(rn > 1e-15 * b.norm_l2()) {
+                break;
+            }
+            let dv = solve1(&r);
+            v += &dv;
+        }
+        (0..n).map(|i| v[(i, 0)]).collect()
+    }
+}
+
+/// Residuals and measures of one iterate, scaled and in the user's units.
+struct Measures {
+    pobj: f64,
+    dobj: f64,
+    rp: Vec<f64>,
+    rd: Blocks,
+    mu: f64,
+    gap_s: f64,
+    pinf_s: f64,
+    dinf_s: f64,
+    /// DIMACS 1, 3, 5, 6 in user units (2 and 4 are zero for interior iterates).
+    dimacs: [f64; 6],
+    user_pobj: f64,
+    user_dobj: f64,
+}
+
+struct Context<'a> {
+    problem: &'a Problem,
+    sf: StdForm,
+    sc: Scaling,
+    c_blocks: Blocks,
+    norm_b: f64,
+    norm_c: f64,
+    user_c_inf: f64,
+    user_f0_max: f64,
+    n: f64,
+}
+
+impl Context<'_> {
+    fn measures(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> Measures {
+        let sf = &self.sf;
+        let ax = op_a(sf, x);
+        let rp: Vec<f64> = sf.b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+        let aty = op_at(sf, y);
+        let rd = axpy(&axpy(&self.c_blocks, -1.0, z), -1.0, &aty);
+        let pobj = inner(&self.c_blocks, x);
+        let dobj: f64 = sf.b.iter().zip(y).map(|(b, y)| b * y).sum();
+        let xz = inner(x, z);
+        let mu = xz / self.n;
+        let gap_s = (pobj - dobj).abs().max(xz) / (1.0 + pobj.abs() + dobj.abs());
+        let pinf_s = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (1.0 + self.norm_b);
+        let dinf_s = norm(&rd) / (1.0 + self.norm_c);
+        // User units.
+        let gb = self.sc.gamma * self.sc.beta;
+        let user_pobj = -gb * dobj; // cᵀx
+        let user_dobj = -gb * pobj; // ⟨F₀,Y⟩
+        let r_user = rp
+            .iter()
+            .zip(&self.sc.s)
+            .map(|(r, s)| (self.sc.gamma / s * r).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let mut rd_user2 = 0.0;
+        for ((b, d), bd) in rd.iter().zip(&self.sc.d).zip(&sf.blocks) {
+            let _ = bd;
+            match b {
+                BlockValue::Dense(g) => {
+                    for j in 0..g.ncols() {
+                        for i in 0..g.nrows() {
+                            rd_user2 += (self.sc.beta * g[(i, j)] / (d[i] * d[j])).powi(2);
+                        }
+                    }
+                }
+                BlockValue::Diag(v) => {
+                    for (i, r) in v.iter().enumerate() {
+                        rd_user2 += (self.sc.beta * r / (d[i] * d[i])).powi(2);
+                    }
+                }
+            }
+        }
+        let denom = 1.0 + user_pobj.abs() + user_dobj.abs();
+        let dimacs = [
+            r_user / (1.0 + self.user_c_inf),
+            0.0,
+            rd_user2.sqrt() / (1.0 + self.user_f0_max),
+            0.0,
+            (user_pobj - user_dobj) / denom,
+            gb * xz / denom,
+        ];
+        Measures {
+            pobj,
+            dobj,
+            rp,
+            rd,
+            mu,
+            gap_s,
+            pinf_s,
+            dinf_s,
+            dimacs,
+            user_pobj,
+            user_dobj,
+        }
+    }
+}
+
+/// Runs the method on `problem`.
+pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
+    let start = Instant::now();
+    let sc = if settings.scaling {
+        Scaling::equilibrate(problem)
+    } else {
+        Scaling::identity(problem)
+    };
+    let sf = StdForm::new(problem, &sc);
+    let mut c_blocks = zeros(&sf);
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        add_sparse(&mut c_blocks[blk], &bd.c, 1.0);
+    }
+    let norm_b = sf.b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let norm_c = norm(&c_blocks);
+    let ctx = Context {
+        problem,
+        user_c_inf: problem.c().iter().fold(0.0f64, |a, v| a.max(v.abs())),
+        user_f0_max: problem
+            .entries(0)
+            .iter()
+            .fold(0.0f64, |a, e| a.max(e.value.abs())),
+        n: sf.cone_dim() as f64,
+        sf,
+        sc,
+        c_blocks,
+        norm_b,
+        norm_c,
+    };
+    let sf = &ctx.sf;
+    let m = sf.m;
+    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1;
+
+    // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block.
+    let mut a_norm_per_block = vec![vec![0.0f64; m]; sf.blocks.len()];
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        for cb in &bd.cons {
+            a_norm_per_block[blk][cb.var] = cb.full.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt();
+        }
+    }
+    let mut xi = Vec::new();
+    let mut eta = Vec::new();
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        let n = bd.block.dim() as f64;
+        let sn = n.sqrt();
+        let mut xb = 10.0f64.max(sn);
+        let mut zb = 10.0f64.max(sn);
+        for (k, &an) in a_norm_per_block[blk].iter().enumerate() {
+            xb = xb.max(sn * (1.0 + sf.b[k].abs()) / (1.0 + an));
+            zb = zb.max(an);
+        }
+        let cn = match &ctx.c_blocks[blk] {
+            BlockValue::Dense(g) => g.norm_l2(),
+            BlockValue::Diag(d) => d.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        };
+        zb = zb.max(cn);
+        xi.push(xb);
+        eta.push(zb);
+    }
+    let mut x = identity(sf, &xi);
+    let mut z = identity(sf, &eta);
+    let mut y = vec![0.0; m];
+
+    let verbose = settings.verbosity == Verbosity::Iterations;
+    if verbose {
+        eprintln!(
+            "sdp-core: m = {m}, blocks = {}, n = {}, nnz = {}",
+            sf.blocks.len(),
+            ctx.n,
+            problem.nnz()
+        );
+        eprintln!(
+            "{:>4} {:>14} {:>14} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9}",
+            "iter", "primal obj", "dual obj", "rel gap", "p infeas", "d infeas", "αp", "αd", "μ"
+        );
+    }
+
+    let mut status = Status::MaxIterations;
+    let mut iterations = 0;
+    let mut fallbacks = 0usize;
+    let mut certificate = None;
+    let mut last_steps = (0.0, 0.0);
+    let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
+    let mut stall = 0usize;
+    let mut meas;
+    loop {
+        meas = ctx.measures(&x, &y, &z);
+        if verbose {
+            eprintln!(
+                "{:>4} {:>14.7e} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>6.3} {:>6.3} {:>9.2e}",
+                iterations,
+                meas.user_pobj,
+                meas.user_dobj,
+                meas.gap_s.max(meas.dimacs[4].abs()).max(meas.dimacs[5]),
+                meas.pinf_s.max(meas.dimacs[0]),
+                meas.dinf_s.max(meas.dimacs[2]),
+                last_steps.0,
+                last_steps.1,
+                meas.mu
+            );
+        }
+        let worst = worst_measure(&meas);
+        let optimal = meas.gap_s <= settings.tol_gap
+            && meas.dimacs[4].abs() <= settings.tol_gap
+            && meas.dimacs[5] <= settings.tol_gap
+            && meas.pinf_s <= settings.tol_primal
+            && meas.dimacs[0] <= settings.tol_primal
+            && meas.dinf_s <= settings.tol_dual
+            && meas.dimacs[2] <= settings.tol_dual;
+        if optimal {
+            status = Status::Optimal;
+            break;
+        }
+        if best.as_ref().is_none_or(|b| worst < b.0) {
+            best = Some((worst, x.clone(), y.clone(), z.clone()));
+        }
+        // Infeasibility (SDPA primal infeasible ⇔ internal dual infeasible, and vice versa).
+        if let Some(cert) = detect_infeasibility(&ctx, &x, &y, &z, &meas, settings) {
+            status = match cert {
+                Certificate::PrimalInfeasible { .. } => Status::PrimalInfeasible,
+                Certificate::DualInfeasible { .. } => Status::DualInfeasible,
+            };
+            certificate = Some(cert);
+            break;
+        }
+        if iterations >= settings.max_iterations {
+            status = Status::MaxIterations;
+            break;
+        }
+        if let Some(t) = settings.time_limit {
+            if start.elapsed().as_secs_f64() >= t {
+                status = Status::TimeLimit;
+                break;
+            }
+        }
+        // Factor X and Z.
+        let (Some(fx), Some(fz)) = (factor(&x), factor(&z)) else {
+            status = Status::NumericalError;
+            break;
+        };
+        let w = &fz.inv;
+        let mmat = schur::assemble(sf, &x, w, parallel);
+        if !mmat.as_ref().norm_max().is_finite() {
+            status = Status::NumericalError;
+            break;
+        }
+        let Some(schur) = SchurFactor::new(mmat, &mut fallbacks) else {
+            status = Status::NumericalError;
+            break;
+        };
+        // X Rd Z⁻¹
+        let xrdw: Blocks = x
+            .iter()
+            .zip(&meas.rd)
+            .zip(w)
+            .map(|((a, b), c)| triple(a, b, c))
+            .collect();
+        let direction = |sigma_mu: f64, corr: Option<&Blocks>| -> (Blocks, Vec<f64>, Blocks) {
+            // H = σμ W − X Rd W − ΔXa ΔZa W
+            let mut h = axpy(&scale_blocks(w, sigma_mu), -1.0, &xrdw);
+            if let Some(c) = corr {
+                h = axpy(&h, -1.0, c);
+            }
+            let ah = op_a(sf, &h);
+            let rhs: Vec<f64> = sf.b.iter().zip(&ah).map(|(b, a)| b - a).collect();
+            let mut dy = schur.solve(&rhs);
+            // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
+            let base = {
+                let mut b0 = axpy(&scale_blocks(w, sigma_mu), -1.0, &x);
+                if let Some(c) = corr {
+                    b0 = axpy(&b0, -1.0, c);
+                }
+                b0
+            };
+            let rp_norm = meas.rp.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let mut refine = 0;
+            loop {
+                let dz = axpy(&meas.rd, -1.0, &op_at(sf, &dy));
+                let xdzw: Blocks = x
+                    .iter()
+                    .zip(&dz)
+                    .zip(w)
+                    .map(|((a, b), c)| triple(a, b, c))
+                    .collect();
+                let dx = axpy(&base, -1.0, &xdzw);
+                // Iterative refinement through the operators themselves: the residual
+                // 𝒜(ΔX) − R_p is what becomes primal infeasibility.
+                if refine < 2 {
+                    let adx = op_a(sf, &dx);
+                    let r: Vec<f64> = meas.rp.iter().zip(&adx).map(|(a, b)| a - b).collect();
+                    let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if rn > 1e-15 * (1.0 + ctx.norm_b + rp_norm) {
+                        let delta = schur.solve(&r);
+                        dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
+                        refine += 1;
+                        continue;
+                    }
+                }
+                return (sym_blocks(dx), dy, dz);
+            }
+        };
+        // Predictor.
+        let (dxa, _dya, dza) = direction(0.0, None);
+        let ap = max_step(&x, &fx, &dxa).min(1.0);
+        let ad = max_step(&z, &fz, &dza).min(1.0);
+        let mu_aff = inner(&axpy(&x, ap, &dxa), &axpy(&z, ad, &dza)) / ctx.n;
+        let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
+        let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
+        // Corrector.
+        let corr: Blocks = dxa
+            .iter()
+            .zip(&dza)
+            .zip(w)
+            .map(|((a, b), c)| triple(a, b, c))
+            .collect();
+        let (dx, dy, dz) = direction(sigma * meas.mu, Some(&corr));
+        let apm = max_step(&x, &fx, &dx);
+        let adm = max_step(&z, &fz, &dz);
+        let gamma = 0.9 + 0.09 * ap.min(ad);
+        let ap = (gamma * apm).min(1.0);
+        let ad = (gamma * adm).min(1.0);
+        if !(ap.is_finite() && ad.is_finite()) {
+            status = Status::NumericalError;
+            break;
+        }
+        x = axpy(&x, ap, &dx);
+        z = axpy(&z, ad, &dz);
+        y.iter_mut().zip(&dy).for_each(|(a, b)| *a += ad * b);
+        last_steps = (ap, ad);
+        iterations += 1;
+        if ap.max(ad) < 1e-8 {
+            stall += 1;
+            if stall >= 3 {
+                status = Status::NumericalError;
+                break;
+            }
+        } else {
+            stall = 0;
+        }
+    }
+    // Fall back on the best iterate when the method stopped without an answer.
+    if matches!(
+        status,
+        Status::NumericalError | Status::MaxIterations | Status::TimeLimit
+    ) {
+        if let Some((worst, bx, by, bz)) = best {
+            if worst <= settings.tol_reduced {
+                x = bx;
+                y = by;
+                z = bz;
+                meas = ctx.measures(&x, &y, &z);
+                if status == Status::NumericalError {
+                    status = Status::ReducedAccuracy;
+                }
+            }
+        }
+    }
+    finish(
+        &ctx,
+        status,
+        x,
+        y,
+        z,
+        meas,
+        iterations,
+        fallbacks,
+        certificate,
+        start,
+    )
+}
+
+fn worst_measure(m: &Measures) -> f64 {
+    [
+        m.gap_s,
+        m.pinf_s,
+        m.dinf_s,
+        m.dimacs[0],
+        m.dimacs[2],
+        m.dimacs[4].abs(),
+        m.dimacs[5],
+    ]
+    .into_iter()
+    .fold(0.0, f64::max)
+}
+
+/// Checks the iterate for an infeasibility certificate (after SDPT3's tests), verified in
+/// the user's units before it is returned.
+fn detect_infeasibility(
+    ctx: &Context<'_>,
+    x: &[BlockValue],
+    y: &[f64],
+    _z: &[BlockValue],
+    meas: &Measures,
+    settings: &Settings,
+) -> Option<Certificate> {
+    let sf = &ctx.sf;
+    let sc = &ctx.sc;
+    // Internal dual infeasible (SDPA primal infeasible): ⟨C,X⟩ < 0 with 𝒜(X)/|⟨C,X⟩| → 0.
+    if meas.pobj < 0.0 {
+        let ax_norm =
+            sf.b.iter()
+                .zip(&meas.rp)
+                .map(|(b, r)| (b - r).powi(2))
+                .sum::<f64>()
+                .sqrt();
+        if ax_norm / (-meas.pobj) < settings.tol_infeasible * 1e2 {
+            // Y = D X D, normalised to ⟨F₀,Y⟩ = 1.
+            let yb: Blocks = x
+                .iter()
+                .zip(&sc.d)
+                .map(|(b, d)| match b {
+                    BlockValue::Dense(g) => {
+                        BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                            d[i] * g[(i, j)] * d[j]
+                        }))
+                    }
+                    BlockValue::Diag(v) => {
+                        BlockValue::Diag(v.iter().zip(d).map(|(a, di)| a * di * di).collect())
+                    }
+                })
+                .collect();
+            let mut ym = BlockMatrix { blocks: yb };
+            let t = ym.inner_with(ctx.problem, 0);
+            if t > 0.0 {
+                ym = BlockMatrix {
+                    blocks: scale_blocks(&ym.blocks, 1.0 / t),
+                };
+                let cert = Certificate::PrimalInfeasible { y: ym };
+                if cert.violation(ctx.problem) <= settings.tol_infeasible.sqrt() * 1e-2 {
+                    return Some(cert);
+                }
+            }
+        }
+    }
+    // Internal primal infeasible (SDPA dual infeasible): bᵀy > 0 with ‖𝒜*y + Z‖/bᵀy → 0.
+    if meas.dobj > 0.0 {
+        let cmr = axpy(&ctx.c_blocks, -1.0, &meas.rd);
+        if norm(&cmr) / meas.dobj < settings.tol_infeasible * 1e2 {
+            let xs: Vec<f64> = y.iter().zip(&sc.s).map(|(yi, si)| -yi * si).collect();
+            let t: f64 = -xs
+                .iter()
+                .zip(ctx.problem.c())
+                .map(|(a, b)| a * b)
+                .sum::<f64>();
+            if t > 0.0 {
+                let cert = Certificate::DualInfeasible {
+                    x: xs.iter().map(|v| v / t).collect(),
+                };
+                if cert.violation(ctx.problem) <= settings.tol_infeasible.sqrt() * 1e-2 {
+                    return Some(cert);
+                }
+            }
+        }
+    }
+    None
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    ctx: &Context<'_>,
+    mut status: Status,
+    x: Blocks,
+    y: Vec<f64>,
+    z: Blocks,
+    meas: Measures,
+    iterations: usize,
+    fallbacks: usize,
+    certificate: Option<Certificate>,
+    start: Instant,
+) -> Solution {
+    let sc = &ctx.sc;
+    // Unscale: x = β s ∘ x̃ (x̃ = −y), X = β D⁻¹ Z D⁻¹, Y = γ D X D.
+    let xs: Vec<f64> = y
+        .iter()
+        .zip(&sc.s)
+        .map(|(yi, si)| -sc.beta * si * yi)
+        .collect();
+    let congruence = |blocks: &Blocks, f: &dyn Fn(f64, f64) -> f64| -> BlockMatrix {
+        BlockMatrix {
+            blocks: blocks
+                .iter()
+                .zip(&sc.d)
+                .map(|(b, d)| match b {
+                    BlockValue::Dense(g) => {
+                        BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                            g[(i, j)] * f(d[i], d[j])
+                        }))
+                    }
+                    BlockValue::Diag(v) => {
+                        BlockValue::Diag(v.iter().zip(d).map(|(a, di)| a * f(*di, *di)).collect())
+                    }
+                })
+                .collect(),
+        }
+    };
+    let primal_slack = congruence(&z, &|a, b| sc.beta / (a * b));
+    let dual = congruence(&x, &|a, b| sc.gamma * a * b);
+    let mut dimacs = meas.dimacs;
+    dimacs[1] = psd_violation(&dual) / (1.0 + ctx.user_c_inf);
+    dimacs[3] = psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max);
+    if status == Status::Optimal
+        && (dimacs[1].max(dimacs[3]) > 1e-8 || dimacs.iter().any(|v| v.is_nan()))
+    {
+        status = Status::ReducedAccuracy;
+    }
+    let info = Info {
+        iterations,
+        solve_seconds: start.elapsed().as_secs_f64(),
+        dimacs,
+        rel_gap: dimacs[4].abs().max(dimacs[5]),
+        rel_primal_infeasibility: dimacs[0],
+        rel_dual_infeasibility: dimacs[2],
+        mu: meas.mu * sc.gamma * sc.beta,
+        schur_fallbacks: fallbacks,
+    };
+    let _ = MatRef::<f64>::from_column_major_slice;
+    Solution {
+        status,
+        x: xs,
+        primal_slack,
+        dual,
+        primal_objective: meas.user_pobj,
+        dual_objective: meas.user_dobj,
+        info,
+        certificate,
+    }
+}
+
+/// `max(0, −λmin)` over the blocks, taken as 0 for a block whose Cholesky factorisation
+/// succeeds (which, unlike an eigenvalue computation, is exact under the power-of-two
+/// diagonal scalings used here, so badly scaled blocks are judged fairly).
+fn psd_violation(a: &BlockMatrix) -> f64 {
+    a.blocks
+        .iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => {
+                if g.llt(Side::Lower).is_ok() {
+                    0.0
+                } else {
+                    (-crate::linalg::min_eigenvalue(g.as_ref())).max(0.0)
+                }
+            }
+            BlockValue::Diag(d) => d.iter().fold(0.0f64, |acc, v| acc.max(-v)),
+        })
+        .fold(0.0, f64::max)
+}

@@ -1,0 +1,179 @@
+//! The solver's standard form, built once per problem: the scaled data with every
+//! (constraint, block) pair classified for the Schur complement.
+//!
+//! Internally the SDPA pair is solved as
+//!
+//! ```text
+//! (P)  min ⟨C,X⟩  s.t. 𝒜(X) = b, X ⪰ 0        (X is SDPA's Y)
+//! (D)  max bᵀy    s.t. 𝒜*(y) + Z = C, Z ⪰ 0    (Z is SDPA's X, y = −x)
+//! ```
+//!
+//! with `C = −F̃₀`, `Aᵢ = F̃ᵢ`, `b = c̃` (the equilibrated data of [`crate::scaling`]).
+
+use crate::problem::{Block, Problem};
+use crate::scaling::Scaling;
+
+/// How the HKM Schur contributions `tr(Aᵢ X Aⱼ Z⁻¹)` of one column `j` in one block are
+/// formed (Fujisawa, Kojima and Nakata 1997, formulas F1–F3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Formula {
+    /// F1: `G = X Aⱼ Z⁻¹` formed densely (two products), then `⟨Aᵢ, G⟩`.
+    Dense,
+    /// F2: `T = Aⱼ Z⁻¹` on the nonzero rows of `Aⱼ`, then `(X T)` only where `Aᵢ ≠ 0`.
+    RowSparse,
+    /// F3: sums over pairs of nonzeros of `Aᵢ` and `Aⱼ`.
+    Sparse,
+}
+
+/// One constraint matrix `Aᵢ` restricted to one block.
+#[derive(Clone, Debug)]
+pub(crate) struct ConstraintBlock {
+    /// The constraint (variable) index `i`, 0-based.
+    pub var: usize,
+    /// Upper-triangle nonzeros `(row, col, value)`, `row ≤ col`.
+    pub upper: Vec<(usize, usize, f64)>,
+    /// Nonzeros of both triangles (the diagonal once), grouped by row.
+    pub full: Vec<(usize, usize, f64)>,
+    /// Distinct rows holding a nonzero, sorted.
+    pub rows: Vec<usize>,
+    /// Start of each row's run in `full` (length `rows.len() + 1`).
+    pub row_start: Vec<usize>,
+    /// The Schur formula chosen for this column and block.
+    pub formula: Formula,
+}
+
+/// One block of the standard form.
+#[derive(Clone, Debug)]
+pub(crate) struct BlockData {
+    pub block: Block,
+    /// Upper-triangle nonzeros of `C = −F̃₀` in this block.
+    pub c: Vec<(usize, usize, f64)>,
+    /// The constraints touching this block, sorted by variable.
+    pub cons: Vec<ConstraintBlock>,
+    /// Diagonal blocks: for each diagonal index, the `(var, value)` touching it, by var.
+    pub diag_at: Vec<Vec<(usize, f64)>>,
+}
+
+/// The equilibrated problem in the solver's standard form.
+#[derive(Clone, Debug)]
+pub(crate) struct StdForm {
+    pub blocks: Vec<BlockData>,
+    pub b: Vec<f64>,
+    pub m: usize,
+    /// For every variable, the `(block, index into blocks[block].cons)` pairs.
+    pub var_blocks: Vec<Vec<(usize, usize)>>,
+}
+
+impl StdForm {
+    /// Builds the standard form of `problem` under `scaling`.
+    pub fn new(problem: &Problem, sc: &Scaling) -> Self {
+        let m = problem.num_vars();
+        let mut blocks: Vec<BlockData> = problem
+            .blocks()
+            .iter()
+            .map(|&block| BlockData {
+                block,
+                c: Vec::new(),
+                cons: Vec::new(),
+                diag_at: if block.is_diag() {
+                    vec![Vec::new(); block.dim()]
+                } else {
+                    Vec::new()
+                },
+            })
+            .collect();
+        for e in problem.entries(0) {
+            let d = &sc.d[e.block];
+            blocks[e.block]
+                .c
+                .push((e.row, e.col, -d[e.row] * d[e.col] * e.value / sc.beta));
+        }
+        let mut var_blocks = vec![Vec::new(); m];
+        for i in 0..m {
+            let si = sc.s[i];
+            let entries = problem.entries(i + 1);
+            let mut k = 0;
+            while k < entries.len() {
+                let blk = entries[k].block;
+                let d = &sc.d[blk];
+                let mut upper = Vec::new();
+                while k < entries.len() && entries[k].block == blk {
+                    let e = entries[k];
+                    upper.push((e.row, e.col, si * d[e.row] * d[e.col] * e.value));
+                    k += 1;
+                }
+                let mut full: Vec<(usize, usize, f64)> = upper
+                    .iter()
+                    .flat_map(|&(r, c, v)| {
+                        let mirror = (r != c).then_some((c, r, v));
+                        std::iter::once((r, c, v)).chain(mirror)
+                    })
+                    .collect();
+                full.sort_by_key(|&(r, c, _)| (r, c));
+                let mut rows = Vec::new();
+                let mut row_start = Vec::new();
+                for (idx, &(r, _, _)) in full.iter().enumerate() {
+                    if rows.last() != Some(&r) {
+                        rows.push(r);
+                        row_start.push(idx);
+                    }
+                }
+                row_start.push(full.len());
+                let bd = &mut blocks[blk];
+                if bd.block.is_diag() {
+                    for &(r, _, v) in &upper {
+                        bd.diag_at[r].push((i, v));
+                    }
+                }
+                var_blocks[i].push((blk, bd.cons.len()));
+                bd.cons.push(ConstraintBlock {
+                    var: i,
+                    upper,
+                    full,
+                    rows,
+                    row_start,
+                    formula: Formula::Sparse,
+                });
+            }
+        }
+        // Classify every (constraint, block) once by the cheapest formula.
+        for bd in &mut blocks {
+            if bd.block.is_diag() {
+                continue;
+            }
+            let n = bd.block.dim() as f64;
+            let mut prefix = 0.0f64; // Σ_{i ≤ j} nnz(upper_i)
+            for cb in &mut bd.cons {
+                prefix += cb.upper.len() as f64;
+                let nnz = cb.full.len() as f64;
+                let r = cb.rows.len() as f64;
+                let dense = n * nnz + 2.0 * n * n * r + prefix;
+                let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
+                let sparse = nnz * 2.0 * prefix;
+                cb.formula = if sparse <= dense.min(row_sparse) {
+                    Formula::Sparse
+                } else if row_sparse <= dense {
+                    Formula::RowSparse
+                } else {
+                    Formula::Dense
+                };
+            }
+        }
+        StdForm {
+            blocks,
+            b: problem
+                .c()
+                .iter()
+                .zip(&sc.s)
+                .map(|(c, s)| c * s / sc.gamma)
+                .collect(),
+            m,
+            var_blocks,
+        }
+    }
+
+    /// Total order `n` of the cone (sum of block orders).
+    pub fn cone_dim(&self) -> usize {
+        self.blocks.iter().map(|b| b.block.dim()).sum()
+    }
+}
