@@ -1,1 +1,71 @@
-//! lmi-dsl (under construction).
+//! # lmi-dsl
+//!
+//! Linear matrix inequalities written the way the paper writes them, lowered to an SDP in
+//! SDPA form for [`sdp_core`].
+//!
+//! * **Variables** are declared in a [`Model`] with a name: [`Model::sym`] (symmetric),
+//!   [`Model::full`], [`Model::diag`], [`Model::scalar`], [`Model::block_diag`] and
+//!   [`Model::structured`] (entries affine in named scalars, LMI Lab's type 3).
+//! * **Expressions** ([`Expr`]) are affine in the variables, with constant faer matrices
+//!   (`Mat<f64>`, `&Mat<f64>`, `MatRef<f64>`) or named [`Param`]s on either side:
+//!   `a * p * e.t()`, `+`, `-`, scalar multiples, `.t()`, [`sm`]`(X) = X + Xᵀ`, [`tr`],
+//!   block matrices with `*` (the transpose of the mirrored block), [`I`] and `0` blocks
+//!   whose sizes are inferred from their block row and column.
+//! * **Constraints** are written with [`lmi!`]: `>`/`<` strict (lowered with a margin
+//!   `ε`, [`DEFAULT_STRICT_MARGIN`], see [`Model::set_strict_margin`]), `>=`/`<=`
+//!   non-strict, `==` matrix equalities (eliminated by substitution, see [`lower`](crate::lower)).
+//!   [`Model::add_for_each`] writes a polytopic constraint once for every vertex.
+//! * **Checks**: mismatched sizes, mirrored blocks that are not transposes, diagonal blocks
+//!   that are not symmetric (checked symbolically, never symmetrised), unknown or unused
+//!   variables, products that are not affine, NaN or infinite data — each an [`LmiError`]
+//!   that names the constraint, the block `(row, column)` and the sizes.
+//! * **Objectives**: [`Model::minimize`], [`Model::maximize`]; without one,
+//!   [`Model::solve`] maximises the margin of the strict constraints (like `feasp`);
+//!   [`Model::gevp`] minimises `λ` subject to `A(x) ≺ λB(x)` by bisection (like `gevp`).
+//! * **Results** ([`LmiSolution`]): status, objective, each variable as a `faer::Mat`, and
+//!   for each named constraint its margin (minimum eigenvalue), printed as a residual report.
+//! * **Re-solves**: after [`Model::set_param`] only the constraints using the parameter
+//!   are re-evaluated and the SDP is rebuilt from the kept entry lists.
+//! * **Export**: [`Model::problem`] returns the [`sdp_core::Problem`].
+//!
+//! ```
+//! use lmi_dsl::prelude::*;
+//! use faer::mat;
+//! // Lyapunov: minimise tr(P) subject to AᵀP + PA + I ⪯ 0 (and P ⪰ 0).
+//! let a = mat![[-1.0, 0.5], [0.0, -2.0]];
+//! let mut m = Model::new();
+//! let p = m.sym("P", 2);
+//! m.add("P >= 0", lmi!{ p >= 0 })?;
+//! m.add("Lyapunov", lmi!{ a.t() * p + p * &a + I <= 0 })?;
+//! m.minimize(tr(p))?;
+//! let sdp = m.problem()?;
+//! assert_eq!(sdp.num_vars(), 3); // P has 3 scalar unknowns
+//! // let sol = m.solve()?; println!("{sol}"); let p = sol.value(p)?;
+//! # Ok::<(), lmi_dsl::LmiError>(())
+//! ```
+
+#![deny(missing_docs)]
+
+mod affine;
+pub mod error;
+mod eval;
+pub mod expr;
+pub mod lower;
+mod macros;
+pub mod model;
+pub mod solve;
+
+pub use error::{ErrorKind, LmiError};
+pub use eval::SYMMETRY_RTOL;
+pub use expr::{block, eye, sm, tr, zeros, Cell, Expr, IntoExpr, Param, Transpose, Var, I};
+pub use model::{Constraint, Model, Sense, VarKind, DEFAULT_FEASIBILITY_BOUND, DEFAULT_STRICT_MARGIN};
+pub use solve::{GevpSolution, LmiSolution, Residual};
+
+/// Everything needed to write models: `use lmi_dsl::prelude::*;`.
+pub mod prelude {
+    pub use crate::lmi;
+    pub use crate::{
+        block, eye, sm, tr, zeros, Cell, Constraint, ErrorKind, Expr, IntoExpr, LmiError, LmiSolution,
+        Model, Param, Sense, Transpose, Var, I,
+    };
+}

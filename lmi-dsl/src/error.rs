@@ -1,0 +1,131 @@
+//! The error type: every error names the constraint, the `(row, column)` block of a block
+//! matrix (1-based, as the paper counts) and the sizes involved.
+
+use std::fmt;
+
+/// What went wrong, for matching in code; the message says where and with which sizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// Operand sizes do not fit (product, sum, block row or column, sides of an LMI, a
+    /// non-square LMI, a non-1×1 objective, a parameter of the wrong size).
+    Dimension,
+    /// A block matrix gives both `(i, j)` and `(j, i)` explicitly and they are not
+    /// transposes of each other (or an off-diagonal part of an LMI is not symmetric).
+    MirrorMismatch,
+    /// A diagonal block (or a whole LMI) is not symmetric: its expression minus its
+    /// transpose is not identically zero in the coefficients.
+    NotSymmetric,
+    /// A variable or parameter handle that was not declared in this model (or a name that
+    /// does not exist).
+    UnknownVariable,
+    /// A declared variable that no constraint or objective uses.
+    UnusedVariable,
+    /// NaN or infinity in the data.
+    NonFinite,
+    /// A product of two expressions that both depend on variables.
+    NotAffine,
+    /// The size of an `I` or `0` block could not be inferred from its row and column.
+    CannotInferSize,
+    /// Equality constraints that cannot all hold.
+    InconsistentEquality,
+    /// A bad declaration: duplicate or empty name, zero size, a structured entry that does
+    /// not parse, a bad setting.
+    Declaration,
+    /// The generalised eigenvalue bisection could not bracket the optimum.
+    Gevp,
+    /// The SDP solver failed (not a status: those are in the solution).
+    Solver,
+}
+
+/// An error in building, lowering or solving an LMI [`Model`](crate::Model).
+///
+/// Displayed as `constraint 'name', block (i, j): message`; the parts that do not apply
+/// are left out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LmiError {
+    kind: ErrorKind,
+    constraint: Option<String>,
+    block: Option<(usize, usize)>,
+    message: String,
+}
+
+impl LmiError {
+    pub(crate) fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        LmiError {
+            kind,
+            constraint: None,
+            block: None,
+            message: message.into(),
+        }
+    }
+
+    /// Sets the (1-based) block position unless an inner block matrix already set one.
+    pub(crate) fn at_block(mut self, row: usize, col: usize) -> Self {
+        if self.block.is_none() {
+            self.block = Some((row, col));
+        }
+        self
+    }
+
+    /// Names the constraint (and block (1, 1) when the expression is not a block matrix).
+    pub(crate) fn in_constraint(mut self, name: &str) -> Self {
+        if self.constraint.is_none() {
+            self.constraint = Some(name.to_string());
+        }
+        self
+    }
+
+    /// The class of the error.
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+
+    /// The name of the constraint (or `"objective"`) the error is in, if any.
+    pub fn constraint(&self) -> Option<&str> {
+        self.constraint.as_deref()
+    }
+
+    /// The 1-based `(row, column)` of the block the error is in, if any.
+    pub fn block(&self) -> Option<(usize, usize)> {
+        self.block
+    }
+
+    /// The message without the location prefix.
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+}
+
+impl fmt::Display for LmiError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (&self.constraint, self.block) {
+            (Some(c), Some((i, j))) => write!(f, "constraint '{c}', block ({i}, {j}): ")?,
+            (Some(c), None) => write!(f, "constraint '{c}': ")?,
+            (None, Some((i, j))) => write!(f, "block ({i}, {j}): ")?,
+            (None, None) => {}
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for LmiError {}
+
+impl From<sdp_core::SolveError> for LmiError {
+    fn from(e: sdp_core::SolveError) -> Self {
+        LmiError::new(ErrorKind::Solver, format!("the SDP solver failed: {e}"))
+    }
+}
+
+impl From<sdp_core::ProblemError> for LmiError {
+    fn from(e: sdp_core::ProblemError) -> Self {
+        LmiError::new(
+            ErrorKind::Solver,
+            format!("the lowered SDP was rejected by sdp-core (a bug in lmi-dsl): {e}"),
+        )
+    }
+}
+
+/// Formats a size as `r×c`.
+pub(crate) fn sz(r: usize, c: usize) -> String {
+    format!("{r}×{c}")
+}

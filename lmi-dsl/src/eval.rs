@@ -1,0 +1,673 @@
+//! Evaluation of an [`Expr`] tree against a [`Model`]: size inference for `I`, `0` and `*`,
+//! and every check that needs the numbers (sizes, affinity, symmetry, finiteness).
+
+use crate::affine::{max_abs, Affine};
+use crate::error::{sz, ErrorKind, LmiError};
+use crate::expr::{Cell, Expr, Node};
+use crate::model::{Constraint, Model, Sense};
+use faer::Mat;
+
+/// Relative tolerance of the symbolic symmetry checks: `M − Mᵀ` (in the constant and in
+/// every coefficient) must be at most `SYMMETRY_RTOL · max|M|`.
+pub const SYMMETRY_RTOL: f64 = 1e-10;
+
+type Hint = (Option<usize>, Option<usize>);
+
+/// A block size and the (0-based) cell it was read from.
+type Sized = Option<(usize, (usize, usize))>;
+
+/// Context-free inference of the block heights and widths of a block matrix.
+pub(crate) fn block_sizes(rows: &[Vec<Cell>]) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
+    let (h, w) = block_sizes_src(rows);
+    (
+        h.into_iter().map(|s| s.map(|s| s.0)).collect(),
+        w.into_iter().map(|s| s.map(|s| s.0)).collect(),
+    )
+}
+
+fn cell_shape(rows: &[Vec<Cell>], i: usize, j: usize) -> Option<(usize, usize)> {
+    match &rows[i][j] {
+        Cell::Expr(e) => e.shape(),
+        Cell::Mirror => match rows.get(j).and_then(|r| r.get(i)) {
+            Some(Cell::Expr(e)) if i != j => e.shape().map(|(r, c)| (c, r)),
+            _ => None,
+        },
+        Cell::Zero => None,
+    }
+}
+
+fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
+    let nr = rows.len();
+    let nc = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let mut h: Vec<Sized> = vec![None; nr];
+    let mut w: Vec<Sized> = vec![None; nc];
+    for i in 0..nr {
+        for j in 0..rows[i].len() {
+            if let Some((r, c)) = cell_shape(rows, i, j) {
+                if h[i].is_none() {
+                    h[i] = Some((r, (i, j)));
+                }
+                if w[j].is_none() {
+                    w[j] = Some((c, (i, j)));
+                }
+            }
+        }
+    }
+    if nr == nc {
+        for i in 0..nr {
+            if h[i].is_none() {
+                h[i] = w[i];
+            } else if w[i].is_none() {
+                w[i] = h[i];
+            }
+        }
+    }
+    (h, w)
+}
+
+/// `max |a − b|` over the constant and every coefficient, relative to the larger entry
+/// of `a` and `b`; returns the worst place `(relative difference, scalar)` if above the
+/// tolerance.
+fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
+    let mut worst: Option<(f64, Option<usize>)> = None;
+    let mut check = |x: Option<&Mat<f64>>, y: Option<&Mat<f64>>, k: Option<usize>| {
+        let (r, c) = (a.nrows(), a.ncols());
+        let zero = Mat::<f64>::zeros(r, c);
+        let x = x.unwrap_or(&zero);
+        let y = y.unwrap_or(&zero);
+        let d = max_abs((x - y).as_ref());
+        let s = scale.max(max_abs(x.as_ref())).max(max_abs(y.as_ref()));
+        if d > SYMMETRY_RTOL * s && worst.is_none_or(|w| d / s > w.0) {
+            worst = Some((d / s, k));
+        }
+    };
+    check(Some(&a.constant), Some(&b.constant), None);
+    let (mut i, mut j) = (0, 0);
+    while i < a.terms.len() || j < b.terms.len() {
+        let ki = a.terms.get(i).map(|t| t.0).unwrap_or(usize::MAX);
+        let kj = b.terms.get(j).map(|t| t.0).unwrap_or(usize::MAX);
+        if ki < kj {
+            check(Some(&a.terms[i].1), None, Some(ki));
+            i += 1;
+        } else if kj < ki {
+            check(None, Some(&b.terms[j].1), Some(kj));
+            j += 1;
+        } else {
+            check(Some(&a.terms[i].1), Some(&b.terms[j].1), Some(ki));
+            i += 1;
+            j += 1;
+        }
+    }
+    worst
+}
+
+fn sub_affine(a: &Affine, r0: usize, c0: usize, h: usize, w: usize) -> Affine {
+    a.map(|m| m.as_ref().submatrix(r0, c0, h, w).to_owned())
+}
+
+/// The evaluated, normalised form of a constraint: `value ⪰ 0` (or `≻`, or `= 0`).
+#[derive(Clone, Debug)]
+pub(crate) struct Evaluated {
+    pub value: Affine,
+    /// Block heights (= widths) of the block matrix, when a side is one.
+    pub partition: Option<Vec<usize>>,
+}
+
+impl Model {
+    fn place_name(&self, k: Option<usize>) -> String {
+        match k {
+            None => "the constant part".to_string(),
+            Some(k) => format!("the coefficient of {}", self.scalar_name(k)),
+        }
+    }
+
+    /// A short human-readable rendering of an expression for messages.
+    pub(crate) fn describe(&self, e: &Expr) -> String {
+        let mut s = String::new();
+        self.describe_into(e, &mut s, 0);
+        if s.chars().count() > 80 {
+            s = s.chars().take(77).collect::<String>() + "...";
+        }
+        s
+    }
+
+    fn describe_into(&self, e: &Expr, s: &mut String, prec: u8) {
+        let paren = |s: &mut String, p: u8, open: bool| {
+            if prec > p {
+                s.push(if open { '(' } else { ')' });
+            }
+        };
+        match &*e.0 {
+            Node::Var(v) => s.push_str(
+                self.vars
+                    .get(v.index)
+                    .filter(|_| v.model == self.id)
+                    .map(|i| i.name.as_str())
+                    .unwrap_or("<unknown variable>"),
+            ),
+            Node::Param(p) => s.push_str(
+                self.params
+                    .get(p.index)
+                    .filter(|_| p.model == self.id)
+                    .map(|i| i.name.as_str())
+                    .unwrap_or("<unknown parameter>"),
+            ),
+            Node::Const(m) if m.nrows() == 1 && m.ncols() == 1 => {
+                s.push_str(&format!("{}", m[(0, 0)]))
+            }
+            Node::Const(m) => s.push_str(&format!("[{} constant]", sz(m.nrows(), m.ncols()))),
+            Node::Identity(_) => s.push('I'),
+            Node::Zero(_) => s.push('0'),
+            Node::Add(a, b) | Node::Sub(a, b) => {
+                paren(s, 0, true);
+                self.describe_into(a, s, 0);
+                s.push_str(if matches!(&*e.0, Node::Add(..)) {
+                    " + "
+                } else {
+                    " - "
+                });
+                self.describe_into(b, s, 1);
+                paren(s, 0, false);
+            }
+            Node::Neg(a) => {
+                s.push('-');
+                self.describe_into(a, s, 2);
+            }
+            Node::Scale(k, a) => {
+                s.push_str(&format!("{k}*"));
+                self.describe_into(a, s, 2);
+            }
+            Node::Mul(a, b) => {
+                paren(s, 1, true);
+                self.describe_into(a, s, 1);
+                s.push('*');
+                self.describe_into(b, s, 2);
+                paren(s, 1, false);
+            }
+            Node::Transpose(a) => {
+                self.describe_into(a, s, 3);
+                s.push('ᵀ');
+            }
+            Node::Trace(a) => {
+                s.push_str("tr(");
+                self.describe_into(a, s, 0);
+                s.push(')');
+            }
+            Node::Block(rows) => s.push_str(&format!(
+                "[{}×{} block matrix]",
+                rows.len(),
+                rows.first().map_or(0, Vec::len)
+            )),
+        }
+    }
+
+    /// Evaluates `e` with a size hint from the context.
+    pub(crate) fn eval(&self, e: &Expr, hint: Hint) -> Result<Affine, LmiError> {
+        use ErrorKind::*;
+        let out = match &*e.0 {
+            Node::Var(v) => {
+                let info = self.vars.get(v.index).filter(|_| v.model == self.id);
+                let Some(info) = info else {
+                    return Err(LmiError::new(
+                        UnknownVariable,
+                        format!(
+                            "uses a {} variable that is not declared in this model (it belongs to another Model)",
+                            sz(v.rows, v.cols)
+                        ),
+                    ));
+                };
+                info.affine()
+            }
+            Node::Param(p) => {
+                let info = self.params.get(p.index).filter(|_| p.model == self.id);
+                let Some(info) = info else {
+                    return Err(LmiError::new(
+                        UnknownVariable,
+                        format!(
+                            "uses a {} parameter that is not declared in this model (it belongs to another Model)",
+                            sz(p.rows, p.cols)
+                        ),
+                    ));
+                };
+                Affine::constant(info.value.clone())
+            }
+            Node::Const(m) => {
+                let a = Affine::constant(m.clone());
+                if let Some((_, i, j)) = a.first_non_finite() {
+                    return Err(LmiError::new(
+                        NonFinite,
+                        format!(
+                            "a {} constant matrix has {} at entry ({}, {})",
+                            sz(m.nrows(), m.ncols()),
+                            m[(i, j)],
+                            i + 1,
+                            j + 1
+                        ),
+                    ));
+                }
+                a
+            }
+            Node::Identity(n) => {
+                let n = match (*n, hint) {
+                    (Some(n), _) => n,
+                    (None, (Some(r), Some(c))) if r != c => {
+                        return Err(LmiError::new(
+                            Dimension,
+                            format!("I would have to be {} here, but an identity is square", sz(r, c)),
+                        ))
+                    }
+                    (None, (Some(n), _)) | (None, (None, Some(n))) => n,
+                    (None, (None, None)) => {
+                        return Err(LmiError::new(
+                            CannotInferSize,
+                            "cannot infer the size of I here; write eye(n)",
+                        ))
+                    }
+                };
+                Affine::constant(Mat::identity(n, n))
+            }
+            Node::Zero(s) => match (*s, hint) {
+                (Some((r, c)), _) | (None, (Some(r), Some(c))) => Affine::zeros(r, c),
+                _ => {
+                    return Err(LmiError::new(
+                        CannotInferSize,
+                        "cannot infer the size of 0 here; write zeros(rows, cols)",
+                    ))
+                }
+            },
+            Node::Add(a, b) | Node::Sub(a, b) => {
+                let h = e.shape().map(|(r, c)| (Some(r), Some(c))).unwrap_or(hint);
+                let x = self.eval(a, h)?;
+                let y = self.eval(b, h)?;
+                let sub = matches!(&*e.0, Node::Sub(..));
+                if (x.nrows(), x.ncols()) != (y.nrows(), y.ncols()) {
+                    return Err(LmiError::new(
+                        Dimension,
+                        format!(
+                            "cannot {} {} and {} in `{}`",
+                            if sub { "subtract" } else { "add" },
+                            sz(x.nrows(), x.ncols()),
+                            sz(y.nrows(), y.ncols()),
+                            self.describe(e)
+                        ),
+                    ));
+                }
+                x.add_scaled(&y, if sub { -1.0 } else { 1.0 })
+            }
+            Node::Neg(a) => self.eval(a, hint)?.scale(-1.0),
+            Node::Scale(k, a) => {
+                if !k.is_finite() {
+                    return Err(LmiError::new(
+                        NonFinite,
+                        format!("the scalar factor {k} in `{}` is not finite", self.describe(e)),
+                    ));
+                }
+                self.eval(a, hint)?.scale(*k)
+            }
+            Node::Transpose(a) => self.eval(a, (hint.1, hint.0))?.transpose(),
+            Node::Trace(a) => {
+                let x = self.eval(a, (None, None))?;
+                if x.nrows() != x.ncols() {
+                    return Err(LmiError::new(
+                        Dimension,
+                        format!(
+                            "tr() needs a square matrix, `{}` is {}",
+                            self.describe(a),
+                            sz(x.nrows(), x.ncols())
+                        ),
+                    ));
+                }
+                x.trace()
+            }
+            Node::Mul(a, b) => self.eval_mul(e, a, b, hint)?,
+            Node::Block(rows) => self.eval_block(rows, false)?.0,
+        };
+        Ok(out)
+    }
+
+    fn eval_mul(&self, e: &Expr, a: &Expr, b: &Expr, hint: Hint) -> Result<Affine, LmiError> {
+        let (sa, sb) = (a.shape(), b.shape());
+        let (ha, hb): (Hint, Hint) = match (sa, sb) {
+            (Some(x), Some(y)) => ((Some(x.0), Some(x.1)), (Some(y.0), Some(y.1))),
+            (Some((1, 1)), None) => ((Some(1), Some(1)), hint),
+            (None, Some((1, 1))) => (hint, (Some(1), Some(1))),
+            (Some(x), None) => ((Some(x.0), Some(x.1)), (Some(x.1), hint.1)),
+            (None, Some(y)) => ((hint.0, Some(y.0)), (Some(y.0), Some(y.1))),
+            (None, None) => ((hint.0, None), (None, hint.1)),
+        };
+        let x = self.eval(a, ha)?;
+        let y = self.eval(b, hb)?;
+        if !x.is_constant() && !y.is_constant() {
+            let name = |v: &Affine| self.var_of_scalar(v.terms[0].0).name.clone();
+            return Err(LmiError::new(
+                ErrorKind::NotAffine,
+                format!(
+                    "`{}` multiplies two expressions that both depend on variables ({} and {}); the product is not affine",
+                    self.describe(e),
+                    name(&x),
+                    name(&y)
+                ),
+            ));
+        }
+        if x.ncols() == y.nrows() {
+            Ok(if x.is_constant() {
+                Affine::lmul(&x.constant, &y)
+            } else {
+                Affine::rmul(&x, &y.constant)
+            })
+        } else if x.nrows() == 1 && x.ncols() == 1 {
+            Ok(Affine::scalar_mul(&x, &y))
+        } else if y.nrows() == 1 && y.ncols() == 1 {
+            Ok(Affine::scalar_mul(&y, &x))
+        } else {
+            Err(LmiError::new(
+                ErrorKind::Dimension,
+                format!(
+                    "cannot multiply {} by {} in `{}`",
+                    sz(x.nrows(), x.ncols()),
+                    sz(y.nrows(), y.ncols()),
+                    self.describe(e)
+                ),
+            ))
+        }
+    }
+
+    /// Evaluates a block matrix; with `symmetric` the explicit mirrored pairs must be
+    /// transposes of each other. Returns the matrix and the block heights and widths.
+    pub(crate) fn eval_block(
+        &self,
+        rows: &[Vec<Cell>],
+        symmetric: bool,
+    ) -> Result<(Affine, Vec<usize>, Vec<usize>), LmiError> {
+        use ErrorKind::*;
+        let nr = rows.len();
+        if nr == 0 || rows[0].is_empty() {
+            return Err(LmiError::new(Dimension, "an empty block matrix"));
+        }
+        let nc = rows[0].len();
+        for (i, r) in rows.iter().enumerate() {
+            if r.len() != nc {
+                return Err(LmiError::new(
+                    Dimension,
+                    format!(
+                        "block row {} has {} blocks but block row 1 has {}",
+                        i + 1,
+                        r.len(),
+                        nc
+                    ),
+                )
+                .at_block(i + 1, r.len().min(nc).max(1)));
+            }
+        }
+        let (h, w) = block_sizes_src(rows);
+        // Every explicit block must agree with its block row and column.
+        for i in 0..nr {
+            for j in 0..nc {
+                if let Some((r, c)) = cell_shape(rows, i, j) {
+                    let (hi, (si, sj)) = h[i].expect("set from this cell or earlier");
+                    if r != hi {
+                        return Err(LmiError::new(
+                            Dimension,
+                            format!(
+                                "the block is {} but block row {} is {} high (block ({}, {}) has {} rows)",
+                                sz(r, c), i + 1, hi, si + 1, sj + 1, hi
+                            ),
+                        )
+                        .at_block(i + 1, j + 1));
+                    }
+                    let (wj, (si, sj)) = w[j].expect("set from this cell or earlier");
+                    if c != wj {
+                        return Err(LmiError::new(
+                            Dimension,
+                            format!(
+                                "the block is {} but block column {} is {} wide (block ({}, {}) has {} columns)",
+                                sz(r, c), j + 1, wj, si + 1, sj + 1, wj
+                            ),
+                        )
+                        .at_block(i + 1, j + 1));
+                    }
+                }
+            }
+        }
+        if let Some(i) = h.iter().position(Option::is_none) {
+            return Err(LmiError::new(
+                CannotInferSize,
+                format!("cannot infer the height of block row {}: no block in it has a known size", i + 1),
+            )
+            .at_block(i + 1, 1));
+        }
+        if let Some(j) = w.iter().position(Option::is_none) {
+            return Err(LmiError::new(
+                CannotInferSize,
+                format!("cannot infer the width of block column {}: no block in it has a known size", j + 1),
+            )
+            .at_block(1, j + 1));
+        }
+        let h: Vec<usize> = h.into_iter().map(|s| s.unwrap().0).collect();
+        let w: Vec<usize> = w.into_iter().map(|s| s.unwrap().0).collect();
+        let mut grid: Vec<Vec<Option<Affine>>> = vec![vec![None; nc]; nr];
+        for i in 0..nr {
+            for j in 0..nc {
+                let at = |e: LmiError| e.at_block(i + 1, j + 1);
+                match &rows[i][j] {
+                    Cell::Expr(e) => {
+                        let v = self.eval(e, (Some(h[i]), Some(w[j]))).map_err(at)?;
+                        if (v.nrows(), v.ncols()) != (h[i], w[j]) {
+                            return Err(at(LmiError::new(
+                                Dimension,
+                                format!(
+                                    "the block is {} but its block row and column make it {}",
+                                    sz(v.nrows(), v.ncols()),
+                                    sz(h[i], w[j])
+                                ),
+                            )));
+                        }
+                        grid[i][j] = Some(v);
+                    }
+                    Cell::Zero => grid[i][j] = Some(Affine::zeros(h[i], w[j])),
+                    Cell::Mirror => {}
+                }
+            }
+        }
+        for i in 0..nr {
+            for j in 0..nc {
+                if !matches!(rows[i][j], Cell::Mirror) {
+                    continue;
+                }
+                let at = |e: LmiError| e.at_block(i + 1, j + 1);
+                if i == j {
+                    return Err(at(LmiError::new(
+                        MirrorMismatch,
+                        "a diagonal block cannot be `*` (it has no mirror)",
+                    )));
+                }
+                if nr != nc {
+                    return Err(at(LmiError::new(
+                        Dimension,
+                        format!("`*` needs a square block layout, this one is {nr}×{nc} blocks"),
+                    )));
+                }
+                match &rows[j][i] {
+                    Cell::Mirror => {
+                        return Err(at(LmiError::new(
+                            MirrorMismatch,
+                            format!(
+                                "both ({}, {}) and ({}, {}) are `*`; one of them must be written",
+                                i + 1,
+                                j + 1,
+                                j + 1,
+                                i + 1
+                            ),
+                        )))
+                    }
+                    _ => {
+                        let t = grid[j][i].as_ref().expect("evaluated above").transpose();
+                        if (t.nrows(), t.ncols()) != (h[i], w[j]) {
+                            return Err(at(LmiError::new(
+                                Dimension,
+                                format!(
+                                    "`*` stands for the transpose of block ({}, {}), which is {}, but its place is {}",
+                                    j + 1, i + 1, sz(t.ncols(), t.nrows()), sz(h[i], w[j])
+                                ),
+                            )));
+                        }
+                        grid[i][j] = Some(t);
+                    }
+                }
+            }
+        }
+        if symmetric && nr == nc {
+            for i in 0..nr {
+                for j in 0..i {
+                    if let (Cell::Expr(_), Cell::Expr(_)) = (&rows[i][j], &rows[j][i]) {
+                        let lower = grid[i][j].as_ref().unwrap();
+                        let upper_t = grid[j][i].as_ref().unwrap().transpose();
+                        if (lower.nrows(), lower.ncols()) != (upper_t.nrows(), upper_t.ncols()) {
+                            return Err(LmiError::new(
+                                MirrorMismatch,
+                                format!(
+                                    "the block is {} but its mirror ({}, {}) is {}; they cannot be transposes",
+                                    sz(lower.nrows(), lower.ncols()), j + 1, i + 1,
+                                    sz(upper_t.ncols(), upper_t.nrows())
+                                ),
+                            )
+                            .at_block(i + 1, j + 1));
+                        }
+                        if let Some((d, k)) = compare(lower, &upper_t, 0.0) {
+                            return Err(LmiError::new(
+                                MirrorMismatch,
+                                format!(
+                                    "the {} block is not the transpose of its mirror ({}, {}) ({}): relative difference {:.3e} in {}",
+                                    sz(lower.nrows(), lower.ncols()), j + 1, i + 1,
+                                    sz(upper_t.ncols(), upper_t.nrows()), d, self.place_name(k)
+                                ),
+                            )
+                            .at_block(i + 1, j + 1));
+                        }
+                    }
+                }
+            }
+        }
+        let grid: Vec<Vec<Affine>> = grid
+            .into_iter()
+            .map(|r| r.into_iter().map(|c| c.expect("all cells filled")).collect())
+            .collect();
+        Ok((Affine::assemble(&grid, &h, &w), h, w))
+    }
+
+    /// Evaluates one side of a constraint (a block matrix is checked for mirrors).
+    fn eval_side(&self, e: &Expr, hint: Hint) -> Result<(Affine, Option<Vec<usize>>), LmiError> {
+        match &*e.0 {
+            Node::Block(rows) => {
+                let (a, h, w) = self.eval_block(rows, true)?;
+                Ok((a, (h == w).then_some(h)))
+            }
+            _ => Ok((self.eval(e, hint).map_err(|e| e.at_block(1, 1))?, None)),
+        }
+    }
+
+    /// Evaluates a constraint to its normalised form `F(x) ⪰ 0` / `F(x) = 0`, with every check.
+    pub(crate) fn eval_constraint(&self, c: &Constraint) -> Result<Evaluated, LmiError> {
+        use ErrorKind::*;
+        let hint = |s: Option<(usize, usize)>| s.map_or((None, None), |(r, c)| (Some(r), Some(c)));
+        let lhs_first = c.lhs.shape().is_some() || matches!(&*c.lhs.0, Node::Block(_));
+        let ((l, pl), (r, pr)) = if lhs_first {
+            let l = self.eval_side(&c.lhs, hint(c.rhs.shape()))?;
+            let r = self.eval_side(&c.rhs, (Some(l.0.nrows()), Some(l.0.ncols())))?;
+            (l, r)
+        } else {
+            let r = self.eval_side(&c.rhs, (None, None))?;
+            let l = self.eval_side(&c.lhs, (Some(r.0.nrows()), Some(r.0.ncols())))?;
+            (l, r)
+        };
+        if (l.nrows(), l.ncols()) != (r.nrows(), r.ncols()) {
+            return Err(LmiError::new(
+                Dimension,
+                format!(
+                    "the left side is {} but the right side is {}",
+                    sz(l.nrows(), l.ncols()),
+                    sz(r.nrows(), r.ncols())
+                ),
+            )
+            .at_block(1, 1));
+        }
+        let value = match c.sense {
+            Sense::Ge | Sense::Gt | Sense::Eq => l.add_scaled(&r, -1.0),
+            Sense::Le | Sense::Lt => r.add_scaled(&l, -1.0),
+        };
+        if let Some((k, i, j)) = value.first_non_finite() {
+            return Err(LmiError::new(
+                NonFinite,
+                format!(
+                    "{} is not finite at entry ({}, {}) of the {} matrix (overflow in the data?)",
+                    self.place_name(k),
+                    i + 1,
+                    j + 1,
+                    sz(value.nrows(), value.ncols())
+                ),
+            )
+            .at_block(1, 1));
+        }
+        let partition = pl.or(pr).filter(|p| p.iter().sum::<usize>() == value.nrows());
+        if c.sense != Sense::Eq {
+            if value.nrows() != value.ncols() {
+                return Err(LmiError::new(
+                    Dimension,
+                    format!(
+                        "a matrix inequality must be square; this one is {}",
+                        sz(value.nrows(), value.ncols())
+                    ),
+                )
+                .at_block(1, 1));
+            }
+            self.check_symmetric(&value, partition.as_deref())?;
+        }
+        Ok(Evaluated { value, partition })
+    }
+
+    /// `value − valueᵀ` must vanish in every coefficient, block by block.
+    fn check_symmetric(&self, value: &Affine, partition: Option<&[usize]>) -> Result<(), LmiError> {
+        let n = value.nrows();
+        let whole = [n];
+        let part = partition.unwrap_or(&whole);
+        let scale = std::iter::once(&value.constant)
+            .chain(value.terms.iter().map(|t| &t.1))
+            .map(|m| max_abs(m.as_ref()))
+            .fold(0.0, f64::max);
+        let offs: Vec<usize> = part
+            .iter()
+            .scan(0, |s, &b| {
+                let o = *s;
+                *s += b;
+                Some(o)
+            })
+            .collect();
+        for (bi, (&oi, &hi)) in offs.iter().zip(part).enumerate() {
+            for (bj, (&oj, &hj)) in offs.iter().zip(part).enumerate().take(bi + 1) {
+                let lower = sub_affine(value, oi, oj, hi, hj);
+                let upper_t = sub_affine(value, oj, oi, hj, hi).transpose();
+                if let Some((d, k)) = compare(&lower, &upper_t, scale) {
+                    let err = if bi == bj {
+                        LmiError::new(
+                            ErrorKind::NotSymmetric,
+                            format!(
+                                "the {} diagonal block is not symmetric: relative asymmetry {:.3e} in {} (lmi-dsl does not symmetrise; write sm(X) for X + Xᵀ)",
+                                sz(hi, hi), d, self.place_name(k)
+                            ),
+                        )
+                    } else {
+                        LmiError::new(
+                            ErrorKind::MirrorMismatch,
+                            format!(
+                                "the {} block is not the transpose of block ({}, {}) ({}): relative difference {:.3e} in {}",
+                                sz(hi, hj), bj + 1, bi + 1, sz(hj, hi), d, self.place_name(k)
+                            ),
+                        )
+                    };
+                    return Err(err.at_block(bi + 1, bj + 1));
+                }
+            }
+        }
+        Ok(())
+    }
+}

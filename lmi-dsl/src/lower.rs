@@ -1,0 +1,610 @@
+//! Lowering a [`Model`] to an SDP in SDPA form, in small passes:
+//!
+//! 1. **usage** — which scalar unknowns have a nonzero coefficient anywhere; a variable
+//!    with none is an [`UnusedVariable`](crate::ErrorKind::UnusedVariable) error;
+//! 2. **equality elimination** — all matrix equalities together form `A x = b`, which is
+//!    reduced (Gauss–Jordan with full pivoting) to `x_pivot = d − R x_free`; the pivot
+//!    unknowns are substituted everywhere, so an equality costs no block at all and
+//!    removes unknowns instead (SDPA form has no equality rows, and a pair of opposite
+//!    inequalities would leave the SDP without an interior). Inconsistent equalities are an
+//!    [`InconsistentEquality`](crate::ErrorKind::InconsistentEquality) error;
+//! 3. **layout** — every LMI of order `n ≥ 2` becomes a `Block::Psd(n)`; all 1×1
+//!    inequalities (and, in feasibility problems, the bounds `|zⱼ| ≤ R`) share one
+//!    `Block::Diag` placed last;
+//! 4. **emission** — each constraint `F(x) = F₀ + Σ xₖFₖ ⪰ 0` writes `−F₀` (plus `εI` when
+//!    strict) into the SDPA `F₀` and each coefficient into the `Fⱼ` of the SDP variable(s)
+//!    its unknown maps to; only nonzeros of the upper triangle are written;
+//! 5. **compaction** — SDP variables that no entry and no objective coefficient touches
+//!    (e.g. a symmetric unknown that only ever appears multiplied by zero) are dropped and
+//!    reported as 0.
+//!
+//! The per-constraint entry lists and the substitution are kept, so a change of a
+//! [`Param`](crate::Param) only re-evaluates the constraints that use it and rebuilds the
+//! `Problem` from the lists (no re-lowering); a change that alters the elimination or the
+//! set of SDP variables falls back to a full lowering.
+
+use crate::affine::{max_abs, Affine};
+use crate::error::{ErrorKind, LmiError};
+use crate::eval::Evaluated;
+use crate::model::{Model, ObjectiveSense};
+use sdp_core::{Block, Problem, ProblemBuilder};
+use std::collections::BTreeSet;
+
+/// Whether the objective is optimised or the margin of the strict constraints maximised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Mode {
+    Optimize,
+    Feasibility,
+}
+
+/// What a model scalar unknown becomes in the SDP.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum ScalarMap {
+    /// SDP variable `j` (0-based).
+    Var(usize),
+    /// `constant + Σ w·z_j` (an unknown eliminated by an equality).
+    Affine {
+        constant: f64,
+        terms: Vec<(usize, f64)>,
+    },
+    /// Occurs nowhere with a nonzero coefficient: reported as 0.
+    Zero,
+}
+
+/// Where a constraint sits in the block structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Placement {
+    Psd { block: usize },
+    Diag { block: usize, offset: usize },
+    Equality,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RawEntry {
+    pub matrix: usize,
+    pub block: usize,
+    pub row: usize,
+    pub col: usize,
+    pub value: f64,
+}
+
+/// A coefficient of an unknown that the lowering mapped to [`ScalarMap::Zero`] became
+/// nonzero: the lowering has to be redone.
+#[derive(Debug)]
+pub(crate) struct Stale;
+
+/// The lowered model and everything needed to update it.
+#[derive(Clone, Debug)]
+pub(crate) struct Lowered {
+    pub mode: Mode,
+    pub blocks: Vec<Block>,
+    pub nvars: usize,
+    pub map: Vec<ScalarMap>,
+    pub placements: Vec<Placement>,
+    pub entries: Vec<Vec<RawEntry>>,
+    pub extra: Vec<RawEntry>,
+    pub c: Vec<f64>,
+    /// objective value = obj_sign · cᵀz + obj_const
+    pub obj_const: f64,
+    pub obj_sign: f64,
+    pub t_var: Option<usize>,
+    pub problem: Problem,
+}
+
+fn nonzero(m: &faer::Mat<f64>) -> bool {
+    max_abs(m.as_ref()) > 0.0
+}
+
+/// Writes one constraint's entries.
+fn emit(
+    ev: &Evaluated,
+    strict: Option<f64>,
+    t_var: Option<usize>,
+    placement: Placement,
+    map: &[ScalarMap],
+) -> Result<Vec<RawEntry>, Stale> {
+    let (block, off, n) = match placement {
+        Placement::Psd { block } => (block, 0, ev.value.nrows()),
+        Placement::Diag { block, offset } => (block, offset, 1),
+        Placement::Equality => return Ok(Vec::new()),
+    };
+    let v = &ev.value;
+    let mut out = Vec::new();
+    let mut push = |matrix: usize, i: usize, j: usize, value: f64| {
+        if value != 0.0 {
+            out.push(RawEntry {
+                matrix,
+                block,
+                row: off + i,
+                col: off + j,
+                value,
+            });
+        }
+    };
+    for j in 0..n {
+        for i in 0..=j {
+            push(0, i, j, -v.constant[(i, j)]);
+            if i == j {
+                match (strict, t_var) {
+                    (Some(_), Some(t)) => push(t + 1, i, i, -1.0),
+                    (Some(eps), None) => push(0, i, i, eps),
+                    _ => {}
+                }
+            }
+        }
+    }
+    for (s, m) in &v.terms {
+        for j in 0..n {
+            for i in 0..=j {
+                let c = m[(i, j)];
+                if c == 0.0 {
+                    continue;
+                }
+                match &map[*s] {
+                    ScalarMap::Var(k) => push(k + 1, i, j, c),
+                    ScalarMap::Affine { constant, terms } => {
+                        push(0, i, j, -constant * c);
+                        for &(k, w) in terms {
+                            push(k + 1, i, j, w * c);
+                        }
+                    }
+                    ScalarMap::Zero => return Err(Stale),
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// `(c, constant)` of `value` (1×1) over the SDP variables.
+fn objective_vector(value: &Affine, map: &[ScalarMap], nvars: usize) -> Result<(Vec<f64>, f64), Stale> {
+    let mut c = vec![0.0; nvars];
+    let mut k0 = value.constant[(0, 0)];
+    for (s, m) in &value.terms {
+        let w = m[(0, 0)];
+        if w == 0.0 {
+            continue;
+        }
+        match &map[*s] {
+            ScalarMap::Var(k) => c[*k] += w,
+            ScalarMap::Affine { constant, terms } => {
+                k0 += w * constant;
+                for &(k, v) in terms {
+                    c[k] += w * v;
+                }
+            }
+            ScalarMap::Zero => return Err(Stale),
+        }
+    }
+    Ok((c, k0))
+}
+
+impl Model {
+    fn strict_of(&self, k: usize, mode: Mode) -> Option<f64> {
+        let c = &self.constraints[k].constraint;
+        c.sense.is_strict().then(|| match mode {
+            Mode::Optimize => c.margin.unwrap_or(self.strict_margin),
+            Mode::Feasibility => 0.0,
+        })
+    }
+
+    /// Pass 1: the scalar unknowns with a nonzero coefficient; unused variables are errors.
+    fn used_scalars(&self) -> Result<BTreeSet<usize>, LmiError> {
+        let mut used = BTreeSet::new();
+        let objective = self.objective.iter().map(|o| &o.value);
+        for a in self.constraints.iter().map(|c| &c.evaluated.value).chain(objective) {
+            for (s, m) in &a.terms {
+                if nonzero(m) {
+                    used.insert(*s);
+                }
+            }
+        }
+        for v in &self.vars {
+            if !(v.first..v.first + v.basis.len()).any(|s| used.contains(&s)) {
+                return Err(LmiError::new(
+                    ErrorKind::UnusedVariable,
+                    format!(
+                        "variable {} is declared but no constraint or objective uses it",
+                        self.describe_var(v)
+                    ),
+                ));
+            }
+        }
+        Ok(used)
+    }
+
+    /// Pass 2: eliminates the equalities; returns the map (provisional SDP indices) and the
+    /// number of provisional SDP variables.
+    fn eliminate(&self, used: &BTreeSet<usize>) -> Result<(Vec<ScalarMap>, usize), LmiError> {
+        // Rows of A x = b from every entry of every equality.
+        let mut cols: BTreeSet<usize> = BTreeSet::new();
+        let eqs: Vec<usize> = (0..self.constraints.len())
+            .filter(|&k| self.constraints[k].constraint.sense == crate::Sense::Eq)
+            .collect();
+        for &k in &eqs {
+            for (s, m) in &self.constraints[k].evaluated.value.terms {
+                if nonzero(m) {
+                    cols.insert(*s);
+                }
+            }
+        }
+        let cols: Vec<usize> = cols.into_iter().collect();
+        let mut a: Vec<Vec<f64>> = Vec::new();
+        let mut b: Vec<f64> = Vec::new();
+        let mut origin: Vec<(usize, usize, usize)> = Vec::new();
+        for &k in &eqs {
+            let v = &self.constraints[k].evaluated.value;
+            for j in 0..v.ncols() {
+                for i in 0..v.nrows() {
+                    let mut row = vec![0.0; cols.len()];
+                    for (s, m) in &v.terms {
+                        if let Ok(p) = cols.binary_search(s) {
+                            row[p] += m[(i, j)];
+                        }
+                    }
+                    let rhs = -v.constant[(i, j)];
+                    if row.iter().all(|&x| x == 0.0) {
+                        if rhs != 0.0 {
+                            return Err(self.inconsistent(k, i, j, rhs));
+                        }
+                        continue;
+                    }
+                    a.push(row);
+                    b.push(rhs);
+                    origin.push((k, i, j));
+                }
+            }
+        }
+        let amax = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        let bmax = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let tol = 1e-12 * amax * (cols.len().max(a.len()) as f64);
+        let mut pivot_col_of_row: Vec<usize> = Vec::new();
+        let mut is_pivot = vec![false; cols.len()];
+        let nrows = a.len();
+        for r in 0..nrows.min(cols.len()) {
+            let mut best = (0.0, 0, 0);
+            for (p, row) in a.iter().enumerate().skip(r) {
+                for (q, &x) in row.iter().enumerate() {
+                    if !is_pivot[q] && x.abs() > best.0 {
+                        best = (x.abs(), p, q);
+                    }
+                }
+            }
+            if best.0 <= tol {
+                break;
+            }
+            let (_, p, q) = best;
+            a.swap(r, p);
+            b.swap(r, p);
+            origin.swap(r, p);
+            let d = a[r][q];
+            for x in a[r].iter_mut() {
+                *x /= d;
+            }
+            b[r] /= d;
+            for i in 0..nrows {
+                if i != r && a[i][q] != 0.0 {
+                    let f = a[i][q];
+                    for jj in 0..cols.len() {
+                        let v = a[r][jj];
+                        a[i][jj] -= f * v;
+                        if a[i][jj].abs() <= tol {
+                            a[i][jj] = 0.0;
+                        }
+                    }
+                    a[i][q] = 0.0;
+                    b[i] -= f * b[r];
+                }
+            }
+            is_pivot[q] = true;
+            pivot_col_of_row.push(q);
+        }
+        let rank = pivot_col_of_row.len();
+        for r in rank..nrows {
+            if b[r].abs() > 1e-9 * amax.max(bmax) {
+                let (k, i, j) = origin[r];
+                return Err(self.inconsistent(k, i, j, b[r]));
+            }
+        }
+        // Provisional SDP variables: used, non-pivot unknowns in order.
+        let mut map = vec![ScalarMap::Zero; self.nscalars];
+        let mut prov = vec![usize::MAX; self.nscalars];
+        let mut n = 0;
+        let pivot_scalars: BTreeSet<usize> = pivot_col_of_row.iter().map(|&q| cols[q]).collect();
+        for &s in used {
+            if !pivot_scalars.contains(&s) {
+                map[s] = ScalarMap::Var(n);
+                prov[s] = n;
+                n += 1;
+            }
+        }
+        for (r, &q) in pivot_col_of_row.iter().enumerate() {
+            let terms = (0..cols.len())
+                .filter(|&f| !is_pivot[f] && a[r][f] != 0.0)
+                .map(|f| (prov[cols[f]], -a[r][f]))
+                .collect();
+            map[cols[q]] = ScalarMap::Affine {
+                constant: b[r],
+                terms,
+            };
+        }
+        Ok((map, n))
+    }
+
+    fn inconsistent(&self, k: usize, i: usize, j: usize, rhs: f64) -> LmiError {
+        let c = &self.constraints[k];
+        let (bi, bj) = block_of(c.evaluated.partition.as_deref(), i, j);
+        LmiError::new(
+            ErrorKind::InconsistentEquality,
+            format!(
+                "the equalities cannot all hold: entry ({}, {}) of this {}×{} equality reduces to 0 = {rhs:.3e} (after eliminating the other equalities)",
+                i + 1,
+                j + 1,
+                c.evaluated.value.nrows(),
+                c.evaluated.value.ncols()
+            ),
+        )
+        .at_block(bi, bj)
+        .in_constraint(&c.name)
+    }
+
+    /// Lowers the whole model (all passes).
+    pub(crate) fn lower(&self, mode: Mode) -> Result<Lowered, LmiError> {
+        if let Some(e) = self.decl_errors.first() {
+            return Err(e.clone());
+        }
+        let used = self.used_scalars()?;
+        let (mut map, nprov) = self.eliminate(&used)?;
+        // Pass 3: layout.
+        let mut blocks = Vec::new();
+        let mut placements = Vec::new();
+        let mut ndiag = 0;
+        let npsd = self
+            .constraints
+            .iter()
+            .filter(|c| c.constraint.sense != crate::Sense::Eq && c.evaluated.value.nrows() > 1)
+            .count();
+        for c in &self.constraints {
+            let n = c.evaluated.value.nrows();
+            placements.push(if c.constraint.sense == crate::Sense::Eq {
+                Placement::Equality
+            } else if n == 1 {
+                ndiag += 1;
+                Placement::Diag {
+                    block: npsd,
+                    offset: ndiag - 1,
+                }
+            } else {
+                blocks.push(Block::Psd(n));
+                Placement::Psd {
+                    block: blocks.len() - 1,
+                }
+            });
+        }
+        let has_strict = self.constraints.iter().any(|c| c.constraint.sense.is_strict());
+        let t_prov = (mode == Mode::Feasibility && has_strict).then_some(nprov);
+        let ntot = nprov + usize::from(t_prov.is_some());
+        // Pass 4: emission (provisional indices).
+        let mut entries = Vec::with_capacity(self.constraints.len());
+        for (k, c) in self.constraints.iter().enumerate() {
+            let e = emit(&c.evaluated, self.strict_of(k, mode), t_prov, placements[k], &map)
+                .expect("every unknown with a nonzero coefficient is mapped");
+            entries.push(e);
+        }
+        let (mut c, obj_const, obj_sign) = match (&self.objective, mode) {
+            (Some(o), Mode::Optimize) => {
+                let (mut c, k0) = objective_vector(&o.value, &map, ntot).expect("mapped");
+                let sign = if o.sense == ObjectiveSense::Maximize { -1.0 } else { 1.0 };
+                c.iter_mut().for_each(|x| *x *= sign);
+                (c, k0, sign)
+            }
+            _ => {
+                let mut c = vec![0.0; ntot];
+                if let Some(t) = t_prov {
+                    c[t] = -1.0;
+                }
+                (c, 0.0, -1.0)
+            }
+        };
+        // Pass 5: compaction of SDP variables that nothing touches.
+        let mut touched = vec![false; ntot];
+        {
+            let mut all: Vec<RawEntry> = entries.iter().flatten().copied().filter(|e| e.matrix > 0).collect();
+            all.sort_by_key(|e| (e.matrix, e.block, e.row, e.col));
+            let mut i = 0;
+            while i < all.len() {
+                let mut j = i;
+                let mut sum = 0.0;
+                while j < all.len() && (all[j].matrix, all[j].block, all[j].row, all[j].col) == (all[i].matrix, all[i].block, all[i].row, all[i].col) {
+                    sum += all[j].value;
+                    j += 1;
+                }
+                if sum != 0.0 {
+                    touched[all[i].matrix - 1] = true;
+                }
+                i = j;
+            }
+        }
+        for (k, &ck) in c.iter().enumerate() {
+            if ck != 0.0 {
+                touched[k] = true;
+            }
+        }
+        let mut newidx = vec![usize::MAX; ntot];
+        let mut nvars = 0;
+        for k in 0..ntot {
+            if touched[k] || Some(k) == t_prov {
+                newidx[k] = nvars;
+                nvars += 1;
+            }
+        }
+        if nvars < ntot {
+            for list in &mut entries {
+                list.retain(|e| e.matrix == 0 || newidx[e.matrix - 1] != usize::MAX);
+                for e in list.iter_mut() {
+                    if e.matrix > 0 {
+                        e.matrix = newidx[e.matrix - 1] + 1;
+                    }
+                }
+            }
+            for m in map.iter_mut() {
+                match m {
+                    ScalarMap::Var(k) => {
+                        *m = if newidx[*k] == usize::MAX {
+                            ScalarMap::Zero
+                        } else {
+                            ScalarMap::Var(newidx[*k])
+                        }
+                    }
+                    ScalarMap::Affine { terms, .. } => {
+                        terms.retain(|t| newidx[t.0] != usize::MAX);
+                        terms.iter_mut().for_each(|t| t.0 = newidx[t.0]);
+                    }
+                    ScalarMap::Zero => {}
+                }
+            }
+            c = (0..ntot).filter(|&k| newidx[k] != usize::MAX).map(|k| c[k]).collect();
+        }
+        let t_var = t_prov.map(|t| newidx[t]);
+        if nvars == 0 {
+            return Err(LmiError::new(
+                ErrorKind::UnusedVariable,
+                "the model has no scalar unknown left after elimination (nothing to solve for)",
+            ));
+        }
+        // Box of the feasibility problem: |z_j| ≤ R for every SDP variable but t.
+        let mut extra = Vec::new();
+        if mode == Mode::Feasibility {
+            let r = self.feasibility_bound;
+            let mut off = ndiag;
+            for j in (0..nvars).filter(|&j| Some(j) != t_var) {
+                for s in [1.0, -1.0] {
+                    extra.push(RawEntry { matrix: j + 1, block: npsd, row: off, col: off, value: s });
+                    extra.push(RawEntry { matrix: 0, block: npsd, row: off, col: off, value: -r });
+                    off += 1;
+                }
+            }
+            ndiag = off;
+        }
+        if ndiag > 0 {
+            blocks.push(Block::Diag(ndiag));
+        }
+        if blocks.is_empty() {
+            return Err(LmiError::new(
+                ErrorKind::Dimension,
+                "the model has no inequality constraint (an SDP needs at least one block)",
+            ));
+        }
+        let mut low = Lowered {
+            mode,
+            blocks,
+            nvars,
+            map,
+            placements,
+            entries,
+            extra,
+            c,
+            obj_const,
+            obj_sign,
+            t_var,
+            problem: ProblemBuilder::new(vec![Block::Diag(1)], 0).build()?,
+        };
+        low.problem = low.build()?;
+        Ok(low)
+    }
+
+    /// Brings the cached lowering up to date for `mode`: re-lowers when the structure
+    /// changed, otherwise re-emits only the constraints whose parameters changed.
+    pub(crate) fn prepare(&mut self, mode: Mode) -> Result<(), LmiError> {
+        let fresh = match &self.lowered {
+            Some(l) if l.mode == mode => false,
+            _ => true,
+        };
+        if fresh {
+            self.lowered = Some(self.lower(mode)?);
+        } else if !self.dirty_constraints.is_empty() || self.dirty_objective {
+            match self.update() {
+                Ok(()) => {}
+                Err(Stale) => self.lowered = Some(self.lower(mode)?),
+            }
+        }
+        self.dirty_constraints.clear();
+        self.dirty_objective = false;
+        Ok(())
+    }
+
+    /// The re-solve path: re-emit the changed constraints with the kept substitution.
+    fn update(&mut self) -> Result<(), Stale> {
+        let mut low = self.lowered.take().ok_or(Stale)?;
+        let res = (|| {
+            for &k in &self.dirty_constraints {
+                if low.placements[k] == Placement::Equality {
+                    return Err(Stale);
+                }
+                let ev = &self.constraints[k].evaluated;
+                low.entries[k] = emit(ev, self.strict_of(k, low.mode), low.t_var, low.placements[k], &low.map)?;
+            }
+            if self.dirty_objective && low.mode == Mode::Optimize {
+                let o = self.objective.as_ref().ok_or(Stale)?;
+                let (c, k0) = objective_vector(&o.value, &low.map, low.nvars)?;
+                low.c = c.into_iter().map(|x| x * low.obj_sign).collect();
+                low.obj_const = k0;
+            }
+            low.problem = low.build().map_err(|_| Stale)?;
+            // Every SDP variable must still be touched.
+            let ok = (0..low.nvars).all(|j| !low.problem.entries(j + 1).is_empty() || low.c[j] != 0.0);
+            if ok {
+                Ok(())
+            } else {
+                Err(Stale)
+            }
+        })();
+        if res.is_ok() {
+            self.lowered = Some(low);
+        }
+        res
+    }
+}
+
+impl Lowered {
+    fn build(&self) -> Result<Problem, sdp_core::ProblemError> {
+        let mut b = ProblemBuilder::new(self.blocks.clone(), self.nvars);
+        for (j, &cj) in self.c.iter().enumerate() {
+            if cj != 0.0 {
+                b.set_objective(j, cj)?;
+            }
+        }
+        for e in self.entries.iter().flatten().chain(&self.extra) {
+            b.add_entry(e.matrix, e.block, e.row, e.col, e.value)?;
+        }
+        b.build()
+    }
+
+    /// The model scalars from the SDP variables.
+    pub fn scalars(&self, z: &[f64]) -> Vec<f64> {
+        self.map
+            .iter()
+            .map(|m| match m {
+                ScalarMap::Var(k) => z[*k],
+                ScalarMap::Affine { constant, terms } => constant + terms.iter().map(|&(k, w)| w * z[k]).sum::<f64>(),
+                ScalarMap::Zero => 0.0,
+            })
+            .collect()
+    }
+}
+
+/// The 1-based block `(row, col)` of entry `(i, j)` under a partition.
+pub(crate) fn block_of(partition: Option<&[usize]>, i: usize, j: usize) -> (usize, usize) {
+    let Some(p) = partition else { return (1, 1) };
+    let find = |x: usize| {
+        let mut acc = 0;
+        for (k, &s) in p.iter().enumerate() {
+            acc += s;
+            if x < acc {
+                return k + 1;
+            }
+        }
+        p.len()
+    };
+    (find(i), find(j))
+}

@@ -1,0 +1,850 @@
+//! The model: named variables and parameters, named constraints and an objective.
+
+use crate::affine::Affine;
+use crate::error::{sz, ErrorKind, LmiError};
+use crate::eval::Evaluated;
+use crate::expr::{visit, Expr, IntoExpr, Node, Param, Var};
+use crate::lower::Lowered;
+use faer::Mat;
+use sdp_core::Settings;
+use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+static NEXT_MODEL: AtomicU64 = AtomicU64::new(1);
+
+/// The default margin of strict inequalities: `F ≻ 0` is lowered as `F ⪰ 1e-6·I`.
+pub const DEFAULT_STRICT_MARGIN: f64 = 1e-6;
+
+/// The default bound `R` of feasibility problems: every scalar unknown is kept in
+/// `[−R, R]` while the margin of the strict constraints is maximised.
+pub const DEFAULT_FEASIBILITY_BOUND: f64 = 1e4;
+
+/// The structure of a matrix variable.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum VarKind {
+    /// Symmetric `n×n`: `n(n+1)/2` scalar unknowns.
+    Symmetric,
+    /// Full `m×n`: `mn` scalar unknowns.
+    Full,
+    /// Diagonal `n×n`: `n` scalar unknowns.
+    Diagonal,
+    /// A scalar (1×1).
+    Scalar,
+    /// Block diagonal with symmetric diagonal blocks of the given sizes.
+    BlockDiagonal(Vec<usize>),
+    /// Entries affine in named scalars (LMI Lab's type 3).
+    Structured,
+}
+
+impl VarKind {
+    fn describe(&self) -> String {
+        match self {
+            VarKind::Symmetric => "symmetric".into(),
+            VarKind::Full => "full".into(),
+            VarKind::Diagonal => "diagonal".into(),
+            VarKind::Scalar => "scalar".into(),
+            VarKind::BlockDiagonal(b) => format!("block-diagonal {b:?}"),
+            VarKind::Structured => "structured".into(),
+        }
+    }
+}
+
+/// A declared variable: `value = offset + Σₖ xₖ basis[k]`.
+#[derive(Clone, Debug)]
+pub(crate) struct VarInfo {
+    pub name: String,
+    pub kind: VarKind,
+    pub rows: usize,
+    pub cols: usize,
+    /// Index of the first of this variable's scalar unknowns in the model.
+    pub first: usize,
+    pub basis: Vec<Vec<(usize, usize, f64)>>,
+    pub scalar_names: Vec<String>,
+    pub offset: Option<Mat<f64>>,
+}
+
+impl VarInfo {
+    pub fn affine(&self) -> Affine {
+        Affine {
+            constant: self
+                .offset
+                .clone()
+                .unwrap_or_else(|| Mat::zeros(self.rows, self.cols)),
+            terms: self
+                .basis
+                .iter()
+                .enumerate()
+                .map(|(k, b)| {
+                    let mut m = Mat::zeros(self.rows, self.cols);
+                    for &(i, j, v) in b {
+                        m[(i, j)] += v;
+                    }
+                    (self.first + k, m)
+                })
+                .collect(),
+        }
+    }
+
+    /// The value at the model scalars `x`.
+    pub fn value(&self, x: &[f64]) -> Mat<f64> {
+        let mut m = self
+            .offset
+            .clone()
+            .unwrap_or_else(|| Mat::zeros(self.rows, self.cols));
+        for (k, b) in self.basis.iter().enumerate() {
+            for &(i, j, v) in b {
+                m[(i, j)] += v * x[self.first + k];
+            }
+        }
+        m
+    }
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct ParamInfo {
+    pub name: String,
+    pub value: Mat<f64>,
+}
+
+/// The relation of a constraint `lhs ∘ rhs`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Sense {
+    /// `lhs ≻ rhs` (written `>`): lowered as `lhs − rhs ⪰ εI`.
+    Gt,
+    /// `lhs ⪰ rhs` (written `>=`).
+    Ge,
+    /// `lhs ≺ rhs` (written `<`): lowered as `rhs − lhs ⪰ εI`.
+    Lt,
+    /// `lhs ⪯ rhs` (written `<=`).
+    Le,
+    /// `lhs = rhs` (written `==`), entrywise.
+    Eq,
+}
+
+impl Sense {
+    /// `true` for `≻` and `≺`.
+    pub fn is_strict(&self) -> bool {
+        matches!(self, Sense::Gt | Sense::Lt)
+    }
+
+    /// The mathematical symbol.
+    pub fn symbol(&self) -> &'static str {
+        match self {
+            Sense::Gt => "≻",
+            Sense::Ge => "⪰",
+            Sense::Lt => "≺",
+            Sense::Le => "⪯",
+            Sense::Eq => "=",
+        }
+    }
+}
+
+/// A constraint `lhs ∘ rhs`, usually written with the [`lmi!`](crate::lmi) macro and added
+/// to a model with [`Model::add`].
+#[derive(Clone, Debug)]
+pub struct Constraint {
+    pub(crate) lhs: Expr,
+    pub(crate) sense: Sense,
+    pub(crate) rhs: Expr,
+    pub(crate) margin: Option<f64>,
+}
+
+impl Constraint {
+    /// `lhs ∘ rhs`.
+    pub fn new(lhs: impl IntoExpr, sense: Sense, rhs: impl IntoExpr) -> Self {
+        Constraint {
+            lhs: lhs.into_expr(),
+            sense,
+            rhs: rhs.into_expr(),
+            margin: None,
+        }
+    }
+
+    /// Sets the margin `ε` of a strict constraint (`F ≻ 0` becomes `F ⪰ εI`), overriding
+    /// the model's [`Model::set_strict_margin`]. Ignored for non-strict constraints.
+    pub fn margin(mut self, eps: f64) -> Self {
+        self.margin = Some(eps);
+        self
+    }
+
+    /// The relation.
+    pub fn sense(&self) -> Sense {
+        self.sense
+    }
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct ConstraintInfo {
+    pub name: String,
+    pub constraint: Constraint,
+    pub evaluated: Evaluated,
+    pub params: Vec<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ObjectiveSense {
+    Minimize,
+    Maximize,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct ObjectiveInfo {
+    pub sense: ObjectiveSense,
+    pub expr: Expr,
+    pub value: Affine,
+    pub params: Vec<usize>,
+}
+
+/// An LMI model: variables, parameters, named constraints and an optional objective.
+///
+/// ```
+/// use lmi_dsl::prelude::*;
+/// use faer::mat;
+/// let a = mat![[-1.0, 2.0], [0.0, -3.0]];
+/// let mut m = Model::new();
+/// let p = m.sym("P", 2);
+/// m.add("P > 0", lmi!{ p > 0 })?;
+/// m.add("Lyapunov", lmi!{ a.t() * p + p * &a < 0 })?;
+/// let problem = m.problem()?; // the SDP in SDPA form, ready for export
+/// assert_eq!(problem.blocks().len(), 3); // two 2×2 LMIs and the box of the feasibility problem
+/// # Ok::<(), lmi_dsl::LmiError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub(crate) id: u64,
+    pub(crate) vars: Vec<VarInfo>,
+    pub(crate) nscalars: usize,
+    pub(crate) scalar_owner: Vec<usize>,
+    pub(crate) params: Vec<ParamInfo>,
+    pub(crate) constraints: Vec<ConstraintInfo>,
+    pub(crate) objective: Option<ObjectiveInfo>,
+    pub(crate) strict_margin: f64,
+    pub(crate) feasibility_bound: f64,
+    pub(crate) settings: Settings,
+    pub(crate) decl_errors: Vec<LmiError>,
+    pub(crate) lowered: Option<Lowered>,
+    pub(crate) dirty_constraints: BTreeSet<usize>,
+    pub(crate) dirty_objective: bool,
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model::new()
+    }
+}
+
+impl Model {
+    /// An empty model with the default strict margin ([`DEFAULT_STRICT_MARGIN`]),
+    /// feasibility bound ([`DEFAULT_FEASIBILITY_BOUND`]) and solver settings.
+    pub fn new() -> Self {
+        Model {
+            id: NEXT_MODEL.fetch_add(1, Ordering::Relaxed),
+            vars: Vec::new(),
+            nscalars: 0,
+            scalar_owner: Vec::new(),
+            params: Vec::new(),
+            constraints: Vec::new(),
+            objective: None,
+            strict_margin: DEFAULT_STRICT_MARGIN,
+            feasibility_bound: DEFAULT_FEASIBILITY_BOUND,
+            settings: Settings::default(),
+            decl_errors: Vec::new(),
+            lowered: None,
+            dirty_constraints: BTreeSet::new(),
+            dirty_objective: false,
+        }
+    }
+
+    fn check_name(&mut self, what: &str, name: &str) {
+        let taken = self.vars.iter().any(|v| v.name == name) || self.params.iter().any(|p| p.name == name);
+        if name.is_empty() {
+            self.decl_errors
+                .push(LmiError::new(ErrorKind::Declaration, format!("a {what} needs a non-empty name")));
+        } else if taken {
+            self.decl_errors.push(LmiError::new(
+                ErrorKind::Declaration,
+                format!("the name '{name}' is declared twice"),
+            ));
+        }
+    }
+
+    fn declare(
+        &mut self,
+        name: &str,
+        kind: VarKind,
+        rows: usize,
+        cols: usize,
+        basis: Vec<(String, Vec<(usize, usize, f64)>)>,
+        offset: Option<Mat<f64>>,
+    ) -> Var {
+        self.check_name("variable", name);
+        if rows == 0 || cols == 0 {
+            self.decl_errors.push(LmiError::new(
+                ErrorKind::Declaration,
+                format!("variable '{name}' has size {}", sz(rows, cols)),
+            ));
+        }
+        let index = self.vars.len();
+        let first = self.nscalars;
+        self.nscalars += basis.len();
+        self.scalar_owner.extend(std::iter::repeat_n(index, basis.len()));
+        let (scalar_names, basis) = basis.into_iter().unzip();
+        self.vars.push(VarInfo {
+            name: name.to_string(),
+            kind,
+            rows,
+            cols,
+            first,
+            basis,
+            scalar_names,
+            offset,
+        });
+        self.lowered = None;
+        Var {
+            model: self.id,
+            index,
+            rows,
+            cols,
+        }
+    }
+
+    fn sym_basis(name: &str, n: usize, off: usize) -> Vec<(String, Vec<(usize, usize, f64)>)> {
+        let mut b = Vec::new();
+        for j in 0..n {
+            for i in 0..=j {
+                let (r, c) = (off + i, off + j);
+                let e = if i == j {
+                    vec![(r, r, 1.0)]
+                } else {
+                    vec![(r, c, 1.0), (c, r, 1.0)]
+                };
+                b.push((format!("{name}({},{})", r + 1, c + 1), e));
+            }
+        }
+        b
+    }
+
+    /// Declares a symmetric `n×n` variable (`n(n+1)/2` scalar unknowns).
+    pub fn sym(&mut self, name: &str, n: usize) -> Var {
+        let b = Self::sym_basis(name, n, 0);
+        self.declare(name, VarKind::Symmetric, n, n, b, None)
+    }
+
+    /// Declares a full `rows×cols` variable.
+    pub fn full(&mut self, name: &str, rows: usize, cols: usize) -> Var {
+        let mut b = Vec::new();
+        for j in 0..cols {
+            for i in 0..rows {
+                b.push((format!("{name}({},{})", i + 1, j + 1), vec![(i, j, 1.0)]));
+            }
+        }
+        self.declare(name, VarKind::Full, rows, cols, b, None)
+    }
+
+    /// Declares a diagonal `n×n` variable.
+    pub fn diag(&mut self, name: &str, n: usize) -> Var {
+        let b = (0..n)
+            .map(|i| (format!("{name}({},{})", i + 1, i + 1), vec![(i, i, 1.0)]))
+            .collect();
+        self.declare(name, VarKind::Diagonal, n, n, b, None)
+    }
+
+    /// Declares a scalar (1×1) variable.
+    pub fn scalar(&mut self, name: &str) -> Var {
+        let b = vec![(name.to_string(), vec![(0, 0, 1.0)])];
+        self.declare(name, VarKind::Scalar, 1, 1, b, None)
+    }
+
+    /// Declares a block-diagonal variable `diag(P₁, …, P_k)` with symmetric blocks of the
+    /// given sizes.
+    pub fn block_diag(&mut self, name: &str, sizes: &[usize]) -> Var {
+        let n = sizes.iter().sum();
+        let mut b = Vec::new();
+        let mut off = 0;
+        for &s in sizes {
+            b.extend(Self::sym_basis(name, s, off));
+            off += s;
+        }
+        if sizes.contains(&0) {
+            self.decl_errors.push(LmiError::new(
+                ErrorKind::Declaration,
+                format!("variable '{name}' has an empty diagonal block in {sizes:?}"),
+            ));
+        }
+        self.declare(name, VarKind::BlockDiagonal(sizes.to_vec()), n, n, b, None)
+    }
+
+    /// Declares a structured variable whose entries are affine in named scalars, like
+    /// LMI Lab's type 3. Each entry is a sum of terms `c`, `name`, `c*name` or `-name`,
+    /// e.g. `"0"`, `"a"`, `"-2*b + 1"`. The distinct names are this variable's scalar
+    /// unknowns (reported as `X.a`).
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// let mut m = Model::new();
+    /// // X = [a  b; b  a] (a symmetric Toeplitz matrix: two unknowns)
+    /// let x = m.structured("X", &[["a", "b"], ["b", "a"]]);
+    /// m.add("X > 0", lmi!{ x > 0 })?;
+    /// assert_eq!(m.problem()?.num_vars(), 3); // a, b and the feasibility margin
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
+    pub fn structured<R: AsRef<[S]>, S: AsRef<str>>(&mut self, name: &str, rows: &[R]) -> Var {
+        let nr = rows.len();
+        let nc = rows.first().map_or(0, |r| r.as_ref().len());
+        let mut names: Vec<String> = Vec::new();
+        let mut basis: Vec<Vec<(usize, usize, f64)>> = Vec::new();
+        let mut offset = Mat::<f64>::zeros(nr, nc);
+        let mut has_offset = false;
+        for (i, row) in rows.iter().enumerate() {
+            let row = row.as_ref();
+            if row.len() != nc {
+                self.decl_errors.push(LmiError::new(
+                    ErrorKind::Declaration,
+                    format!("structured variable '{name}': row {} has {} entries, row 1 has {nc}", i + 1, row.len()),
+                ));
+                continue;
+            }
+            for (j, entry) in row.iter().enumerate() {
+                match parse_affine_entry(entry.as_ref()) {
+                    Ok(terms) => {
+                        for (coef, sym) in terms {
+                            match sym {
+                                None => {
+                                    offset[(i, j)] += coef;
+                                    has_offset = true;
+                                }
+                                Some(s) => {
+                                    let k = names.iter().position(|n| *n == s).unwrap_or_else(|| {
+                                        names.push(s.clone());
+                                        basis.push(Vec::new());
+                                        names.len() - 1
+                                    });
+                                    basis[k].push((i, j, coef));
+                                }
+                            }
+                        }
+                    }
+                    Err(msg) => self.decl_errors.push(LmiError::new(
+                        ErrorKind::Declaration,
+                        format!(
+                            "structured variable '{name}', entry ({}, {}): cannot read '{}': {msg}",
+                            i + 1,
+                            j + 1,
+                            entry.as_ref()
+                        ),
+                    )),
+                }
+            }
+        }
+        let b = names
+            .into_iter()
+            .map(|s| format!("{name}.{s}"))
+            .zip(basis)
+            .collect();
+        self.declare(name, VarKind::Structured, nr, nc, b, has_offset.then_some(offset))
+    }
+
+    /// Declares a named constant matrix whose value can be changed later with
+    /// [`Model::set_param`] (a weight in a sweep, the `λ` of a generalised eigenvalue
+    /// problem). Non-finite values are reported when the model is used.
+    pub fn param(&mut self, name: &str, value: Mat<f64>) -> Param {
+        self.check_name("parameter", name);
+        if let Some(e) = non_finite(&value) {
+            self.decl_errors.push(LmiError::new(
+                ErrorKind::NonFinite,
+                format!("parameter '{name}' has {e}"),
+            ));
+        }
+        let p = Param {
+            model: self.id,
+            index: self.params.len(),
+            rows: value.nrows(),
+            cols: value.ncols(),
+        };
+        self.params.push(ParamInfo {
+            name: name.to_string(),
+            value,
+        });
+        p
+    }
+
+    /// A 1×1 [`Model::param`].
+    pub fn param_scalar(&mut self, name: &str, value: f64) -> Param {
+        self.param(name, Mat::from_fn(1, 1, |_, _| value))
+    }
+
+    /// Changes the value of a parameter (same size, finite). The constraints that use it
+    /// are re-evaluated now (so a new value that breaks symmetry is reported here) and the
+    /// next solve updates the lowered SDP in place of lowering again.
+    pub fn set_param(&mut self, p: Param, value: Mat<f64>) -> Result<(), LmiError> {
+        let info = self
+            .params
+            .get(p.index)
+            .filter(|_| p.model == self.id)
+            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, "the parameter is not declared in this model"))?;
+        let name = info.name.clone();
+        if (value.nrows(), value.ncols()) != (info.value.nrows(), info.value.ncols()) {
+            return Err(LmiError::new(
+                ErrorKind::Dimension,
+                format!(
+                    "parameter '{name}' is {} but the new value is {}",
+                    sz(info.value.nrows(), info.value.ncols()),
+                    sz(value.nrows(), value.ncols())
+                ),
+            ));
+        }
+        if let Some(e) = non_finite(&value) {
+            return Err(LmiError::new(ErrorKind::NonFinite, format!("the new value of parameter '{name}' has {e}")));
+        }
+        let old = std::mem::replace(&mut self.params[p.index].value, value);
+        match self.reevaluate(p.index) {
+            Ok((cons, obj)) => {
+                for (k, ev) in cons {
+                    self.constraints[k].evaluated = ev;
+                    self.dirty_constraints.insert(k);
+                }
+                if let Some(v) = obj {
+                    self.objective.as_mut().expect("has objective").value = v;
+                    self.dirty_objective = true;
+                }
+                Ok(())
+            }
+            Err(e) => {
+                self.params[p.index].value = old;
+                Err(e)
+            }
+        }
+    }
+
+    /// [`Model::set_param`] for a 1×1 parameter.
+    pub fn set_param_scalar(&mut self, p: Param, value: f64) -> Result<(), LmiError> {
+        self.set_param(p, Mat::from_fn(1, 1, |_, _| value))
+    }
+
+    /// The current value of a parameter.
+    pub fn param_value(&self, p: Param) -> Result<&Mat<f64>, LmiError> {
+        self.params
+            .get(p.index)
+            .filter(|_| p.model == self.id)
+            .map(|i| &i.value)
+            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, "the parameter is not declared in this model"))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn reevaluate(&self, param: usize) -> Result<(Vec<(usize, Evaluated)>, Option<Affine>), LmiError> {
+        let mut cons = Vec::new();
+        for (k, c) in self.constraints.iter().enumerate() {
+            if c.params.contains(&param) {
+                let ev = self.eval_constraint(&c.constraint).map_err(|e| e.in_constraint(&c.name))?;
+                cons.push((k, ev));
+            }
+        }
+        let obj = match &self.objective {
+            Some(o) if o.params.contains(&param) => Some(self.eval_objective(&o.expr)?),
+            _ => None,
+        };
+        Ok((cons, obj))
+    }
+
+    /// Adds a named constraint (written with [`lmi!`](crate::lmi)). It is evaluated and
+    /// checked now: sizes, symmetry, mirrored blocks, affinity, finiteness, declared
+    /// variables; every error names this constraint and the block.
+    pub fn add(&mut self, name: impl Into<String>, c: Constraint) -> Result<(), LmiError> {
+        let name = name.into();
+        if let Some(e) = self.decl_errors.first() {
+            return Err(e.clone());
+        }
+        if name.is_empty() {
+            return Err(LmiError::new(ErrorKind::Declaration, "a constraint needs a non-empty name"));
+        }
+        if self.constraints.iter().any(|k| k.name == name) {
+            return Err(LmiError::new(ErrorKind::Declaration, "a constraint of this name already exists")
+                .in_constraint(&name));
+        }
+        if let Some(eps) = c.margin {
+            if !(eps.is_finite() && eps >= 0.0) {
+                return Err(LmiError::new(
+                    ErrorKind::NonFinite,
+                    format!("the strict margin {eps} must be finite and nonnegative"),
+                )
+                .in_constraint(&name));
+            }
+        }
+        let evaluated = self.eval_constraint(&c).map_err(|e| e.in_constraint(&name))?;
+        let params = params_of(&[&c.lhs, &c.rhs]);
+        self.constraints.push(ConstraintInfo {
+            name,
+            constraint: c,
+            evaluated,
+            params,
+        });
+        self.lowered = None;
+        Ok(())
+    }
+
+    /// Adds one constraint per item (a polytope's vertices, a grid of operating points),
+    /// named `name[1]`, `name[2]`, ….
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use faer::mat;
+    /// let vertices = [mat![[-1.0, 1.0], [0.0, -2.0]], mat![[-1.0, 0.0], [1.0, -3.0]]];
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// m.add("P > 0", lmi!{ p > 0 })?;
+    /// m.add_for_each("stability", &vertices, |a| lmi!{ sm(a.t() * p) < 0 })?;
+    /// assert_eq!(m.constraint_names(), ["P > 0", "stability[1]", "stability[2]"]);
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
+    pub fn add_for_each<T>(
+        &mut self,
+        name: &str,
+        items: impl IntoIterator<Item = T>,
+        mut f: impl FnMut(T) -> Constraint,
+    ) -> Result<(), LmiError> {
+        for (k, item) in items.into_iter().enumerate() {
+            self.add(format!("{name}[{}]", k + 1), f(item))?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn eval_objective(&self, e: &Expr) -> Result<Affine, LmiError> {
+        let v = self
+            .eval(e, (Some(1), Some(1)))
+            .map_err(|e| e.in_constraint("objective"))?;
+        if (v.nrows(), v.ncols()) != (1, 1) {
+            return Err(LmiError::new(
+                ErrorKind::Dimension,
+                format!("the objective must be 1×1 (a scalar), `{}` is {}; use tr() for a matrix", self.describe(e), sz(v.nrows(), v.ncols())),
+            )
+            .in_constraint("objective"));
+        }
+        if v.first_non_finite().is_some() {
+            return Err(LmiError::new(ErrorKind::NonFinite, "the objective has a non-finite coefficient")
+                .in_constraint("objective"));
+        }
+        Ok(v)
+    }
+
+    fn set_objective(&mut self, sense: ObjectiveSense, e: impl IntoExpr) -> Result<(), LmiError> {
+        if let Some(e) = self.decl_errors.first() {
+            return Err(e.clone());
+        }
+        let expr = e.into_expr();
+        let value = self.eval_objective(&expr)?;
+        let params = params_of(&[&expr]);
+        self.objective = Some(ObjectiveInfo {
+            sense,
+            expr,
+            value,
+            params,
+        });
+        self.lowered = None;
+        Ok(())
+    }
+
+    /// Minimises a scalar affine expression (`tr(P)`, `gamma`, …).
+    pub fn minimize(&mut self, e: impl IntoExpr) -> Result<(), LmiError> {
+        self.set_objective(ObjectiveSense::Minimize, e)
+    }
+
+    /// Maximises a scalar affine expression.
+    pub fn maximize(&mut self, e: impl IntoExpr) -> Result<(), LmiError> {
+        self.set_objective(ObjectiveSense::Maximize, e)
+    }
+
+    /// Removes the objective: [`Model::solve`] then solves the feasibility problem.
+    pub fn clear_objective(&mut self) {
+        self.objective = None;
+        self.lowered = None;
+    }
+
+    /// Sets the default margin `ε ≥ 0` of strict constraints (`F ≻ 0` is lowered as
+    /// `F ⪰ εI`; default [`DEFAULT_STRICT_MARGIN`]). In a feasibility problem and in
+    /// [`Model::gevp`] the margin of the strict constraints is maximised instead and a
+    /// point is called feasible when it reaches `ε`.
+    pub fn set_strict_margin(&mut self, eps: f64) -> Result<(), LmiError> {
+        if !(eps.is_finite() && eps >= 0.0) {
+            return Err(LmiError::new(ErrorKind::Declaration, format!("the strict margin {eps} must be finite and nonnegative")));
+        }
+        self.strict_margin = eps;
+        self.lowered = None;
+        Ok(())
+    }
+
+    /// The default strict margin.
+    pub fn strict_margin(&self) -> f64 {
+        self.strict_margin
+    }
+
+    /// Sets the bound `R > 0` on every scalar unknown (after equality elimination) used by
+    /// feasibility problems (default [`DEFAULT_FEASIBILITY_BOUND`]), which keeps the margin
+    /// maximisation bounded when the constraints are homogeneous (like `P ≻ 0`,
+    /// `AᵀP + PA ≺ 0`).
+    pub fn set_feasibility_bound(&mut self, r: f64) -> Result<(), LmiError> {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(LmiError::new(ErrorKind::Declaration, format!("the feasibility bound {r} must be finite and positive")));
+        }
+        self.feasibility_bound = r;
+        self.lowered = None;
+        Ok(())
+    }
+
+    /// Sets the settings of the SDP solver.
+    pub fn set_settings(&mut self, settings: Settings) {
+        self.settings = settings;
+    }
+
+    /// The settings of the SDP solver.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Looks a variable up by name.
+    pub fn var(&self, name: &str) -> Result<Var, LmiError> {
+        self.vars
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.name == name)
+            .map(|(index, v)| Var {
+                model: self.id,
+                index,
+                rows: v.rows,
+                cols: v.cols,
+            })
+            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, format!("no variable is named '{name}'")))
+    }
+
+    /// The name of a variable of this model.
+    pub fn var_name(&self, v: Var) -> Option<&str> {
+        self.vars
+            .get(v.index)
+            .filter(|_| v.model == self.id)
+            .map(|i| i.name.as_str())
+    }
+
+    /// The names of the constraints, in the order they were added.
+    pub fn constraint_names(&self) -> Vec<&str> {
+        self.constraints.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// Number of scalar unknowns over all variables.
+    pub fn num_scalars(&self) -> usize {
+        self.nscalars
+    }
+
+    pub(crate) fn var_of_scalar(&self, k: usize) -> &VarInfo {
+        &self.vars[self.scalar_owner[k]]
+    }
+
+    pub(crate) fn scalar_name(&self, k: usize) -> String {
+        let v = self.var_of_scalar(k);
+        v.scalar_names[k - v.first].clone()
+    }
+
+    pub(crate) fn describe_var(&self, v: &VarInfo) -> String {
+        format!("'{}' ({} {})", v.name, sz(v.rows, v.cols), v.kind.describe())
+    }
+}
+
+fn non_finite(m: &Mat<f64>) -> Option<String> {
+    let a = Affine::constant(m.clone());
+    a.first_non_finite()
+        .map(|(_, i, j)| format!("{} at entry ({}, {})", m[(i, j)], i + 1, j + 1))
+}
+
+fn params_of(es: &[&Expr]) -> Vec<usize> {
+    let mut out = BTreeSet::new();
+    for e in es {
+        visit(e, &mut |n| {
+            if let Node::Param(p) = n {
+                out.insert(p.index);
+            }
+        });
+    }
+    out.into_iter().collect()
+}
+
+/// Splits at top-level signs, keeping exponents like `1e-3` together.
+fn split_terms(s: &str) -> Vec<(f64, &str)> {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    let mut start = 0;
+    let mut sign = 1.0;
+    for p in 0..=b.len() {
+        let boundary = p == b.len()
+            || ((b[p] == b'+' || b[p] == b'-')
+                && !(p >= 2
+                    && (b[p - 1] == b'e' || b[p - 1] == b'E')
+                    && s[start..p - 1].chars().all(|c| c.is_ascii_digit() || c == '.')
+                    && p - 1 > start));
+        if boundary {
+            if p > start || p == b.len() || p > 0 {
+                out.push((sign, &s[start..p]));
+            }
+            if p < b.len() {
+                sign = if b[p] == b'-' { -1.0 } else { 1.0 };
+                start = p + 1;
+            }
+        }
+    }
+    // A leading sign produces an empty first term: drop it.
+    if out.first().is_some_and(|t| t.1.is_empty()) && s.starts_with(['+', '-']) {
+        out.remove(0);
+    }
+    out
+}
+
+/// Parses `"-2*a + b - 0.5"` into `[(−2, a), (1, b), (−0.5, const)]`.
+fn parse_affine_entry(s: &str) -> Result<Vec<(f64, Option<String>)>, String> {
+    let s: String = s.chars().filter(|c| !c.is_whitespace()).collect();
+    if s.is_empty() {
+        return Err("empty entry".into());
+    }
+    let is_name = |t: &str| {
+        t.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_')
+            && t.chars().all(|c| c.is_alphanumeric() || c == '_')
+    };
+    let mut out = Vec::new();
+    for (sign, term) in split_terms(&s) {
+        if term.is_empty() {
+            return Err("a sign without a term".into());
+        }
+        if let Some((c, n)) = term.split_once('*') {
+            let c: f64 = c.parse().map_err(|_| format!("'{c}' is not a number"))?;
+            if !is_name(n) {
+                return Err(format!("'{n}' is not a name"));
+            }
+            out.push((sign * c, Some(n.to_string())));
+        } else if is_name(term) {
+            out.push((sign, Some(term.to_string())));
+        } else {
+            let c: f64 = term
+                .parse()
+                .map_err(|_| format!("'{term}' is neither a number nor a name"))?;
+            out.push((sign * c, None));
+        }
+    }
+    if out.iter().any(|(c, _)| !c.is_finite()) {
+        return Err("a coefficient is not finite".into());
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_affine_entry;
+
+    #[test]
+    fn parses_structured_entries() {
+        assert_eq!(parse_affine_entry("0").unwrap(), vec![(0.0, None)]);
+        assert_eq!(
+            parse_affine_entry("-2*a + b - 1.5").unwrap(),
+            vec![(-2.0, Some("a".into())), (1.0, Some("b".into())), (-1.5, None)]
+        );
+        assert_eq!(parse_affine_entry("1e-3*x").unwrap(), vec![(1e-3, Some("x".into()))]);
+        assert!(parse_affine_entry("2*").is_err());
+        assert!(parse_affine_entry("a b").is_err());
+        assert!(parse_affine_entry("").is_err());
+    }
+}

@@ -1,0 +1,296 @@
+//! Solving a model, reading the results and the residual report; generalised eigenvalue
+//! problems by bisection.
+
+use crate::affine::max_abs;
+use crate::error::{sz, ErrorKind, LmiError};
+use crate::expr::{Param, Var};
+use crate::lower::Mode;
+use crate::model::{Model, Sense};
+use faer::Mat;
+use sdp_core::{Problem, Status};
+use std::fmt;
+
+/// The check of one constraint at the solution (one line of the residual report).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Residual {
+    /// The constraint's name.
+    pub name: String,
+    /// The relation as written.
+    pub sense: Sense,
+    /// Size of the constraint matrix.
+    pub size: (usize, usize),
+    /// For an inequality, the smallest eigenvalue of `lhs − rhs` (of `rhs − lhs` for `≺`,
+    /// `⪯`): nonnegative when satisfied. For an equality, `−max |lhs − rhs|`.
+    pub margin: f64,
+    /// The margin `ε` a strict constraint was lowered with (`None` for non-strict ones and
+    /// in feasibility problems, where the common margin is maximised).
+    pub strict_margin: Option<f64>,
+    /// Whether the constraint holds: `margin > 0` for strict ones, `margin ≥ −tol` with
+    /// `tol = 1e-7·(1 + max|entry|)` otherwise.
+    pub satisfied: bool,
+}
+
+/// The result of [`Model::solve`]: status, objective, variable values and the check of
+/// every constraint. `Display` prints the residual report (one line per constraint, like
+/// YALMIP's `check`).
+#[derive(Clone, Debug)]
+pub struct LmiSolution {
+    /// How the SDP solve ended.
+    pub status: Status,
+    /// The objective value (`None` for a feasibility problem).
+    pub objective: Option<f64>,
+    /// In a feasibility problem, the maximised margin `t` of the strict constraints
+    /// (`F ⪰ tI`); `None` otherwise or when there is no strict constraint.
+    pub feasibility_margin: Option<f64>,
+    /// One check per constraint, in the order they were added.
+    pub residuals: Vec<Residual>,
+    /// The raw solution of the lowered SDP.
+    pub sdp: sdp_core::Solution,
+    model: u64,
+    names: Vec<String>,
+    values: Vec<Mat<f64>>,
+    strict_required: f64,
+}
+
+impl LmiSolution {
+    /// The value of a variable.
+    pub fn value(&self, v: Var) -> Result<&Mat<f64>, LmiError> {
+        if v.model != self.model {
+            return Err(LmiError::new(
+                ErrorKind::UnknownVariable,
+                format!("the {} variable is not from the model that was solved", sz(v.rows, v.cols)),
+            ));
+        }
+        Ok(&self.values[v.index])
+    }
+
+    /// The value of a 1×1 variable.
+    pub fn scalar(&self, v: Var) -> Result<f64, LmiError> {
+        let m = self.value(v)?;
+        if (m.nrows(), m.ncols()) != (1, 1) {
+            return Err(LmiError::new(
+                ErrorKind::Dimension,
+                format!("scalar() of a {} variable", sz(m.nrows(), m.ncols())),
+            ));
+        }
+        Ok(m[(0, 0)])
+    }
+
+    /// The value of the variable named `name`.
+    pub fn value_by_name(&self, name: &str) -> Result<&Mat<f64>, LmiError> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|k| &self.values[k])
+            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, format!("no variable is named '{name}'")))
+    }
+
+    /// The margin (minimum eigenvalue) of the named constraint at the solution.
+    pub fn margin(&self, constraint: &str) -> Option<f64> {
+        self.residuals.iter().find(|r| r.name == constraint).map(|r| r.margin)
+    }
+
+    /// `true` when the solve succeeded and every constraint holds; in a feasibility problem
+    /// the maximised margin must also reach the strict margin `ε`.
+    pub fn is_feasible(&self) -> bool {
+        matches!(self.status, Status::Optimal | Status::ReducedAccuracy)
+            && self.residuals.iter().all(|r| r.satisfied)
+            && self.feasibility_margin.is_none_or(|t| t >= self.strict_required)
+    }
+
+    /// The residual report as a string (the same as `Display`).
+    pub fn report(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl fmt::Display for LmiSolution {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "status: {}", self.status)?;
+        if let Some(o) = self.objective {
+            write!(f, ", objective = {o:.8e}")?;
+        }
+        if let Some(t) = self.feasibility_margin {
+            write!(f, ", feasibility margin t = {t:.3e}")?;
+        }
+        writeln!(f)?;
+        let w = self.residuals.iter().map(|r| r.name.chars().count()).max().unwrap_or(0).max(10);
+        writeln!(f, "{:>3}  {:<w$}  {:<8}  {:>7}  {:>12}  check", "#", "constraint", "type", "size", "margin")?;
+        for (k, r) in self.residuals.iter().enumerate() {
+            let ty = match r.sense {
+                Sense::Eq => "= 0".to_string(),
+                s => format!("{} 0", s.symbol()),
+            };
+            let ok = if r.satisfied { "ok" } else { "VIOLATED" };
+            let note = match r.strict_margin {
+                Some(eps) if r.margin < eps * (1.0 - 1e-3) && r.satisfied => format!(" (below ε = {eps:.0e})"),
+                _ => String::new(),
+            };
+            writeln!(
+                f,
+                "{:>3}  {:<w$}  {:<8}  {:>7}  {:>+12.4e}  {ok}{note}",
+                k + 1,
+                r.name,
+                ty,
+                sz(r.size.0, r.size.1),
+                r.margin
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The result of [`Model::gevp`].
+#[derive(Clone, Debug)]
+pub struct GevpSolution {
+    /// The smallest `λ` found feasible (within the tolerance of the optimum).
+    pub lambda: f64,
+    /// The largest `λ` found infeasible (`lambda − lower ≤ tol` unless `lambda` is the
+    /// lower end of the search interval).
+    pub lower: f64,
+    /// The feasibility solution at `lambda`.
+    pub solution: LmiSolution,
+    /// Number of SDP solves.
+    pub solves: usize,
+}
+
+impl Model {
+    fn mode(&self) -> Mode {
+        if self.objective.is_some() {
+            Mode::Optimize
+        } else {
+            Mode::Feasibility
+        }
+    }
+
+    /// The lowered SDP (SDPA form) of the current model: the objective's problem, or the
+    /// feasibility problem when there is no objective. Write it with
+    /// `sdp_core::sdpa::write_string`.
+    pub fn problem(&mut self) -> Result<Problem, LmiError> {
+        let mode = self.mode();
+        self.prepare(mode)?;
+        Ok(self.lowered.as_ref().expect("prepared").problem.clone())
+    }
+
+    /// Solves the model: minimises or maximises the objective, or, without an objective,
+    /// maximises the margin `t` of the strict constraints (`F ⪰ tI`; non-strict ones stay
+    /// `⪰ 0`) with every scalar unknown in `[−R, R]` ([`Model::set_feasibility_bound`]),
+    /// like LMI Lab's `feasp`.
+    ///
+    /// After [`Model::set_param`] the lowered SDP is updated, not rebuilt from the
+    /// expressions.
+    pub fn solve(&mut self) -> Result<LmiSolution, LmiError> {
+        let mode = self.mode();
+        self.solve_mode(mode)
+    }
+
+    /// Solves the feasibility problem even when the model has an objective.
+    pub fn solve_feasibility(&mut self) -> Result<LmiSolution, LmiError> {
+        self.solve_mode(Mode::Feasibility)
+    }
+
+    fn solve_mode(&mut self, mode: Mode) -> Result<LmiSolution, LmiError> {
+        self.prepare(mode)?;
+        let low = self.lowered.as_ref().expect("prepared");
+        let sol = sdp_core::solve(&low.problem, &self.settings)?;
+        let x = low.scalars(&sol.x);
+        let values = self.vars.iter().map(|v| v.value(&x)).collect();
+        let residuals = self
+            .constraints
+            .iter()
+            .map(|c| {
+                let v = c.evaluated.value.value_at(&x);
+                let sense = c.constraint.sense;
+                let scale = 1.0 + max_abs(v.as_ref());
+                let margin = if sense == Sense::Eq {
+                    -max_abs(v.as_ref())
+                } else {
+                    sdp_core::linalg::min_eigenvalue(v.as_ref())
+                };
+                let strict_margin = (sense.is_strict() && mode == Mode::Optimize)
+                    .then(|| c.constraint.margin.unwrap_or(self.strict_margin));
+                let satisfied = if sense.is_strict() {
+                    margin > 0.0
+                } else {
+                    margin >= -1e-7 * scale
+                };
+                Residual {
+                    name: c.name.clone(),
+                    sense,
+                    size: (v.nrows(), v.ncols()),
+                    margin,
+                    strict_margin,
+                    satisfied,
+                }
+            })
+            .collect();
+        let objective = match (&self.objective, mode) {
+            (Some(o), Mode::Optimize) => Some(o.value.value_at(&x)[(0, 0)]),
+            _ => None,
+        };
+        let feasibility_margin = low.t_var.map(|t| sol.x[t]);
+        Ok(LmiSolution {
+            status: sol.status,
+            objective,
+            feasibility_margin,
+            residuals,
+            sdp: sol,
+            model: self.id,
+            names: self.vars.iter().map(|v| v.name.clone()).collect(),
+            values,
+            strict_required: self.strict_margin,
+        })
+    }
+
+    /// Solves the generalised eigenvalue problem `minimise λ subject to A(x) ≺ λ B(x)` (and
+    /// the model's other constraints), like LMI Lab's `gevp`, by bisection on `λ` over
+    /// `[lo, hi]` until the bracket is shorter than `tol`. `λ` is a 1×1 [`Param`] used in
+    /// the constraints (e.g. `lmi!{ sm(a.t() * p) < lam * (2.0 * p) }`); the model must also
+    /// contain `B(x) ≻ 0`. Each step is a feasibility solve that re-uses the lowered SDP.
+    ///
+    /// Errors if `λ = hi` is infeasible. If `λ = lo` is already feasible it is returned.
+    pub fn gevp(&mut self, lambda: Param, lo: f64, hi: f64, tol: f64) -> Result<GevpSolution, LmiError> {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi && tol > 0.0) {
+            return Err(LmiError::new(
+                ErrorKind::Gevp,
+                format!("gevp needs finite lo < hi and tol > 0 (got lo = {lo}, hi = {hi}, tol = {tol})"),
+            ));
+        }
+        if (lambda.rows, lambda.cols) != (1, 1) {
+            return Err(LmiError::new(ErrorKind::Dimension, format!("λ must be a 1×1 parameter, it is {}", sz(lambda.rows, lambda.cols))));
+        }
+        let mut solves = 0;
+        let mut try_at = |m: &mut Model, l: f64| -> Result<LmiSolution, LmiError> {
+            m.set_param_scalar(lambda, l)?;
+            solves += 1;
+            m.solve_feasibility()
+        };
+        let at_hi = try_at(self, hi)?;
+        if !at_hi.is_feasible() {
+            return Err(LmiError::new(
+                ErrorKind::Gevp,
+                format!(
+                    "the constraints are infeasible at the upper end λ = {hi} (status {}, margin {:?}); raise hi",
+                    at_hi.status, at_hi.feasibility_margin
+                ),
+            ));
+        }
+        let at_lo = try_at(self, lo)?;
+        if at_lo.is_feasible() {
+            return Ok(GevpSolution { lambda: lo, lower: lo, solution: at_lo, solves });
+        }
+        let (mut lo, mut hi, mut best) = (lo, hi, at_hi);
+        while hi - lo > tol {
+            let mid = 0.5 * (lo + hi);
+            let s = try_at(self, mid)?;
+            if s.is_feasible() {
+                hi = mid;
+                best = s;
+            } else {
+                lo = mid;
+            }
+        }
+        self.set_param_scalar(lambda, hi)?;
+        Ok(GevpSolution { lambda: hi, lower: lo, solution: best, solves })
+    }
+}
