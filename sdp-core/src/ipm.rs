@@ -9,7 +9,7 @@ use crate::settings::{Settings, Verbosity};
 use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status};
 use crate::stdform::StdForm;
 use faer::linalg::solvers::DenseSolveCore;
-use faer::{Mat, MatRef, Side};
+use faer::{Mat, Side};
 use std::time::Instant;
 
 type Blocks = Vec<BlockValue>;
@@ -496,13 +496,14 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         );
     }
 
-    let mut status = Status::MaxIterations;
+    let mut status;
     let mut iterations = 0;
     let mut fallbacks = 0usize;
     let mut certificate = None;
     let mut last_steps = (0.0, 0.0);
     let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
+    let mut gram: Option<Option<SchurFactor>> = None;
     let mut meas;
     loop {
         meas = ctx.measures(&x, &y, &z);
@@ -637,7 +638,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         let (dx, dy, dz) = direction(sigma * meas.mu, Some(&corr));
         let apm = max_step(&x, &fx, &dx);
         let adm = max_step(&z, &fz, &dz);
-        let gamma = 0.9 + 0.09 * ap.min(ad);
+        let gamma = step_fraction(ap.min(ad));
         let ap = (gamma * apm).min(1.0);
         let ad = (gamma * adm).min(1.0);
         if !(ap.is_finite() && ad.is_finite()) {
@@ -646,6 +647,36 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         }
         x = axpy(&x, ap, &dx);
         z = axpy(&z, ad, &dz);
+        // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
+        // project X back onto 𝒜(X) = b in the Frobenius metric, δX = 𝒜*(G⁻¹ R_p) with the
+        // Gram matrix Gᵢⱼ = ⟨Aᵢ,Aⱼ⟩ (well conditioned, unlike the Schur complement), kept
+        // only if X + δX stays positive definite.
+        if meas.gap_s < 1e-3 {
+            if gram.is_none() {
+                gram = Some(gram_factor(sf));
+            }
+            if let Some(Some(g)) = &gram {
+                let rp_new: Vec<f64> = sf.b.iter().zip(op_a(sf, &x)).map(|(b, a)| b - a).collect();
+                let mut corr = g.solve(&rp_new);
+                // one refinement step on the Gram system
+                let dxp = op_at(sf, &corr);
+                let res: Vec<f64> = rp_new
+                    .iter()
+                    .zip(op_a(sf, &dxp))
+                    .map(|(a, b)| a - b)
+                    .collect();
+                let dc = g.solve(&res);
+                corr.iter_mut().zip(&dc).for_each(|(a, b)| *a += b);
+                let dxp = op_at(sf, &corr);
+                for t in [1.0, 0.5] {
+                    let trial = axpy(&x, t, &dxp);
+                    if factor(&trial).is_some() {
+                        x = trial;
+                        break;
+                    }
+                }
+            }
+        }
         y.iter_mut().zip(&dy).for_each(|(a, b)| *a += ad * b);
         last_steps = (ap, ad);
         iterations += 1;
@@ -834,7 +865,6 @@ fn finish(
         mu: meas.mu * sc.gamma * sc.beta,
         schur_fallbacks: fallbacks,
     };
-    let _ = MatRef::<f64>::from_column_major_slice;
     Solution {
         status,
         x: xs,
@@ -864,4 +894,48 @@ fn psd_violation(a: &BlockMatrix) -> f64 {
             BlockValue::Diag(d) => d.iter().fold(0.0f64, |acc, v| acc.max(-v)),
         })
         .fold(0.0, f64::max)
+}
+
+/// The factorised Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, assembled block by block as `ÂᵀÂ` with `Â`
+/// the dense (positions × constraints) coefficient matrix (off-diagonal positions weighted
+/// by √2). `None` if it cannot be factored.
+fn gram_factor(sf: &StdForm) -> Option<SchurFactor> {
+    use std::collections::HashMap;
+    let m = sf.m;
+    let mut g = Mat::<f64>::zeros(m, m);
+    for bd in &sf.blocks {
+        let mut pos: HashMap<(usize, usize), usize> = HashMap::new();
+        for cb in &bd.cons {
+            for &(a, b, _) in &cb.upper {
+                let next = pos.len();
+                pos.entry((a, b)).or_insert(next);
+            }
+        }
+        let vars: Vec<usize> = bd.cons.iter().map(|c| c.var).collect();
+        let mut ahat = Mat::<f64>::zeros(pos.len(), vars.len());
+        for (k, cb) in bd.cons.iter().enumerate() {
+            for &(a, b, v) in &cb.upper {
+                let w = if a == b {
+                    1.0
+                } else {
+                    std::f64::consts::SQRT_2
+                };
+                ahat[(pos[&(a, b)], k)] += w * v;
+            }
+        }
+        let gb = ahat.transpose() * &ahat;
+        for (p, &i) in vars.iter().enumerate() {
+            for (q, &j) in vars.iter().enumerate() {
+                g[(i, j)] += gb[(p, q)];
+            }
+        }
+    }
+    let mut fallbacks = 0;
+    SchurFactor::new(g, &mut fallbacks)
+}
+
+/// Fraction of the way to the boundary that a step goes (SDPT3's `0.9 + 0.09 α`, with α
+/// the predictor's step).
+fn step_fraction(alpha_pred: f64) -> f64 {
+    0.9 + 0.09 * alpha_pred
 }

@@ -89,7 +89,7 @@ impl StdForm {
                 .push((e.row, e.col, -d[e.row] * d[e.col] * e.value / sc.beta));
         }
         let mut var_blocks = vec![Vec::new(); m];
-        for i in 0..m {
+        for (i, vb) in var_blocks.iter_mut().enumerate() {
             let si = sc.s[i];
             let entries = problem.entries(i + 1);
             let mut k = 0;
@@ -125,7 +125,7 @@ impl StdForm {
                         bd.diag_at[r].push((i, v));
                     }
                 }
-                var_blocks[i].push((blk, bd.cons.len()));
+                vb.push((blk, bd.cons.len()));
                 bd.cons.push(ConstraintBlock {
                     var: i,
                     upper,
