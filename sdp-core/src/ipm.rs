@@ -668,11 +668,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 let dc = g.solve(&res);
                 corr.iter_mut().zip(&dc).for_each(|(a, b)| *a += b);
                 let dxp = op_at(sf, &corr);
-                for t in [1.0, 0.5] {
-                    let trial = axpy(&x, t, &dxp);
-                    if factor(&trial).is_some() {
-                        x = trial;
-                        break;
+                // Go at most half-way to the boundary of the cone along δX, so that the
+                // projection never leaves X nearly singular.
+                if let Some(fxn) = factor(&x) {
+                    let t = (0.5 * max_step(&x, &fxn, &dxp)).min(1.0);
+                    if t > 0.0 {
+                        x = axpy(&x, t, &dxp);
                     }
                 }
             }
