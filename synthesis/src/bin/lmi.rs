@@ -1,1 +1,92 @@
-fn main() {}
+//! The `lmi` command.
+//!
+//! * `lmi` with no subcommand runs the main job (for now a short demonstration that solves a
+//!   small embedded SDP);
+//! * `lmi solve FILE.dat-s [--json] [--tol T] [--max-iter N] [--time-limit S] [--threads N]
+//!   [--quiet]` solves an SDPA sparse file.
+//!
+//! Exit codes: `Status::exit_code()` of the solve (0 for optimal), 2 for an unreadable or
+//! invalid input file or invalid options, 3 when the solver itself fails.
+//!
+//! Each subcommand lives in its own module under `src/bin/lmi/`; `main` only dispatches.
+
+#[path = "lmi/demo.rs"]
+mod demo;
+#[path = "lmi/report.rs"]
+mod report;
+#[path = "lmi/solve.rs"]
+mod solve;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Command line of `lmi`.
+#[derive(Debug, Parser)]
+#[command(
+    name = "lmi",
+    version,
+    about = "Semidefinite programming and LMI-based controller synthesis",
+    long_about = "Semidefinite programming and LMI-based controller synthesis.\n\n\
+                  Without a subcommand, runs the main job (currently a small demonstration)."
+)]
+struct Cli {
+    /// What to do; omit it to run the main job.
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve an SDP given as an SDPA sparse file (.dat-s).
+    Solve(solve::SolveArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let code = match cli.command {
+        None => demo::run(),
+        Some(Command::Solve(args)) => solve::run(&args),
+    };
+    ExitCode::from(u8::try_from(code).unwrap_or(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_line_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn parses_solve_options() {
+        let cli = Cli::try_parse_from([
+            "lmi",
+            "solve",
+            "a.dat-s",
+            "--json",
+            "--tol",
+            "1e-7",
+            "--max-iter",
+            "50",
+            "--time-limit",
+            "10",
+            "--threads",
+            "2",
+            "--quiet",
+        ])
+        .unwrap();
+        let Some(Command::Solve(a)) = cli.command else {
+            panic!("expected solve");
+        };
+        assert!(a.json && a.quiet);
+        assert_eq!(a.tol, Some(1e-7));
+        assert_eq!(a.max_iter, Some(50));
+        assert_eq!(a.time_limit, Some(10.0));
+        assert_eq!(a.threads, Some(2));
+        assert!(Cli::try_parse_from(["lmi"]).unwrap().command.is_none());
+    }
+}

@@ -1,0 +1,84 @@
+//! Solving and reporting, shared by the subcommands: the human summary and the JSON line.
+
+use sdp_core::{Problem, Settings, Solution};
+use serde_json::{json, Value};
+
+/// Solves `problem`, prints the summary (and the JSON line when `json`) to standard output,
+/// and returns the exit code (`Status::exit_code()`, or 3 if the solver fails).
+pub fn solve_and_report(name: &str, problem: &Problem, settings: &Settings, json: bool) -> i32 {
+    match sdp_core::solve(problem, settings) {
+        Ok(sol) => {
+            print!("{}", summary(name, problem, &sol));
+            if json {
+                println!("{}", to_json(name, problem, &sol));
+            }
+            sol.status.exit_code()
+        }
+        Err(e) => {
+            eprintln!("lmi: {name}: solver error: {e}");
+            3
+        }
+    }
+}
+
+/// The human-readable summary of a solve.
+pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
+    let blocks: Vec<String> = problem
+        .blocks()
+        .iter()
+        .map(|b| b.sdpa_size().to_string())
+        .collect();
+    let dimacs: Vec<String> = sol.info.dimacs.iter().map(|d| format!("{d:.1e}")).collect();
+    let mut s = format!(
+        "problem           {name}: m = {}, blocks [{}], nnz = {}\n\
+         status            {}\n\
+         primal objective  {:.10e}\n\
+         dual objective    {:.10e}\n\
+         DIMACS errors     {}\n\
+         iterations        {}\n\
+         solve time        {:.3} s\n",
+        problem.num_vars(),
+        blocks.join(" "),
+        problem.nnz(),
+        sol.status,
+        sol.primal_objective,
+        sol.dual_objective,
+        dimacs.join(" "),
+        sol.info.iterations,
+        sol.info.solve_seconds,
+    );
+    if let Some(c) = &sol.certificate {
+        s.push_str(&format!(
+            "certificate       violation {:.1e}\n",
+            c.violation(problem)
+        ));
+    }
+    s
+}
+
+/// The JSON object of a solve (non-finite numbers become `null`).
+pub fn to_json(name: &str, problem: &Problem, sol: &Solution) -> Value {
+    let mut v = json!({
+        "file": name,
+        "status": sol.status.name(),
+        "exit_code": sol.status.exit_code(),
+        "objective": objective(problem, &sol.x),
+        "primal_objective": sol.primal_objective,
+        "dual_objective": sol.dual_objective,
+        "iterations": sol.info.iterations,
+        "solve_seconds": sol.info.solve_seconds,
+        "dimacs": sol.info.dimacs.to_vec(),
+        "rel_gap": sol.info.rel_gap,
+        "m": problem.num_vars(),
+        "x": sol.x,
+    });
+    if let Some(c) = &sol.certificate {
+        v["certificate_violation"] = json!(c.violation(problem));
+    }
+    v
+}
+
+/// `cᵀx` computed from the data.
+pub fn objective(problem: &Problem, x: &[f64]) -> f64 {
+    problem.c().iter().zip(x).map(|(c, x)| c * x).sum()
+}

@@ -1,0 +1,78 @@
+//! `lmi solve FILE.dat-s`: solve an SDPA sparse file and report.
+
+use crate::report;
+use clap::Args;
+use sdp_core::{sdpa, Settings, Verbosity};
+use std::path::PathBuf;
+
+/// Options of `lmi solve`.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The problem, in SDPA sparse format (.dat-s).
+    pub file: PathBuf,
+    /// Print one JSON object with the results as the last line of standard output.
+    #[arg(long)]
+    pub json: bool,
+    /// Optimality tolerance (relative gap, primal and dual infeasibility), default 1e-8.
+    #[arg(long, value_name = "T")]
+    pub tol: Option<f64>,
+    /// Iteration limit (default 100).
+    #[arg(long, value_name = "N")]
+    pub max_iter: Option<usize>,
+    /// Wall-clock limit in seconds (default: none).
+    #[arg(long, value_name = "S")]
+    pub time_limit: Option<f64>,
+    /// Worker threads; 0 means all cores (the default).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Do not print the iteration log.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Builds the solver settings from the options.
+pub fn settings(args: &SolveArgs) -> Result<Settings, sdp_core::SettingsError> {
+    let mut b = Settings::builder().verbosity(if args.quiet {
+        Verbosity::Quiet
+    } else {
+        Verbosity::Iterations
+    });
+    if let Some(t) = args.tol {
+        b = b.tolerance(t);
+    }
+    if let Some(n) = args.max_iter {
+        b = b.max_iterations(n);
+    }
+    if let Some(s) = args.time_limit {
+        b = b.time_limit(s);
+    }
+    if let Some(n) = args.threads {
+        b = b.threads(n);
+    }
+    b.build()
+}
+
+/// Runs `lmi solve`; returns the process exit code.
+pub fn run(args: &SolveArgs) -> i32 {
+    let settings = match settings(args) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("lmi solve: {e}");
+            return 2;
+        }
+    };
+    let problem = match sdpa::read_file(&args.file) {
+        Ok(p) => p,
+        // An I/O error names the path itself.
+        Err(e @ sdpa::SdpaError::Io { .. }) => {
+            eprintln!("lmi solve: {e}");
+            return 2;
+        }
+        Err(e) => {
+            eprintln!("lmi solve: {}: {e}", args.file.display());
+            return 2;
+        }
+    };
+    let name = args.file.display().to_string();
+    report::solve_and_report(&name, &problem, &settings, args.json)
+}

@@ -1,0 +1,77 @@
+//! `lmi solve` end to end: JSON output on an SDPLIB problem, and the exit code and message
+//! for a malformed file.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn sdplib(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/sdplib");
+    assert!(
+        dir.is_dir(),
+        "test data folder {} is missing",
+        dir.display()
+    );
+    dir.join(name)
+}
+
+#[test]
+fn solve_control1_json() {
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--json"])
+        .arg(sdplib("control1.dat-s"))
+        .output()
+        .expect("run lmi");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let last = stdout
+        .lines()
+        .last()
+        .unwrap_or_else(|| panic!("no output; stderr:\n{stderr}"));
+    let v: serde_json::Value = serde_json::from_str(last)
+        .unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}\nstderr:\n{stderr}"));
+    assert_eq!(v["status"], "optimal", "{v}");
+    let obj = v["objective"].as_f64().expect("objective");
+    let reference = 17.78463;
+    assert!(
+        (obj - reference).abs() <= 1e-6 * reference,
+        "objective {obj} vs {reference}"
+    );
+    for key in ["primal_objective", "dual_objective", "solve_seconds"] {
+        assert!(v[key].is_number(), "{key} missing: {v}");
+    }
+    assert!(v["iterations"].is_u64(), "{v}");
+    assert_eq!(v["dimacs"].as_array().map(Vec::len), Some(6), "{v}");
+    assert_eq!(v["x"].as_array().map(Vec::len), Some(21), "{v}");
+    assert!(v.get("certificate_violation").is_none(), "{v}");
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+    // the iteration log goes to stderr, the summary to stdout
+    assert!(stdout.contains("optimal"), "{stdout}");
+}
+
+#[test]
+fn malformed_file_exits_2_naming_the_line() {
+    let path = std::env::temp_dir().join(format!("lmi-cli-bad-{}.dat-s", std::process::id()));
+    std::fs::write(&path, "\"bad\n1\n1\n2\n1.0\n1 1 1 1 1\n1 1 2\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--json"])
+        .arg(&path)
+        .output()
+        .expect("run lmi");
+    let _ = std::fs::remove_file(&path);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("line 7: expected 5 fields"),
+        "stderr: {stderr}"
+    );
+}
+
+#[test]
+fn missing_file_exits_2() {
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "/nonexistent/none.dat-s"])
+        .output()
+        .expect("run lmi");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/none.dat-s"));
+}
