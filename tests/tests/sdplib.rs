@@ -1,0 +1,279 @@
+//! The whole SDPLIB subset in `../shared/sdplib`, solved with default settings and checked
+//! against the reference values of its README (parsed at test time). Infeasibility
+//! certificates are verified from the raw data, independently of the solver.
+
+mod sdp_check;
+
+use sdp_check::*;
+use sdp_core::{sdpa, solve, Certificate, Settings, Status};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// What the README table says a problem's answer is.
+#[derive(Clone, Debug)]
+enum Reference {
+    /// An optimal objective, as printed (text kept for its number of digits).
+    Optimal {
+        value: f64,
+        text: String,
+    },
+    PrimalInfeasible,
+    DualInfeasible,
+}
+
+/// The README's markdown table: `| problem | m | n | optimal objective |`.
+fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
+    let mut out = BTreeMap::new();
+    for line in readme.lines() {
+        let line = line.trim();
+        if !line.starts_with('|') {
+            continue;
+        }
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        if cells.len() != 4 || cells[1].parse::<usize>().is_err() {
+            continue; // header or separator row
+        }
+        let r = match cells[3] {
+            "primal infeasible" => Reference::PrimalInfeasible,
+            "dual infeasible" => Reference::DualInfeasible,
+            t => Reference::Optimal {
+                value: t
+                    .parse()
+                    .unwrap_or_else(|_| panic!("bad reference `{t}` in the README")),
+                text: t.to_string(),
+            },
+        };
+        out.insert(cells[0].to_string(), r);
+    }
+    out
+}
+
+/// One unit of the last printed digit of `text` (`5.69e+01` → 0.1, `23.0` → 0.1, `8` → 1).
+fn last_digit_unit(text: &str) -> f64 {
+    let (mantissa, exponent) = match text.find(['e', 'E']) {
+        Some(k) => (&text[..k], text[k + 1..].parse::<i32>().expect("exponent")),
+        None => (text, 0),
+    };
+    let decimals = mantissa.find('.').map_or(0, |k| mantissa.len() - k - 1) as i32;
+    10f64.powi(exponent - decimals)
+}
+
+/// Objective tolerance: relative 1e-6 or one unit of the last digit, whichever is looser.
+fn objective_tolerance(value: f64, text: &str) -> f64 {
+    (1e-6 * value.abs()).max(last_digit_unit(text))
+}
+
+#[test]
+fn reference_parsing() {
+    assert_eq!(last_digit_unit("5.69e+01"), 10f64.powi(-1));
+    assert_eq!(last_digit_unit("1.778463e+01"), 10f64.powi(-5));
+    assert_eq!(last_digit_unit("-4.360e+02"), 10f64.powi(-1));
+    assert_eq!(last_digit_unit("12"), 1.0);
+    assert!((objective_tolerance(2.300000e+01, "2.300000e+01") - 2.3e-5).abs() < 1e-15);
+}
+
+/// Checks a primal infeasibility certificate Y from the raw data.
+fn check_primal_certificate(p: &sdp_core::Problem, y: &sdp_core::BlockMatrix) -> Vec<String> {
+    let mut bad = Vec::new();
+    let t = inner(p, 0, y);
+    if !(t > 0.0) {
+        bad.push(format!("⟨F0,Y⟩ = {t:e} is not positive"));
+        return bad;
+    }
+    for i in 1..=p.num_vars() {
+        let v = inner(p, i, y).abs() / t;
+        let limit = 1e-6 * fro_norm(p, i);
+        if !(v <= limit) {
+            bad.push(format!("|⟨F{i},Y⟩|/⟨F0,Y⟩ = {v:e} > {limit:e}"));
+        }
+    }
+    for (k, l) in min_eigs_of(y).into_iter().enumerate() {
+        if !(l / t >= -1e-6) {
+            bad.push(format!(
+                "block {}: λmin(Y)/⟨F0,Y⟩ = {:e} < -1e-6",
+                k + 1,
+                l / t
+            ));
+        }
+    }
+    bad
+}
+
+/// Checks a dual infeasibility certificate x from the raw data.
+fn check_dual_certificate(p: &sdp_core::Problem, x: &[f64]) -> Vec<String> {
+    let mut bad = Vec::new();
+    if x.len() != p.num_vars() {
+        bad.push(format!("x has length {}, m = {}", x.len(), p.num_vars()));
+        return bad;
+    }
+    let cx = dot_c(p, x);
+    if !(cx < 0.0) {
+        bad.push(format!("cᵀx = {cx:e} is not negative"));
+    }
+    let scale: f64 = x
+        .iter()
+        .enumerate()
+        .map(|(i, xi)| xi.abs() * fro_norm(p, i + 1))
+        .sum();
+    for (k, l) in min_eigs(&assemble(p, x, 0.0)).into_iter().enumerate() {
+        if !(l >= -1e-6 * scale) {
+            bad.push(format!(
+                "block {}: λmin(Σ xᵢFᵢ) = {l:e} < -1e-6·{scale:e}",
+                k + 1
+            ));
+        }
+    }
+    bad
+}
+
+#[test]
+fn sdplib_all_problems() {
+    let dir = shared_dir("sdplib");
+    let readme = std::fs::read_to_string(dir.join("README.md")).expect("sdplib/README.md");
+    let table = reference_table(&readme);
+    assert!(table.len() >= 20, "README table not parsed: {table:?}");
+
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("list sdplib")
+        .map(|e| e.expect("dir entry").path())
+        .filter(|p| p.to_string_lossy().ends_with(".dat-s"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no .dat-s files in {}", dir.display());
+
+    let mut failures: Vec<String> = Vec::new();
+    let mut rows: Vec<String> = Vec::new();
+    let mut seen = Vec::new();
+    for path in &files {
+        let name = path
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .trim_end_matches(".dat-s")
+            .to_string();
+        seen.push(name.clone());
+        let Some(reference) = table.get(&name).cloned() else {
+            failures.push(format!("{name}: no reference in the README table"));
+            continue;
+        };
+        let problem = match sdpa::read_file(path) {
+            Ok(p) => p,
+            Err(e) => {
+                failures.push(format!("{name}: {e}"));
+                continue;
+            }
+        };
+        let start = Instant::now();
+        let result = solve(&problem, &Settings::default());
+        let seconds = start.elapsed().as_secs_f64();
+        let sol = match result {
+            Ok(s) => s,
+            Err(e) => {
+                failures.push(format!("{name}: solver error: {e}"));
+                rows.push(format!("{name:<10} {:<18} (solver error)", "-"));
+                continue;
+            }
+        };
+        let objective = dot_c(&problem, &sol.x);
+        let max_dimacs = sol.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        let (ref_text, rel_err) = match &reference {
+            Reference::Optimal { value, text } => (
+                text.clone(),
+                format!(
+                    "{:.2e}",
+                    (objective - value).abs() / value.abs().max(1e-300)
+                ),
+            ),
+            Reference::PrimalInfeasible => ("primal infeasible".into(), "-".into()),
+            Reference::DualInfeasible => ("dual infeasible".into(), "-".into()),
+        };
+        rows.push(format!(
+            "{name:<10} {:<18} {objective:>16.9e} {ref_text:>18} {rel_err:>9} {max_dimacs:>9.1e} {:>5} {seconds:>8.2}",
+            sol.status.name(),
+            sol.info.iterations,
+        ));
+        match reference {
+            Reference::Optimal { value, text } => {
+                if sol.status != Status::Optimal {
+                    failures.push(format!("{name}: status {} (expected optimal)", sol.status));
+                }
+                let tol = objective_tolerance(value, &text);
+                if !((objective - value).abs() <= tol) {
+                    failures.push(format!(
+                        "{name}: objective {objective:.10e} vs reference {text} (|diff| {:e} > {tol:e})",
+                        (objective - value).abs()
+                    ));
+                }
+                for (k, d) in sol.info.dimacs.iter().enumerate() {
+                    if !(d.abs() <= 1e-7) {
+                        failures.push(format!("{name}: DIMACS error {} = {d:e} > 1e-7", k + 1));
+                    }
+                }
+            }
+            Reference::PrimalInfeasible => {
+                if sol.status != Status::PrimalInfeasible {
+                    failures.push(format!(
+                        "{name}: status {} (expected primal_infeasible)",
+                        sol.status
+                    ));
+                }
+                match &sol.certificate {
+                    Some(Certificate::PrimalInfeasible { y }) => failures.extend(
+                        check_primal_certificate(&problem, y)
+                            .into_iter()
+                            .map(|m| format!("{name}: certificate: {m}")),
+                    ),
+                    other => failures.push(format!(
+                        "{name}: expected a primal infeasibility certificate, got {other:?}"
+                    )),
+                }
+            }
+            Reference::DualInfeasible => {
+                if sol.status != Status::DualInfeasible {
+                    failures.push(format!(
+                        "{name}: status {} (expected dual_infeasible)",
+                        sol.status
+                    ));
+                }
+                match &sol.certificate {
+                    Some(Certificate::DualInfeasible { x }) => failures.extend(
+                        check_dual_certificate(&problem, x)
+                            .into_iter()
+                            .map(|m| format!("{name}: certificate: {m}")),
+                    ),
+                    other => failures.push(format!(
+                        "{name}: expected a dual infeasibility certificate, got {other:?}"
+                    )),
+                }
+            }
+        }
+    }
+    for name in table.keys() {
+        if !seen.contains(name) {
+            failures.push(format!("{name}: in the README table but no {name}.dat-s"));
+        }
+    }
+
+    println!(
+        "{:<10} {:<18} {:>16} {:>18} {:>9} {:>9} {:>5} {:>8}",
+        "problem", "status", "objective", "reference", "rel err", "dimacs", "iter", "seconds"
+    );
+    for r in &rows {
+        println!("{r}");
+    }
+    assert!(
+        failures.is_empty(),
+        "{} SDPLIB failure(s):\n{}\n\n{:<10} {:<18} {:>16} {:>18} {:>9} {:>9} {:>5} {:>8}\n{}",
+        failures.len(),
+        failures.join("\n"),
+        "problem",
+        "status",
+        "objective",
+        "reference",
+        "rel err",
+        "dimacs",
+        "iter",
+        "seconds",
+        rows.join("\n")
+    );
+}
