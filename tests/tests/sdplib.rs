@@ -127,6 +127,28 @@ fn check_dual_certificate(p: &sdp_core::Problem, x: &[f64]) -> Vec<String> {
 }
 
 #[test]
+fn certificate_checks_reject_bogus_certificates() {
+    // minimise x subject to diag(x, -x) - diag(1, 1) ⪰ 0: infeasible (x ≥ 1 and x ≤ -1).
+    let mut b = sdp_core::ProblemBuilder::new(vec![sdp_core::Block::Diag(2)], 1);
+    b.set_objective(0, 1.0).unwrap();
+    b.add_entry(1, 0, 0, 0, 1.0).unwrap();
+    b.add_entry(1, 0, 1, 1, -1.0).unwrap();
+    b.add_entry(0, 0, 0, 0, 1.0).unwrap();
+    b.add_entry(0, 0, 1, 1, 1.0).unwrap();
+    let p = b.build().unwrap();
+    let y = |d: Vec<f64>| sdp_core::BlockMatrix {
+        blocks: vec![sdp_core::BlockValue::Diag(d)],
+    };
+    assert!(check_primal_certificate(&p, &y(vec![1.0, 1.0])).is_empty());
+    assert!(!check_primal_certificate(&p, &y(vec![0.0, 0.0])).is_empty());
+    assert!(!check_primal_certificate(&p, &y(vec![1.0, 0.5])).is_empty());
+    assert!(!check_primal_certificate(&p, &y(vec![2.0, -0.5])).is_empty());
+    // x = -1 gives Σ xᵢFᵢ = diag(-1, 1), not ⪰ 0; x = 0 has cᵀx = 0.
+    assert!(!check_dual_certificate(&p, &[-1.0]).is_empty());
+    assert!(!check_dual_certificate(&p, &[0.0]).is_empty());
+}
+
+#[test]
 fn sdplib_all_problems() {
     let dir = shared_dir("sdplib");
     let readme = std::fs::read_to_string(dir.join("README.md")).expect("sdplib/README.md");
