@@ -2,6 +2,9 @@
 //! solve to optimality with the same objective and the same x, and the raw solution must be
 //! feasible as checked from the raw data.
 
+// Checks are written `!(value <= limit)` on purpose: a NaN must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod sdp_check;
 
 use sdp_check::*;

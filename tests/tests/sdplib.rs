@@ -2,6 +2,9 @@
 //! against the reference values of its README (parsed at test time). Infeasibility
 //! certificates are verified from the raw data, independently of the solver.
 
+// Checks are written `!(value <= limit)` on purpose: a NaN must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod sdp_check;
 
 use sdp_check::*;
