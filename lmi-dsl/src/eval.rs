@@ -36,6 +36,23 @@ fn cell_shape(rows: &[Vec<Cell>], i: usize, j: usize) -> Option<(usize, usize)> 
     }
 }
 
+/// Whether a cell is an identity of inferred size (`I`, `-I`, `k*I`, `gamma * I`), so its
+/// block row and column have the same size.
+fn square_inferred(e: &Expr) -> bool {
+    match &*e.0 {
+        Node::Identity(None) => true,
+        Node::Neg(a) | Node::Scale(_, a) => square_inferred(a),
+        Node::Mul(a, b) => {
+            (a.shape() == Some((1, 1)) && square_inferred(b))
+                || (b.shape() == Some((1, 1)) && square_inferred(a))
+        }
+        Node::Add(a, b) | Node::Sub(a, b) => {
+            e.shape().is_none() && (square_inferred(a) || square_inferred(b))
+        }
+        _ => false,
+    }
+}
+
 fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
     let nr = rows.len();
     let nc = rows.iter().map(Vec::len).max().unwrap_or(0);
@@ -53,13 +70,39 @@ fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
             }
         }
     }
-    if nr == nc {
+    let square = |i: usize, j: usize| match &rows[i][j] {
+        Cell::Expr(e) => square_inferred(e),
+        Cell::Mirror => matches!(rows.get(j).and_then(|r| r.get(i)), Some(Cell::Expr(e)) if square_inferred(e)),
+        Cell::Zero => false,
+    };
+    loop {
+        let mut changed = false;
         for i in 0..nr {
-            if h[i].is_none() {
-                h[i] = w[i];
-            } else if w[i].is_none() {
-                w[i] = h[i];
+            for j in 0..rows[i].len() {
+                if square(i, j) {
+                    if h[i].is_none() && w[j].is_some() {
+                        h[i] = w[j];
+                        changed = true;
+                    } else if w[j].is_none() && h[i].is_some() {
+                        w[j] = h[i];
+                        changed = true;
+                    }
+                }
             }
+        }
+        if nr == nc {
+            for i in 0..nr {
+                if h[i].is_none() && w[i].is_some() {
+                    h[i] = w[i];
+                    changed = true;
+                } else if w[i].is_none() && h[i].is_some() {
+                    w[i] = h[i];
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
         }
     }
     (h, w)
@@ -253,7 +296,10 @@ impl Model {
                     (None, (Some(r), Some(c))) if r != c => {
                         return Err(LmiError::new(
                             Dimension,
-                            format!("I would have to be {} here, but an identity is square", sz(r, c)),
+                            format!(
+                                "I would have to be {} here, but an identity is square",
+                                sz(r, c)
+                            ),
                         ))
                     }
                     (None, (Some(n), _)) | (None, (None, Some(n))) => n,
@@ -299,7 +345,10 @@ impl Model {
                 if !k.is_finite() {
                     return Err(LmiError::new(
                         NonFinite,
-                        format!("the scalar factor {k} in `{}` is not finite", self.describe(e)),
+                        format!(
+                            "the scalar factor {k} in `{}` is not finite",
+                            self.describe(e)
+                        ),
                     ));
                 }
                 self.eval(a, hint)?.scale(*k)
@@ -429,17 +478,38 @@ impl Model {
                 }
             }
         }
+        if h.iter().chain(&w).any(Option::is_none) {
+            // A block whose own size is unknown because it is wrong inside: report that.
+            for i in 0..nr {
+                for j in 0..nc {
+                    if let Cell::Expr(e) = &rows[i][j] {
+                        if e.shape().is_none() {
+                            match self.eval(e, (h[i].map(|s| s.0), w[j].map(|s| s.0))) {
+                                Err(err) if err.kind() != CannotInferSize => return Err(err.at_block(i + 1, j + 1)),
+                                _ => {}
+                            }
+                        }
+                    }
+                }
+            }
+        }
         if let Some(i) = h.iter().position(Option::is_none) {
             return Err(LmiError::new(
                 CannotInferSize,
-                format!("cannot infer the height of block row {}: no block in it has a known size", i + 1),
+                format!(
+                    "cannot infer the height of block row {}: no block in it has a known size",
+                    i + 1
+                ),
             )
             .at_block(i + 1, 1));
         }
         if let Some(j) = w.iter().position(Option::is_none) {
             return Err(LmiError::new(
                 CannotInferSize,
-                format!("cannot infer the width of block column {}: no block in it has a known size", j + 1),
+                format!(
+                    "cannot infer the width of block column {}: no block in it has a known size",
+                    j + 1
+                ),
             )
             .at_block(1, j + 1));
         }
@@ -550,7 +620,11 @@ impl Model {
         }
         let grid: Vec<Vec<Affine>> = grid
             .into_iter()
-            .map(|r| r.into_iter().map(|c| c.expect("all cells filled")).collect())
+            .map(|r| {
+                r.into_iter()
+                    .map(|c| c.expect("all cells filled"))
+                    .collect()
+            })
             .collect();
         Ok((Affine::assemble(&grid, &h, &w), h, w))
     }
@@ -608,7 +682,9 @@ impl Model {
             )
             .at_block(1, 1));
         }
-        let partition = pl.or(pr).filter(|p| p.iter().sum::<usize>() == value.nrows());
+        let partition = pl
+            .or(pr)
+            .filter(|p| p.iter().sum::<usize>() == value.nrows());
         if c.sense != Sense::Eq {
             if value.nrows() != value.ncols() {
                 return Err(LmiError::new(

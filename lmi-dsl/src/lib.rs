@@ -58,14 +58,16 @@ pub mod solve;
 pub use error::{ErrorKind, LmiError};
 pub use eval::SYMMETRY_RTOL;
 pub use expr::{block, eye, sm, tr, zeros, Cell, Expr, IntoExpr, Param, Transpose, Var, I};
-pub use model::{Constraint, Model, Sense, VarKind, DEFAULT_FEASIBILITY_BOUND, DEFAULT_STRICT_MARGIN};
+pub use model::{
+    Constraint, Model, Sense, VarKind, DEFAULT_FEASIBILITY_BOUND, DEFAULT_STRICT_MARGIN,
+};
 pub use solve::{GevpSolution, LmiSolution, Residual};
 
 /// Everything needed to write models: `use lmi_dsl::prelude::*;`.
 pub mod prelude {
     pub use crate::lmi;
     pub use crate::{
-        block, eye, sm, tr, zeros, Cell, Constraint, ErrorKind, Expr, IntoExpr, LmiError, LmiSolution,
-        Model, Param, Sense, Transpose, Var, I,
+        block, eye, sm, tr, zeros, Cell, Constraint, ErrorKind, Expr, IntoExpr, LmiError,
+        LmiSolution, Model, Param, Sense, Transpose, Var, I,
     };
 }

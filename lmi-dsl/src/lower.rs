@@ -157,7 +157,11 @@ fn emit(
 }
 
 /// `(c, constant)` of `value` (1×1) over the SDP variables.
-fn objective_vector(value: &Affine, map: &[ScalarMap], nvars: usize) -> Result<(Vec<f64>, f64), Stale> {
+fn objective_vector(
+    value: &Affine,
+    map: &[ScalarMap],
+    nvars: usize,
+) -> Result<(Vec<f64>, f64), Stale> {
     let mut c = vec![0.0; nvars];
     let mut k0 = value.constant[(0, 0)];
     for (s, m) in &value.terms {
@@ -192,7 +196,12 @@ impl Model {
     fn used_scalars(&self) -> Result<BTreeSet<usize>, LmiError> {
         let mut used = BTreeSet::new();
         let objective = self.objective.iter().map(|o| &o.value);
-        for a in self.constraints.iter().map(|c| &c.evaluated.value).chain(objective) {
+        for a in self
+            .constraints
+            .iter()
+            .map(|c| &c.evaluated.value)
+            .chain(objective)
+        {
             for (s, m) in &a.terms {
                 if nonzero(m) {
                     used.insert(*s);
@@ -381,20 +390,33 @@ impl Model {
                 }
             });
         }
-        let has_strict = self.constraints.iter().any(|c| c.constraint.sense.is_strict());
+        let has_strict = self
+            .constraints
+            .iter()
+            .any(|c| c.constraint.sense.is_strict());
         let t_prov = (mode == Mode::Feasibility && has_strict).then_some(nprov);
         let ntot = nprov + usize::from(t_prov.is_some());
         // Pass 4: emission (provisional indices).
         let mut entries = Vec::with_capacity(self.constraints.len());
         for (k, c) in self.constraints.iter().enumerate() {
-            let e = emit(&c.evaluated, self.strict_of(k, mode), t_prov, placements[k], &map)
-                .expect("every unknown with a nonzero coefficient is mapped");
+            let e = emit(
+                &c.evaluated,
+                self.strict_of(k, mode),
+                t_prov,
+                placements[k],
+                &map,
+            )
+            .expect("every unknown with a nonzero coefficient is mapped");
             entries.push(e);
         }
         let (mut c, obj_const, obj_sign) = match (&self.objective, mode) {
             (Some(o), Mode::Optimize) => {
                 let (mut c, k0) = objective_vector(&o.value, &map, ntot).expect("mapped");
-                let sign = if o.sense == ObjectiveSense::Maximize { -1.0 } else { 1.0 };
+                let sign = if o.sense == ObjectiveSense::Maximize {
+                    -1.0
+                } else {
+                    1.0
+                };
                 c.iter_mut().for_each(|x| *x *= sign);
                 (c, k0, sign)
             }
@@ -409,13 +431,21 @@ impl Model {
         // Pass 5: compaction of SDP variables that nothing touches.
         let mut touched = vec![false; ntot];
         {
-            let mut all: Vec<RawEntry> = entries.iter().flatten().copied().filter(|e| e.matrix > 0).collect();
+            let mut all: Vec<RawEntry> = entries
+                .iter()
+                .flatten()
+                .copied()
+                .filter(|e| e.matrix > 0)
+                .collect();
             all.sort_by_key(|e| (e.matrix, e.block, e.row, e.col));
             let mut i = 0;
             while i < all.len() {
                 let mut j = i;
                 let mut sum = 0.0;
-                while j < all.len() && (all[j].matrix, all[j].block, all[j].row, all[j].col) == (all[i].matrix, all[i].block, all[i].row, all[i].col) {
+                while j < all.len()
+                    && (all[j].matrix, all[j].block, all[j].row, all[j].col)
+                        == (all[i].matrix, all[i].block, all[i].row, all[i].col)
+                {
                     sum += all[j].value;
                     j += 1;
                 }
@@ -463,7 +493,10 @@ impl Model {
                     ScalarMap::Zero => {}
                 }
             }
-            c = (0..ntot).filter(|&k| newidx[k] != usize::MAX).map(|k| c[k]).collect();
+            c = (0..ntot)
+                .filter(|&k| newidx[k] != usize::MAX)
+                .map(|k| c[k])
+                .collect();
         }
         let t_var = t_prov.map(|t| newidx[t]);
         if nvars == 0 {
@@ -479,8 +512,20 @@ impl Model {
             let mut off = ndiag;
             for j in (0..nvars).filter(|&j| Some(j) != t_var) {
                 for s in [1.0, -1.0] {
-                    extra.push(RawEntry { matrix: j + 1, block: npsd, row: off, col: off, value: s });
-                    extra.push(RawEntry { matrix: 0, block: npsd, row: off, col: off, value: -r });
+                    extra.push(RawEntry {
+                        matrix: j + 1,
+                        block: npsd,
+                        row: off,
+                        col: off,
+                        value: s,
+                    });
+                    extra.push(RawEntry {
+                        matrix: 0,
+                        block: npsd,
+                        row: off,
+                        col: off,
+                        value: -r,
+                    });
                     off += 1;
                 }
             }
@@ -522,10 +567,14 @@ impl Model {
         };
         if fresh {
             self.lowered = Some(self.lower(mode)?);
+            self.lower_count += 1;
         } else if !self.dirty_constraints.is_empty() || self.dirty_objective {
             match self.update() {
                 Ok(()) => {}
-                Err(Stale) => self.lowered = Some(self.lower(mode)?),
+                Err(Stale) => {
+                    self.lowered = Some(self.lower(mode)?);
+                    self.lower_count += 1;
+                }
             }
         }
         self.dirty_constraints.clear();
@@ -542,7 +591,13 @@ impl Model {
                     return Err(Stale);
                 }
                 let ev = &self.constraints[k].evaluated;
-                low.entries[k] = emit(ev, self.strict_of(k, low.mode), low.t_var, low.placements[k], &low.map)?;
+                low.entries[k] = emit(
+                    ev,
+                    self.strict_of(k, low.mode),
+                    low.t_var,
+                    low.placements[k],
+                    &low.map,
+                )?;
             }
             if self.dirty_objective && low.mode == Mode::Optimize {
                 let o = self.objective.as_ref().ok_or(Stale)?;
@@ -552,7 +607,8 @@ impl Model {
             }
             low.problem = low.build().map_err(|_| Stale)?;
             // Every SDP variable must still be touched.
-            let ok = (0..low.nvars).all(|j| !low.problem.entries(j + 1).is_empty() || low.c[j] != 0.0);
+            let ok =
+                (0..low.nvars).all(|j| !low.problem.entries(j + 1).is_empty() || low.c[j] != 0.0);
             if ok {
                 Ok(())
             } else {
@@ -586,7 +642,9 @@ impl Lowered {
             .iter()
             .map(|m| match m {
                 ScalarMap::Var(k) => z[*k],
-                ScalarMap::Affine { constant, terms } => constant + terms.iter().map(|&(k, w)| w * z[k]).sum::<f64>(),
+                ScalarMap::Affine { constant, terms } => {
+                    constant + terms.iter().map(|&(k, w)| w * z[k]).sum::<f64>()
+                }
                 ScalarMap::Zero => 0.0,
             })
             .collect()

@@ -225,6 +225,7 @@ pub struct Model {
     pub(crate) lowered: Option<Lowered>,
     pub(crate) dirty_constraints: BTreeSet<usize>,
     pub(crate) dirty_objective: bool,
+    pub(crate) lower_count: usize,
 }
 
 impl Default for Model {
@@ -252,14 +253,18 @@ impl Model {
             lowered: None,
             dirty_constraints: BTreeSet::new(),
             dirty_objective: false,
+            lower_count: 0,
         }
     }
 
     fn check_name(&mut self, what: &str, name: &str) {
-        let taken = self.vars.iter().any(|v| v.name == name) || self.params.iter().any(|p| p.name == name);
+        let taken =
+            self.vars.iter().any(|v| v.name == name) || self.params.iter().any(|p| p.name == name);
         if name.is_empty() {
-            self.decl_errors
-                .push(LmiError::new(ErrorKind::Declaration, format!("a {what} needs a non-empty name")));
+            self.decl_errors.push(LmiError::new(
+                ErrorKind::Declaration,
+                format!("a {what} needs a non-empty name"),
+            ));
         } else if taken {
             self.decl_errors.push(LmiError::new(
                 ErrorKind::Declaration,
@@ -287,7 +292,8 @@ impl Model {
         let index = self.vars.len();
         let first = self.nscalars;
         self.nscalars += basis.len();
-        self.scalar_owner.extend(std::iter::repeat_n(index, basis.len()));
+        self.scalar_owner
+            .extend(std::iter::repeat_n(index, basis.len()));
         let (scalar_names, basis) = basis.into_iter().unzip();
         self.vars.push(VarInfo {
             name: name.to_string(),
@@ -400,7 +406,11 @@ impl Model {
             if row.len() != nc {
                 self.decl_errors.push(LmiError::new(
                     ErrorKind::Declaration,
-                    format!("structured variable '{name}': row {} has {} entries, row 1 has {nc}", i + 1, row.len()),
+                    format!(
+                        "structured variable '{name}': row {} has {} entries, row 1 has {nc}",
+                        i + 1,
+                        row.len()
+                    ),
                 ));
                 continue;
             }
@@ -414,11 +424,12 @@ impl Model {
                                     has_offset = true;
                                 }
                                 Some(s) => {
-                                    let k = names.iter().position(|n| *n == s).unwrap_or_else(|| {
-                                        names.push(s.clone());
-                                        basis.push(Vec::new());
-                                        names.len() - 1
-                                    });
+                                    let k =
+                                        names.iter().position(|n| *n == s).unwrap_or_else(|| {
+                                            names.push(s.clone());
+                                            basis.push(Vec::new());
+                                            names.len() - 1
+                                        });
                                     basis[k].push((i, j, coef));
                                 }
                             }
@@ -441,7 +452,14 @@ impl Model {
             .map(|s| format!("{name}.{s}"))
             .zip(basis)
             .collect();
-        self.declare(name, VarKind::Structured, nr, nc, b, has_offset.then_some(offset))
+        self.declare(
+            name,
+            VarKind::Structured,
+            nr,
+            nc,
+            b,
+            has_offset.then_some(offset),
+        )
     }
 
     /// Declares a named constant matrix whose value can be changed later with
@@ -481,7 +499,12 @@ impl Model {
             .params
             .get(p.index)
             .filter(|_| p.model == self.id)
-            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, "the parameter is not declared in this model"))?;
+            .ok_or_else(|| {
+                LmiError::new(
+                    ErrorKind::UnknownVariable,
+                    "the parameter is not declared in this model",
+                )
+            })?;
         let name = info.name.clone();
         if (value.nrows(), value.ncols()) != (info.value.nrows(), info.value.ncols()) {
             return Err(LmiError::new(
@@ -494,7 +517,10 @@ impl Model {
             ));
         }
         if let Some(e) = non_finite(&value) {
-            return Err(LmiError::new(ErrorKind::NonFinite, format!("the new value of parameter '{name}' has {e}")));
+            return Err(LmiError::new(
+                ErrorKind::NonFinite,
+                format!("the new value of parameter '{name}' has {e}"),
+            ));
         }
         let old = std::mem::replace(&mut self.params[p.index].value, value);
         match self.reevaluate(p.index) {
@@ -527,15 +553,25 @@ impl Model {
             .get(p.index)
             .filter(|_| p.model == self.id)
             .map(|i| &i.value)
-            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, "the parameter is not declared in this model"))
+            .ok_or_else(|| {
+                LmiError::new(
+                    ErrorKind::UnknownVariable,
+                    "the parameter is not declared in this model",
+                )
+            })
     }
 
     #[allow(clippy::type_complexity)]
-    fn reevaluate(&self, param: usize) -> Result<(Vec<(usize, Evaluated)>, Option<Affine>), LmiError> {
+    fn reevaluate(
+        &self,
+        param: usize,
+    ) -> Result<(Vec<(usize, Evaluated)>, Option<Affine>), LmiError> {
         let mut cons = Vec::new();
         for (k, c) in self.constraints.iter().enumerate() {
             if c.params.contains(&param) {
-                let ev = self.eval_constraint(&c.constraint).map_err(|e| e.in_constraint(&c.name))?;
+                let ev = self
+                    .eval_constraint(&c.constraint)
+                    .map_err(|e| e.in_constraint(&c.name))?;
                 cons.push((k, ev));
             }
         }
@@ -555,11 +591,17 @@ impl Model {
             return Err(e.clone());
         }
         if name.is_empty() {
-            return Err(LmiError::new(ErrorKind::Declaration, "a constraint needs a non-empty name"));
+            return Err(LmiError::new(
+                ErrorKind::Declaration,
+                "a constraint needs a non-empty name",
+            ));
         }
         if self.constraints.iter().any(|k| k.name == name) {
-            return Err(LmiError::new(ErrorKind::Declaration, "a constraint of this name already exists")
-                .in_constraint(&name));
+            return Err(LmiError::new(
+                ErrorKind::Declaration,
+                "a constraint of this name already exists",
+            )
+            .in_constraint(&name));
         }
         if let Some(eps) = c.margin {
             if !(eps.is_finite() && eps >= 0.0) {
@@ -570,7 +612,9 @@ impl Model {
                 .in_constraint(&name));
             }
         }
-        let evaluated = self.eval_constraint(&c).map_err(|e| e.in_constraint(&name))?;
+        let evaluated = self
+            .eval_constraint(&c)
+            .map_err(|e| e.in_constraint(&name))?;
         let params = params_of(&[&c.lhs, &c.rhs]);
         self.constraints.push(ConstraintInfo {
             name,
@@ -615,13 +659,20 @@ impl Model {
         if (v.nrows(), v.ncols()) != (1, 1) {
             return Err(LmiError::new(
                 ErrorKind::Dimension,
-                format!("the objective must be 1×1 (a scalar), `{}` is {}; use tr() for a matrix", self.describe(e), sz(v.nrows(), v.ncols())),
+                format!(
+                    "the objective must be 1×1 (a scalar), `{}` is {}; use tr() for a matrix",
+                    self.describe(e),
+                    sz(v.nrows(), v.ncols())
+                ),
             )
             .in_constraint("objective"));
         }
         if v.first_non_finite().is_some() {
-            return Err(LmiError::new(ErrorKind::NonFinite, "the objective has a non-finite coefficient")
-                .in_constraint("objective"));
+            return Err(LmiError::new(
+                ErrorKind::NonFinite,
+                "the objective has a non-finite coefficient",
+            )
+            .in_constraint("objective"));
         }
         Ok(v)
     }
@@ -665,7 +716,10 @@ impl Model {
     /// point is called feasible when it reaches `ε`.
     pub fn set_strict_margin(&mut self, eps: f64) -> Result<(), LmiError> {
         if !(eps.is_finite() && eps >= 0.0) {
-            return Err(LmiError::new(ErrorKind::Declaration, format!("the strict margin {eps} must be finite and nonnegative")));
+            return Err(LmiError::new(
+                ErrorKind::Declaration,
+                format!("the strict margin {eps} must be finite and nonnegative"),
+            ));
         }
         self.strict_margin = eps;
         self.lowered = None;
@@ -683,7 +737,10 @@ impl Model {
     /// `AᵀP + PA ≺ 0`).
     pub fn set_feasibility_bound(&mut self, r: f64) -> Result<(), LmiError> {
         if !(r.is_finite() && r > 0.0) {
-            return Err(LmiError::new(ErrorKind::Declaration, format!("the feasibility bound {r} must be finite and positive")));
+            return Err(LmiError::new(
+                ErrorKind::Declaration,
+                format!("the feasibility bound {r} must be finite and positive"),
+            ));
         }
         self.feasibility_bound = r;
         self.lowered = None;
@@ -712,7 +769,12 @@ impl Model {
                 rows: v.rows,
                 cols: v.cols,
             })
-            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, format!("no variable is named '{name}'")))
+            .ok_or_else(|| {
+                LmiError::new(
+                    ErrorKind::UnknownVariable,
+                    format!("no variable is named '{name}'"),
+                )
+            })
     }
 
     /// The name of a variable of this model.
@@ -726,6 +788,13 @@ impl Model {
     /// The names of the constraints, in the order they were added.
     pub fn constraint_names(&self) -> Vec<&str> {
         self.constraints.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// How many times the model was lowered from its expressions (a diagnostic: a
+    /// [`Model::set_param`] followed by a solve updates the lowered SDP instead, so a
+    /// parameter sweep keeps this at 1).
+    pub fn lowerings(&self) -> usize {
+        self.lower_count
     }
 
     /// Number of scalar unknowns over all variables.
@@ -743,7 +812,12 @@ impl Model {
     }
 
     pub(crate) fn describe_var(&self, v: &VarInfo) -> String {
-        format!("'{}' ({} {})", v.name, sz(v.rows, v.cols), v.kind.describe())
+        format!(
+            "'{}' ({} {})",
+            v.name,
+            sz(v.rows, v.cols),
+            v.kind.describe()
+        )
     }
 }
 
@@ -776,7 +850,9 @@ fn split_terms(s: &str) -> Vec<(f64, &str)> {
             || ((b[p] == b'+' || b[p] == b'-')
                 && !(p >= 2
                     && (b[p - 1] == b'e' || b[p - 1] == b'E')
-                    && s[start..p - 1].chars().all(|c| c.is_ascii_digit() || c == '.')
+                    && s[start..p - 1]
+                        .chars()
+                        .all(|c| c.is_ascii_digit() || c == '.')
                     && p - 1 > start));
         if boundary {
             if p > start || p == b.len() || p > 0 {
@@ -802,7 +878,9 @@ fn parse_affine_entry(s: &str) -> Result<Vec<(f64, Option<String>)>, String> {
         return Err("empty entry".into());
     }
     let is_name = |t: &str| {
-        t.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_')
+        t.chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
             && t.chars().all(|c| c.is_alphanumeric() || c == '_')
     };
     let mut out = Vec::new();
@@ -840,9 +918,16 @@ mod tests {
         assert_eq!(parse_affine_entry("0").unwrap(), vec![(0.0, None)]);
         assert_eq!(
             parse_affine_entry("-2*a + b - 1.5").unwrap(),
-            vec![(-2.0, Some("a".into())), (1.0, Some("b".into())), (-1.5, None)]
+            vec![
+                (-2.0, Some("a".into())),
+                (1.0, Some("b".into())),
+                (-1.5, None)
+            ]
         );
-        assert_eq!(parse_affine_entry("1e-3*x").unwrap(), vec![(1e-3, Some("x".into()))]);
+        assert_eq!(
+            parse_affine_entry("1e-3*x").unwrap(),
+            vec![(1e-3, Some("x".into()))]
+        );
         assert!(parse_affine_entry("2*").is_err());
         assert!(parse_affine_entry("a b").is_err());
         assert!(parse_affine_entry("").is_err());

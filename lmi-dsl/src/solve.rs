@@ -58,7 +58,10 @@ impl LmiSolution {
         if v.model != self.model {
             return Err(LmiError::new(
                 ErrorKind::UnknownVariable,
-                format!("the {} variable is not from the model that was solved", sz(v.rows, v.cols)),
+                format!(
+                    "the {} variable is not from the model that was solved",
+                    sz(v.rows, v.cols)
+                ),
             ));
         }
         Ok(&self.values[v.index])
@@ -82,12 +85,20 @@ impl LmiSolution {
             .iter()
             .position(|n| n == name)
             .map(|k| &self.values[k])
-            .ok_or_else(|| LmiError::new(ErrorKind::UnknownVariable, format!("no variable is named '{name}'")))
+            .ok_or_else(|| {
+                LmiError::new(
+                    ErrorKind::UnknownVariable,
+                    format!("no variable is named '{name}'"),
+                )
+            })
     }
 
     /// The margin (minimum eigenvalue) of the named constraint at the solution.
     pub fn margin(&self, constraint: &str) -> Option<f64> {
-        self.residuals.iter().find(|r| r.name == constraint).map(|r| r.margin)
+        self.residuals
+            .iter()
+            .find(|r| r.name == constraint)
+            .map(|r| r.margin)
     }
 
     /// `true` when the solve succeeded and every constraint holds; in a feasibility problem
@@ -95,7 +106,9 @@ impl LmiSolution {
     pub fn is_feasible(&self) -> bool {
         matches!(self.status, Status::Optimal | Status::ReducedAccuracy)
             && self.residuals.iter().all(|r| r.satisfied)
-            && self.feasibility_margin.is_none_or(|t| t >= self.strict_required)
+            && self
+                .feasibility_margin
+                .is_none_or(|t| t >= self.strict_required)
     }
 
     /// The residual report as a string (the same as `Display`).
@@ -114,8 +127,18 @@ impl fmt::Display for LmiSolution {
             write!(f, ", feasibility margin t = {t:.3e}")?;
         }
         writeln!(f)?;
-        let w = self.residuals.iter().map(|r| r.name.chars().count()).max().unwrap_or(0).max(10);
-        writeln!(f, "{:>3}  {:<w$}  {:<8}  {:>7}  {:>12}  check", "#", "constraint", "type", "size", "margin")?;
+        let w = self
+            .residuals
+            .iter()
+            .map(|r| r.name.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(10);
+        writeln!(
+            f,
+            "{:>3}  {:<w$}  {:<8}  {:>7}  {:>12}  check",
+            "#", "constraint", "type", "size", "margin"
+        )?;
         for (k, r) in self.residuals.iter().enumerate() {
             let ty = match r.sense {
                 Sense::Eq => "= 0".to_string(),
@@ -123,7 +146,9 @@ impl fmt::Display for LmiSolution {
             };
             let ok = if r.satisfied { "ok" } else { "VIOLATED" };
             let note = match r.strict_margin {
-                Some(eps) if r.margin < eps * (1.0 - 1e-3) && r.satisfied => format!(" (below ε = {eps:.0e})"),
+                Some(eps) if r.margin < eps * (1.0 - 1e-3) && r.satisfied => {
+                    format!(" (below ε = {eps:.0e})")
+                }
                 _ => String::new(),
             };
             writeln!(
@@ -249,15 +274,29 @@ impl Model {
     /// contain `B(x) ≻ 0`. Each step is a feasibility solve that re-uses the lowered SDP.
     ///
     /// Errors if `λ = hi` is infeasible. If `λ = lo` is already feasible it is returned.
-    pub fn gevp(&mut self, lambda: Param, lo: f64, hi: f64, tol: f64) -> Result<GevpSolution, LmiError> {
+    pub fn gevp(
+        &mut self,
+        lambda: Param,
+        lo: f64,
+        hi: f64,
+        tol: f64,
+    ) -> Result<GevpSolution, LmiError> {
         if !(lo.is_finite() && hi.is_finite() && lo < hi && tol > 0.0) {
             return Err(LmiError::new(
                 ErrorKind::Gevp,
-                format!("gevp needs finite lo < hi and tol > 0 (got lo = {lo}, hi = {hi}, tol = {tol})"),
+                format!(
+                    "gevp needs finite lo < hi and tol > 0 (got lo = {lo}, hi = {hi}, tol = {tol})"
+                ),
             ));
         }
         if (lambda.rows, lambda.cols) != (1, 1) {
-            return Err(LmiError::new(ErrorKind::Dimension, format!("λ must be a 1×1 parameter, it is {}", sz(lambda.rows, lambda.cols))));
+            return Err(LmiError::new(
+                ErrorKind::Dimension,
+                format!(
+                    "λ must be a 1×1 parameter, it is {}",
+                    sz(lambda.rows, lambda.cols)
+                ),
+            ));
         }
         let mut solves = 0;
         let mut try_at = |m: &mut Model, l: f64| -> Result<LmiSolution, LmiError> {
@@ -277,7 +316,12 @@ impl Model {
         }
         let at_lo = try_at(self, lo)?;
         if at_lo.is_feasible() {
-            return Ok(GevpSolution { lambda: lo, lower: lo, solution: at_lo, solves });
+            return Ok(GevpSolution {
+                lambda: lo,
+                lower: lo,
+                solution: at_lo,
+                solves,
+            });
         }
         let (mut lo, mut hi, mut best) = (lo, hi, at_hi);
         while hi - lo > tol {
@@ -291,6 +335,11 @@ impl Model {
             }
         }
         self.set_param_scalar(lambda, hi)?;
-        Ok(GevpSolution { lambda: hi, lower: lo, solution: best, solves })
+        Ok(GevpSolution {
+            lambda: hi,
+            lower: lo,
+            solution: best,
+            solves,
+        })
     }
 }

@@ -1,0 +1,278 @@
+//! One test per error class: each must be an `Err` (never a panic) whose message names the
+//! constraint, the block (row, column) and the sizes involved.
+
+use faer::{mat, Mat};
+use lmi_dsl::prelude::*;
+
+fn has(e: &LmiError, parts: &[&str]) {
+    let s = e.to_string();
+    for p in parts {
+        assert!(s.contains(p), "message {s:?} lacks {p:?}");
+    }
+}
+
+#[test]
+fn mismatched_dimensions_in_a_block_row() {
+    let mut m = Model::new();
+    let p = m.sym("P", 3);
+    let b = Mat::<f64>::zeros(2, 1); // should be 3×1
+    let e = m.add("brl", lmi! { [ p, &b ; *, -I ] < 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    assert_eq!(e.constraint(), Some("brl"));
+    assert_eq!(e.block(), Some((1, 2)));
+    has(&e, &["constraint 'brl'", "block (1, 2)", "2×1", "3 high"]);
+}
+
+#[test]
+fn mismatched_dimensions_in_a_product() {
+    let mut m = Model::new();
+    let p = m.sym("P", 3);
+    let a = Mat::<f64>::zeros(2, 2);
+    let e = m
+        .add("lyap", lmi! { [ a.t() * p + p * &a, I ; *, -I ] < 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    has(
+        &e,
+        &[
+            "constraint 'lyap'",
+            "block (1, 1)",
+            "2×2",
+            "3×3",
+            "multiply",
+        ],
+    );
+}
+
+#[test]
+fn mismatched_sides() {
+    let mut m = Model::new();
+    let p = m.sym("P", 3);
+    let e = m.add("sides", lmi! { p >= eye(2) }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    has(&e, &["constraint 'sides'", "block (1, 1)", "3×3", "2×2"]);
+}
+
+#[test]
+fn mirrored_blocks_that_disagree() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let x = m.full("X", 2, 1);
+    let gamma = m.scalar("gamma");
+    // (2,1) should be xᵀ, the user wrote 2·xᵀ.
+    let e = m
+        .add("mirror", lmi! { [ p, x ; 2.0 * x.t(), gamma ] >= 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::MirrorMismatch);
+    assert_eq!(e.block(), Some((2, 1)));
+    has(
+        &e,
+        &[
+            "constraint 'mirror'",
+            "block (2, 1)",
+            "1×2",
+            "(1, 2)",
+            "2×1",
+            "X(",
+        ],
+    );
+    // The correct mirror is accepted, and so is `*`.
+    m.add("ok", lmi! { [ p, x ; x.t(), gamma ] >= 0 }).unwrap();
+    m.add("ok*", lmi! { [ p, x ; *, gamma ] >= 0 }).unwrap();
+}
+
+#[test]
+fn non_symmetric_diagonal_block_is_detected_symbolically() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let a = mat![[1.0, 2.0], [0.0, 1.0]];
+    // A·P is not symmetric in general: no silent symmetrisation.
+    let e = m
+        .add("asym", lmi! { [ &a * p, I ; *, I ] > 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotSymmetric);
+    assert_eq!(e.block(), Some((1, 1)));
+    has(
+        &e,
+        &[
+            "constraint 'asym'",
+            "block (1, 1)",
+            "2×2",
+            "not symmetric",
+            "P(",
+        ],
+    );
+    // Not a block matrix: the whole LMI is block (1, 1).
+    let e = m.add("asym2", lmi! { p * &a < 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotSymmetric);
+    has(&e, &["constraint 'asym2'", "block (1, 1)", "2×2"]);
+    // A symmetric constant with rounding noise below the relative tolerance is fine.
+    let s = mat![[1.0, 0.3], [0.3 + 1e-14, 1.0]];
+    m.add("noise", lmi! { p + &s >= 0 }).unwrap();
+    // A·P + P·Aᵀ is symmetric.
+    m.add("sym", lmi! { sm(&a * p) < 0 }).unwrap();
+}
+
+#[test]
+fn unknown_variable() {
+    let mut other = Model::new();
+    let q = other.sym("Q", 2);
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let e = m.add("foreign", lmi! { [ p, I ; *, q ] > 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::UnknownVariable);
+    assert_eq!(e.block(), Some((2, 2)));
+    has(
+        &e,
+        &[
+            "constraint 'foreign'",
+            "block (2, 2)",
+            "2×2",
+            "not declared",
+        ],
+    );
+    let e = m.var("Q").unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::UnknownVariable);
+    has(&e, &["'Q'"]);
+}
+
+#[test]
+fn unused_variable() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let _x = m.full("X", 3, 2);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::UnusedVariable);
+    has(&e, &["'X'", "3×2", "full", "no constraint or objective"]);
+    // Multiplied by zero counts as unused too.
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let y = m.sym("Y", 2);
+    m.add("c", lmi! { p + 0.0 * y > 0 }).unwrap();
+    assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::UnusedVariable);
+}
+
+#[test]
+fn nan_and_inf_in_the_data() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let a = mat![[0.0, 1.0], [f64::NAN, -1.0]];
+    let e = m
+        .add("nan", lmi! { [ -I, I ; *, a.t() * p + p * &a ] < 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    assert_eq!(e.block(), Some((2, 2)));
+    has(
+        &e,
+        &["constraint 'nan'", "block (2, 2)", "2×2", "NaN", "(2, 1)"],
+    );
+    let e = m
+        .add("inf", lmi! { p > f64::INFINITY * eye(2) })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    has(&e, &["constraint 'inf'", "block (1, 1)", "inf"]);
+    // A parameter set to NaN is refused when set.
+    let w = m.param("W", Mat::identity(2, 2));
+    m.add("weighted", lmi! { p > w }).unwrap();
+    let e = m
+        .set_param(w, mat![[1.0, f64::NAN], [0.0, 1.0]])
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    has(&e, &["'W'", "NaN", "(1, 2)"]);
+    let e = m.set_param(w, Mat::identity(3, 3)).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    has(&e, &["'W'", "2×2", "3×3"]);
+    // A new value that breaks symmetry is reported with the constraint.
+    let e = m.set_param(w, mat![[1.0, 1.0], [0.0, 1.0]]).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotSymmetric);
+    has(&e, &["constraint 'weighted'", "block (1, 1)"]);
+}
+
+#[test]
+fn products_of_variables_are_not_affine() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let k = m.full("K", 2, 2);
+    let e = m
+        .add("bilinear", lmi! { [ sm(p * k), I ; *, I ] < 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotAffine);
+    has(
+        &e,
+        &[
+            "constraint 'bilinear'",
+            "block (1, 1)",
+            "P",
+            "K",
+            "not affine",
+        ],
+    );
+}
+
+#[test]
+fn sizes_that_cannot_be_inferred() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let e = m.add("row", lmi! { [ p, 0 ; 0, I ] > 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::CannotInferSize);
+    has(&e, &["constraint 'row'", "block (2, 1)", "block row 2"]);
+    let e = m.add("both", lmi! { I > 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::CannotInferSize);
+    has(&e, &["constraint 'both'", "block (1, 1)"]);
+}
+
+#[test]
+fn mirror_on_the_diagonal_and_double_mirror() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let e = m.add("diag*", lmi! { [ p, I ; *, * ] > 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::MirrorMismatch);
+    has(&e, &["constraint 'diag*'", "block (2, 2)"]);
+}
+
+#[test]
+fn inconsistent_equalities() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let p = m.sym("P", 2);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("x = 1", lmi! { x == 1.0 }).unwrap();
+    m.add("2x = 3", lmi! { 2.0 * x == 3.0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InconsistentEquality);
+    has(&e, &["block (1, 1)", "1×1", "cannot all hold"]);
+    assert!(
+        e.constraint()
+            .is_some_and(|c| c == "x = 1" || c == "2x = 3"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_declarations() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let _q = m.sym("P", 2);
+    let e = m.add("c", lmi! { p > 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Declaration);
+    has(&e, &["'P'", "twice"]);
+    let mut m = Model::new();
+    let _x = m.structured("X", &[["a", "2*"]]);
+    let e = m.problem().unwrap_err();
+    has(&e, &["'X'", "(1, 2)", "2*"]);
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    m.add("c", lmi! { p > 0 }).unwrap();
+    assert_eq!(
+        m.add("c", lmi! { p < eye(2) }).unwrap_err().kind(),
+        ErrorKind::Declaration
+    );
+    let e = m.minimize(p).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    has(&e, &["objective", "2×2", "tr()"]);
+    let k = m.full("K", 2, 3);
+    let e = m.add("rect", lmi! { k >= 0 }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension);
+    has(&e, &["constraint 'rect'", "square", "2×3"]);
+}

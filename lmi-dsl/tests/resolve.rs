@@ -1,0 +1,134 @@
+//! Solve-dependent checks of the re-solve path, the feasibility problem, GEVP and the report.
+
+use faer::{mat, Mat};
+use lmi_dsl::prelude::*;
+use sdp_core::Status;
+use std::time::Instant;
+
+fn lyapunov_model(a: &Mat<f64>, w0: Mat<f64>) -> (Model, Var, Param) {
+    let mut m = Model::new();
+    let p = m.sym("P", a.nrows());
+    let w = m.param("W", w0);
+    m.add("P >= 0", lmi! { p >= 0 }).unwrap();
+    m.add("Lyapunov", lmi! { a.t() * p + p * a + w <= 0 })
+        .unwrap();
+    m.minimize(tr(p)).unwrap();
+    (m, p, w)
+}
+
+#[test]
+fn weight_sweep_matches_fresh_models_without_relowering() {
+    let a = mat![[-1.0, 0.5], [-0.2, -2.0]];
+    let (mut m, p, w) = lyapunov_model(&a, Mat::identity(2, 2));
+    for k in 1..=5 {
+        let wk = Mat::from_fn(2, 2, |i, j| if i == j { k as f64 } else { 0.1 * k as f64 });
+        m.set_param(w, wk.clone()).unwrap();
+        let swept = m.solve().unwrap();
+        let (mut fresh, pf, _) = lyapunov_model(&a, wk);
+        let direct = fresh.solve().unwrap();
+        assert_eq!(swept.status, Status::Optimal);
+        let d = (swept.value(p).unwrap() - direct.value(pf).unwrap()).norm_max();
+        assert!(d < 1e-7, "sweep {k}: difference {d:e}");
+    }
+    assert_eq!(m.lowerings(), 1);
+}
+
+#[test]
+fn many_resolves_of_a_small_lmi() {
+    let a = mat![[-1.0, 0.5], [-0.2, -2.0]];
+    let (mut m, _, w) = lyapunov_model(&a, Mat::identity(2, 2));
+    m.solve().unwrap();
+    let n = 1000;
+    let t0 = Instant::now();
+    for k in 0..n {
+        let s = 1.0 + (k % 10) as f64 * 0.1;
+        m.set_param(w, Mat::from_fn(2, 2, |i, j| if i == j { s } else { 0.0 }))
+            .unwrap();
+        assert_eq!(m.solve().unwrap().status, Status::Optimal);
+    }
+    let dt = t0.elapsed();
+    println!("{n} re-solves in {dt:?} ({:?} each)", dt / n as u32);
+    assert_eq!(m.lowerings(), 1);
+}
+
+#[test]
+fn feasibility_margin_and_report() {
+    let a = mat![[0.0, 1.0], [-2.0, -3.0]];
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("Lyapunov", lmi! { a.t() * p + p * &a < 0 }).unwrap();
+    let sol = m.solve().unwrap();
+    assert!(sol.is_feasible(), "{sol}");
+    assert!(sol.feasibility_margin.unwrap() > 0.0);
+    assert!(sol.margin("Lyapunov").unwrap() > 0.0);
+    let report = sol.report();
+    assert_eq!(report.lines().count(), 2 + 2, "{report}");
+    assert!(
+        report.contains("Lyapunov") && report.contains("≺ 0") && report.contains("ok"),
+        "{report}"
+    );
+
+    // An unstable A: no P, the margin is ≤ 0 and the report says so.
+    let a = mat![[0.5, 1.0], [0.0, -1.0]];
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("Lyapunov", lmi! { a.t() * p + p * &a < 0 }).unwrap();
+    let sol = m.solve().unwrap();
+    assert!(!sol.is_feasible(), "{sol}");
+    assert!(sol.feasibility_margin.unwrap() <= 1e-6, "{sol}");
+}
+
+#[test]
+fn gevp_decay_rate_is_minus_the_spectral_abscissa() {
+    let a = mat![[-0.5, 2.0], [-2.0, -0.5]]; // eigenvalues −0.5 ± 2i
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let lam = m.param_scalar("lambda", 0.0);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("decay", lmi! { a.t() * p + p * &a < lam * (2.0 * p) })
+        .unwrap();
+    let g = m.gevp(lam, -5.0, 5.0, 1e-6).unwrap();
+    assert!((g.lambda - -0.5).abs() < 1e-4, "λ = {}", g.lambda);
+    assert_eq!(m.lowerings(), 1);
+}
+
+#[test]
+fn equalities_hold_at_the_solution() {
+    let a = mat![[-1.0, 0.5], [0.0, -2.0]];
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let x = m.scalar("x");
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("Lyapunov", lmi! { a.t() * p + p * &a + I <= 0 })
+        .unwrap();
+    m.add(
+        "P11 = x",
+        lmi! { mat![[1.0, 0.0]] * p * mat![[1.0], [0.0]] == x },
+    )
+    .unwrap();
+    m.add("x = 3", lmi! { x == 3.0 }).unwrap();
+    m.minimize(tr(p)).unwrap();
+    let sol = m.solve().unwrap();
+    assert_eq!(sol.status, Status::Optimal, "{sol}");
+    assert!((sol.value(p).unwrap()[(0, 0)] - 3.0).abs() < 1e-7);
+    assert!((sol.scalar(x).unwrap() - 3.0).abs() < 1e-12);
+    assert!(sol.residuals.iter().all(|r| r.satisfied), "{sol}");
+}
+
+#[test]
+fn maximise_and_structured_values() {
+    // maximise a + b subject to [a b; b a] ⪯ I: the optimum is 1 (a = 1 − b, a ≥ |b|...).
+    let mut m = Model::new();
+    let x = m.structured("X", &[["a", "b"], ["b", "a"]]);
+    m.add("X <= I", lmi! { x <= I }).unwrap();
+    m.add("X >= 0", lmi! { x >= 0 }).unwrap();
+    m.maximize(mat![[1.0, 0.0]] * x * mat![[1.0], [1.0]])
+        .unwrap();
+    let sol = m.solve().unwrap();
+    assert_eq!(sol.status, Status::Optimal, "{sol}");
+    assert!((sol.objective.unwrap() - 1.0).abs() < 1e-6, "{sol}");
+    let v = sol.value(x).unwrap();
+    assert!((v[(0, 0)] - v[(1, 1)]).abs() < 1e-12 && (v[(0, 1)] - v[(1, 0)]).abs() < 1e-12);
+}
