@@ -165,7 +165,8 @@ fn nan_and_inf_in_the_data() {
     assert_eq!(e.block(), Some((2, 2)));
     has(
         &e,
-        &["constraint 'nan'", "block (2, 2)", "2×2", "NaN", "(2, 1)"],
+        // (1, 2) of the constant Aᵀ
+        &["constraint 'nan'", "block (2, 2)", "2×2", "NaN", "(1, 2)"],
     );
     let e = m
         .add("inf", lmi! { p > f64::INFINITY * eye(2) })

@@ -13,10 +13,9 @@ fn every_scalar_unknown_is_one_sdp_variable_and_every_lmi_one_block() {
     let d = m.diag("D", 2); // 2
     let g = m.scalar("g"); // 1
     let q = m.block_diag("Q", &[1, 2]); // 1 + 3
-    let b = mat![[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]];
     m.add("P", lmi! { p >= 0 }).unwrap();
     m.add("Q", lmi! { q >= 0 }).unwrap();
-    m.add("D", lmi! { [ d, k * &b ; *, p ] >= 0 }).unwrap();
+    m.add("D", lmi! { [ d, k ; *, p ] >= 0 }).unwrap();
     m.add("g", lmi! { g >= 1.0 }).unwrap();
     m.minimize(tr(p) + g).unwrap();
     let sdp = m.problem().unwrap();
@@ -28,10 +27,7 @@ fn every_scalar_unknown_is_one_sdp_variable_and_every_lmi_one_block() {
     // Only nonzeros: P's unknown (1,1) appears once in block 1 and once in block 3.
     assert_eq!(sdp.entries(1).len(), 2);
     // Q = diag(Q1, Q2) has no coupling entry between its blocks.
-    for i in 7..=10 {
-        // Q's unknowns are 15..18 (1-based SDP indices after P, K, D, g)
-        let _ = i;
-    }
+    // Q's unknowns are the SDP variables 16..=19 (after P, K, D and g).
     for j in 16..=19 {
         for e in sdp.entries(j) {
             assert_eq!(e.block, 1);
