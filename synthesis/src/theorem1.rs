@@ -77,16 +77,24 @@ pub enum DesignError {
     /// A model error (state-space form, polytope evaluation).
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A Riccati solve (LQR/LQE reference designs) failed.
+    #[error(transparent)]
+    Riccati(#[from] crate::riccati::RiccatiError),
     /// An eigenvalue computation failed.
     #[error("eigenvalue computation of {0} did not converge")]
     Eigenvalues(String),
 }
 
 /// Options of the Theorem 1 and Theorem 2 solves.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct LmiOptions {
     /// Margin `ε` of the strict LMIs (`F ≺ 0` is solved as `F ⪯ −εI`). `None` keeps the
-    /// DSL default ([`lmi_dsl::DEFAULT_STRICT_MARGIN`]).
+    /// DSL default ([`lmi_dsl::DEFAULT_STRICT_MARGIN`], `1e-6`). The default here is
+    /// `Some(0.0)`: an absolute margin `εI` is not invariant under the congruences that make
+    /// the problem well scaled (the MIP's `E` holds 3.5e-7, so `sm{A P Eᵀ}` has entries near
+    /// 1e-13 at the optimum and `ε = 1e-6` or even `1e-9` makes Theorem 1 infeasible). The
+    /// optimum of a strict LMI problem is an infimum anyway; strictness is checked afterwards
+    /// on the closed-loop eigenvalues.
     pub strict_margin: Option<f64>,
     /// Settings of the SDP solver (`None`: the defaults of `sdp-core`).
     pub settings: Option<sdp_core::Settings>,
@@ -95,7 +103,7 @@ pub struct LmiOptions {
 impl Default for LmiOptions {
     fn default() -> Self {
         Self {
-            strict_margin: None,
+            strict_margin: Some(0.0),
             settings: None,
         }
     }
@@ -266,6 +274,7 @@ impl Theorem1 {
         let gamma = model.sym("Γ", p);
         let r_f = model.param("R_F", r_f_val);
         let q_f = &q_f;
+        model.add("P ≻ 0", lmi! { pv >= 0 })?;
         model.add_for_each("cost bound", vertices, |v| {
             let (e, bw) = (v.e().to_owned(), v.bw().to_owned());
             lmi! { [ gamma, bw.t() ; &bw, &e * pv * e.t() ] >= 0 }
