@@ -4,13 +4,13 @@ use faer::mat;
 use lmi_dsl::prelude::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    // A mass-spring-damper whose stiffness k ∈ [1, 4] and damping c ∈ [0.5, 2] are uncertain.
+    // A mass-spring-damper whose stiffness k ∈ [1, 2] and damping c ∈ [1, 2] are uncertain.
     let vertex = |k: f64, c: f64| mat![[0.0, 1.0], [-k, -c]];
     let vertices = [
-        vertex(1.0, 0.5),
+        vertex(1.0, 1.0),
         vertex(1.0, 2.0),
-        vertex(4.0, 0.5),
-        vertex(4.0, 2.0),
+        vertex(2.0, 1.0),
+        vertex(2.0, 2.0),
     ];
 
     let mut m = Model::new();

@@ -72,7 +72,9 @@ fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
     }
     let square = |i: usize, j: usize| match &rows[i][j] {
         Cell::Expr(e) => square_inferred(e),
-        Cell::Mirror => matches!(rows.get(j).and_then(|r| r.get(i)), Some(Cell::Expr(e)) if square_inferred(e)),
+        Cell::Mirror => {
+            matches!(rows.get(j).and_then(|r| r.get(i)), Some(Cell::Expr(e)) if square_inferred(e))
+        }
         Cell::Zero => false,
     };
     loop {
@@ -485,7 +487,9 @@ impl Model {
                     if let Cell::Expr(e) = &rows[i][j] {
                         if e.shape().is_none() {
                             match self.eval(e, (h[i].map(|s| s.0), w[j].map(|s| s.0))) {
-                                Err(err) if err.kind() != CannotInferSize => return Err(err.at_block(i + 1, j + 1)),
+                                Err(err) if err.kind() != CannotInferSize => {
+                                    return Err(err.at_block(i + 1, j + 1))
+                                }
                                 _ => {}
                             }
                         }

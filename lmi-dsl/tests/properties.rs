@@ -89,7 +89,7 @@ fn data(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn lyapunov_lmi_equals_lyapunov_equation(n in 2usize..5, (s, k) in data(4), qd in proptest::collection::vec(0.2..2.0f64, 4)) {

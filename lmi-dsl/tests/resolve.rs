@@ -48,6 +48,15 @@ fn many_resolves_of_a_small_lmi() {
     }
     let dt = t0.elapsed();
     println!("{n} re-solves in {dt:?} ({:?} each)", dt / n as u32);
+    // The lmi-dsl share of it: updating the parameter and the lowered SDP.
+    let t0 = Instant::now();
+    for k in 0..n {
+        let s = 1.0 + (k % 10) as f64 * 0.1;
+        m.set_param(w, Mat::from_fn(2, 2, |i, j| if i == j { s } else { 0.0 }))
+            .unwrap();
+        m.problem().unwrap();
+    }
+    println!("{n} updates of the lowered SDP in {:?}", t0.elapsed());
     assert_eq!(m.lowerings(), 1);
 }
 
