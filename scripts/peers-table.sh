@@ -1,0 +1,27 @@
+#!/bin/bash
+# peers-table.sh — time our solver against CSDP and SDPA and print a markdown table.
+#
+# Usage:
+#   scripts/peers-table.sh [-n N] [--timeout S] [--ours-cmd CMD] [-o FILE] [PROBLEM ...]
+#
+#   PROBLEM    SDPLIB names (looked up in ../shared/sdplib), paper-LMI names (looked up in
+#              ../shared/paper-lmis) or paths to .dat-s files. Default: control1-5 hinf1-4
+#              truss1-4 theta1-2 qap5-6 mcp100 gpp100 arch0 thm1_n4_R1 thm1_n4_R1_scaled.
+#   -n N       runs per solver and problem, median reported (default 3)
+#   --timeout S  per-run limit in seconds (default 300); a timeout shows as "fail"
+#   --ours-cmd CMD  our solver; the file is appended, or substituted for {}. Default:
+#              "$CARGO_TARGET_DIR/release/lmi solve {} --json --quiet" (target/ if unset),
+#              built with cargo build --release when missing. The last stdout line must be
+#              the JSON object of `lmi solve --json`, or the summary line of sdp-core's
+#              example, e.g. --ours-cmd "$CARGO_TARGET_DIR/release/examples/solve_file".
+#   -o FILE    also write the table to FILE
+#
+# Peers: `csdp FILE` and `sdpa FILE OUT` (OUT in a temporary directory). The three solvers
+# run interleaved, N times each, in the same run; times are process wall times
+# (python time.perf_counter around the subprocess). Prints the table (columns: problem, m,
+# ours, csdp, sdpa, ours/faster peer, our status, objectives) and the geometric mean of
+# ours/faster peer over the SDPLIB problems and over those with m <= 500. Progress goes to
+# stderr. Needs python3; the work is done by scripts/peers_table.py.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+exec python3 "$here/peers_table.py" "$@"
