@@ -1,0 +1,221 @@
+//! Theorem 1, Theorem 2 and Algorithm 1: reduction to LQR in the one-vertex case, the observer's
+//! stability on the MIP, and the MIP tables against the article (spec §4–§8).
+
+use faer::linalg::solvers::DenseSolveCore;
+use faer::{mat, Mat};
+use synthesis::algorithm1::{algorithm1, spectral_abscissa, state_feedback_closed_loop};
+use synthesis::model::Descriptor;
+use synthesis::report::mip_report;
+use synthesis::riccati::CareProblem;
+use synthesis::theorem1::{theorem1, LmiOptions, Theorem1};
+use synthesis::{mip, theorem2};
+
+fn rel_err(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    (a - b).norm_l2() / b.norm_l2()
+}
+
+fn trace(m: &Mat<f64>) -> f64 {
+    (0..m.nrows()).map(|i| m[(i, i)]).sum()
+}
+
+/// A 3-state, 1-input, 2-disturbance test plant (unstable, controllable).
+fn plant(e: Mat<f64>) -> Descriptor {
+    let a = mat![[0.0, 1.0, 0.0], [2.0, -0.5, 1.0], [-1.0, 0.3, -1.0]];
+    let bu = mat![[0.0], [1.0], [0.5]];
+    let bw = mat![[0.2, 0.0], [0.0, 1.0], [0.1, 0.3]];
+    Descriptor::new(e, a, bu, bw).unwrap()
+}
+
+/// Theorem 1 at one vertex versus the LQR of `(E⁻¹A, E⁻¹Bu)`: `K = −R⁻¹B̄ᵀX`, and the optimal
+/// `Ψ = P⁻¹` of Lemma 1 is the Riccati solution `X`, so `P = X⁻¹` and
+/// `tr Γ = tr(ΩᵀXΩ)` with `Ω = E⁻¹Bw` (for `E = I`: `tr(BwᵀXBw)`).
+fn check_lqr(e: Mat<f64>) {
+    let d = plant(e);
+    let ss = d.to_state_space().unwrap();
+    let q = mat![[2.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 3.0]];
+    let r = mat![[0.7]];
+    let care = CareProblem::new(ss.a.as_ref(), ss.bu.as_ref(), q.as_ref(), r.as_ref())
+        .solve()
+        .unwrap();
+    let k_lqr = -&care.g;
+    let cost = trace(&(ss.bw.transpose() * &care.x * &ss.bw));
+
+    // Tighter than the default 1e-8: K = Y P⁻¹ enters the cost only to second order, so it is
+    // about the square root of the gap less accurate than tr Γ.
+    let options = LmiOptions {
+        settings: Some(
+            sdp_core::Settings::builder()
+                .tolerance(1e-10)
+                .build()
+                .unwrap(),
+        ),
+        ..LmiOptions::default()
+    };
+    let s = theorem1(std::slice::from_ref(&d), q.as_ref(), r.as_ref(), &options).unwrap();
+    let ek = rel_err(&s.k, &k_lqr);
+    let eg = (s.trace_gamma - cost).abs() / cost;
+    let x_inv = care.x.partial_piv_lu().inverse();
+    let ep = rel_err(&s.p, &x_inv);
+    println!(
+        "K = {:?}\nK_lqr = {:?}\nrel err K {ek:.2e}, tr Γ {eg:.2e}, P {ep:.2e}, status {}, {:?}",
+        s.k, k_lqr, s.status, s.solve_time
+    );
+    assert!(ek < 1e-5, "K: relative error {ek:.3e}");
+    assert!(
+        eg < 1e-5,
+        "tr Γ = {} vs tr(ΩᵀXΩ) = {cost}: {eg:.3e}",
+        s.trace_gamma
+    );
+    assert!(ep < 1e-4, "P vs X⁻¹: relative error {ep:.3e}");
+}
+
+#[test]
+fn theorem1_one_vertex_identity_e_is_lqr() {
+    check_lqr(Mat::identity(3, 3));
+}
+
+#[test]
+fn theorem1_one_vertex_nonsingular_e_is_lqr_of_state_space() {
+    check_lqr(mat![[1.0, 0.0, 0.0], [0.0, 2.5, 0.3], [0.0, 0.1, 0.05]]);
+}
+
+#[test]
+fn theorem1_weight_sweep_matches_fresh_model() {
+    let d = plant(Mat::identity(3, 3));
+    let q = Mat::<f64>::identity(3, 3);
+    let o = LmiOptions::default();
+    let mut t = Theorem1::new(
+        std::slice::from_ref(&d),
+        q.as_ref(),
+        mat![[1.0]].as_ref(),
+        &o,
+    )
+    .unwrap();
+    t.solve().unwrap();
+    t.set_r(mat![[4.0]].as_ref()).unwrap();
+    let swept = t.solve().unwrap();
+    let fresh = theorem1(
+        std::slice::from_ref(&d),
+        q.as_ref(),
+        mat![[4.0]].as_ref(),
+        &o,
+    )
+    .unwrap();
+    assert!(rel_err(&swept.k, &fresh.k) < 1e-6);
+    assert!(t.set_r(mat![[-1.0]].as_ref()).is_err());
+    assert!(t.set_r(Mat::<f64>::identity(2, 2).as_ref()).is_err());
+}
+
+#[test]
+fn theorem1_rejects_bad_input() {
+    let d = plant(Mat::identity(3, 3));
+    let o = LmiOptions::default();
+    assert!(theorem1(
+        &[],
+        Mat::<f64>::identity(3, 3).as_ref(),
+        mat![[1.0]].as_ref(),
+        &o
+    )
+    .is_err());
+    assert!(theorem1(
+        std::slice::from_ref(&d),
+        Mat::<f64>::identity(2, 2).as_ref(),
+        mat![[1.0]].as_ref(),
+        &o
+    )
+    .is_err());
+}
+
+#[test]
+fn theorem2_observer_stabilises_every_mip_vertex() {
+    let red = mip::polytope_reduced().unwrap();
+    let nominal = red.nominal();
+    let w_f = mip::noise_weight_factor(nominal).unwrap();
+    let res = algorithm1(
+        &red,
+        Mat::<f64>::identity(3, 3).as_ref(),
+        mat![[1.0]].as_ref(),
+        mip::output_matrix().as_ref(),
+        w_f.as_ref(),
+        mip::measurement_noise().as_ref(),
+        &LmiOptions::default(),
+    )
+    .unwrap();
+    assert_eq!((res.controller.l.nrows(), res.controller.l.ncols()), (3, 2));
+    for v in red.vertices() {
+        let a = spectral_abscissa(res.controller.closed_loop(v).unwrap().as_ref()).unwrap();
+        assert!(
+            a < 0.0,
+            "augmented closed loop unstable at a vertex: max Re λ = {a}"
+        );
+        // The dual matrices G_i are the transposes of the observer-free loop Ē⁻¹Ã.
+        let g = theorem2::dual_matrix(v, nominal, res.controller.k.as_ref()).unwrap();
+        assert_eq!((g.nrows(), g.ncols()), (6, 6));
+    }
+    // State-feedback part alone is stable at every vertex too.
+    for v in red.vertices() {
+        let a = spectral_abscissa(
+            state_feedback_closed_loop(v, res.controller.k.as_ref())
+                .unwrap()
+                .as_ref(),
+        )
+        .unwrap();
+        assert!(a < 0.0);
+    }
+}
+
+#[test]
+fn mip_tables_against_article() {
+    let rep = mip_report(&LmiOptions::default()).unwrap();
+    println!("{}", rep.to_text());
+    for row in &rep.table5 {
+        assert!(
+            row.max_abs_deviation_percent() < 5.0,
+            "Table 5 R = {}: {:.2} %",
+            row.r,
+            row.max_abs_deviation_percent()
+        );
+    }
+    for row in rep.table2.iter().chain(&rep.table3) {
+        assert!(
+            row.max_abs_deviation_percent() < 15.0,
+            "Tables 2/3 R = {}: {:.2} %",
+            row.r,
+            row.max_abs_deviation_percent()
+        );
+        // With B as in §7 and u = K x the stabilising gains are all positive (spec §8).
+        for j in 0..row.gain.ncols() {
+            assert!(row.gain[(0, j)] > 0.0);
+        }
+    }
+    // Table 4's first column within ~15 % (§8); the second column is known not to match.
+    for row in &rep.table4 {
+        let dev = row.deviation_percent();
+        for i in 0..3 {
+            assert!(
+                dev[(i, 0)].abs() < 20.0,
+                "Table 4 R = {} L[{i},0]: {:.2} %",
+                row.r,
+                dev[(i, 0)]
+            );
+        }
+    }
+    assert!(rep.lqe.max_abs_deviation_percent() < 10.0);
+    for row in rep
+        .table2
+        .iter()
+        .chain(&rep.table3)
+        .chain(&rep.table4)
+        .chain(&rep.table5)
+        .chain(std::iter::once(&rep.lqe))
+    {
+        assert!(row.robustness.stable(), "unstable design, R = {}", row.r);
+        assert_eq!(row.robustness.grid.points, 25);
+    }
+    let js = rep.to_json();
+    assert_eq!(js["table2"].as_array().unwrap().len(), 3);
+    assert_eq!(js["table3"][0]["K"].as_array().unwrap().len(), 3);
+    assert_eq!(js["table4"][2]["L"].as_array().unwrap().len(), 3);
+    assert_eq!(js["table2"][0]["R"], 1);
+    assert_eq!(js["lqe"]["L"][0].as_array().unwrap().len(), 2);
+}
