@@ -420,7 +420,7 @@ pub fn lyapunov_cost(
     la::expect_finite("Θ", theta)?;
     let eigs = la::eigenvalues(lambda).ok_or_else(|| AnalysisError::Eigenvalues("Λ".into()))?;
     let abscissa = la::max_real_part(&eigs);
-    if !(abscissa < 0.0) {
+    if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(AnalysisError::Unstable { abscissa });
     }
     let psi = lyapunov::solve_lyapunov(lambda, theta)?;

@@ -152,16 +152,6 @@ pub(crate) fn solve_checked(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Option<Ma
     all_finite(x.as_ref()).then_some(x)
 }
 
-/// Solves `A X = B` with LU without a condition check (used inside iterations that monitor
-/// finiteness themselves). Returns `None` on a non-finite result.
-pub(crate) fn solve_lu(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Option<Mat<f64>> {
-    if a.nrows() == 0 {
-        return Some(Mat::zeros(0, b.ncols()));
-    }
-    let x = a.partial_piv_lu().solve(b);
-    all_finite(x.as_ref()).then_some(x)
-}
-
 /// Inverse and log|det| from one LU factorisation (`None` if singular / non-finite).
 pub(crate) fn inverse_logdet(a: MatRef<'_, f64>) -> Option<(Mat<f64>, f64)> {
     let lu = a.partial_piv_lu();

@@ -14,6 +14,8 @@
 //! `Ê L (ŷ − y)`; every public gain named `k` or `l` follows that convention. Riccati gains
 //! named `g` follow the `u = −G x` convention of `care`/`lqr`.
 
+#![warn(missing_docs)]
+
 // The LMI-based designs (`theorem1`, `theorem2`, `algorithm1`) will be added here once the LMI
 // DSL is available; they are intentionally not part of this crate yet.
 

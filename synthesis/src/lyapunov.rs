@@ -12,6 +12,7 @@
 //! a pair of faer LU inverses). Larger problems with other spectra return
 //! [`LyapunovError::TooLarge`].
 
+use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef};
 use thiserror::Error;
 
@@ -165,7 +166,7 @@ pub fn solve_sylvester(
         });
     };
     let rel = sylvester_residual(a, b, c, x.as_ref());
-    if !(rel <= 1e-8) {
+    if rel.is_nan() || rel > 1e-8 {
         return Err(LyapunovError::Inaccurate {
             relative_residual: rel,
         });
@@ -235,7 +236,16 @@ fn kronecker(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>) -> Opti
         }
     }
     let rhs = Mat::from_fn(nm, 1, |r, _| c[(r % n, r / n)]);
-    let v = la::solve_lu(k.as_ref(), rhs.as_ref())?;
+    // LU solve plus two steps of iterative refinement (the factorisation is reused).
+    let lu = k.partial_piv_lu();
+    let mut v = lu.solve(&rhs);
+    for _ in 0..2 {
+        let r = &rhs - &k * &v;
+        v += lu.solve(&r);
+    }
+    if !la::all_finite(v.as_ref()) {
+        return None;
+    }
     Some(Mat::from_fn(n, m, |i, j| v[(i + j * n, 0)]))
 }
 

@@ -439,7 +439,7 @@ fn solve_impl(p: &CareProblem<'_>, opts: &CareOptions) -> Result<CareSolution, R
     let mut refinement_steps = 0;
     let mut stalls = 0;
     for _ in 0..opts.max_refinement_steps {
-        if !(best_rel > opts.residual_tolerance) || stalls >= 2 {
+        if best_rel <= opts.residual_tolerance || stalls >= 2 {
             break;
         }
         let acl = closed_loop(&y);
@@ -469,7 +469,7 @@ fn solve_impl(p: &CareProblem<'_>, opts: &CareOptions) -> Result<CareSolution, R
         matrix: "E⁻¹(A − B G)".into(),
     })?;
     let abscissa = la::max_real_part(&cl_eigs);
-    if !(abscissa < 0.0) {
+    if abscissa.is_nan() || abscissa >= 0.0 {
         return Err(RiccatiError::NoStabilisingSolution {
             reason: format!(
                 "the computed solution leaves a closed-loop eigenvalue with real part {abscissa:.3e} ≥ 0"
@@ -499,7 +499,7 @@ fn solve_impl(p: &CareProblem<'_>, opts: &CareOptions) -> Result<CareSolution, R
     })?;
     let relative_residual = care_residual(p, x.as_ref());
     let worst = relative_residual.max(rel);
-    if !(worst <= opts.acceptable_residual) {
+    if worst.is_nan() || worst > opts.acceptable_residual {
         return Err(RiccatiError::NotConverged {
             relative_residual: worst,
             sign_iterations,

@@ -1,4 +1,5 @@
 //! LQR / LQE / LQG / pole placement, and the MIP nominal designs of Table 5 and eq. (26).
+#![allow(clippy::needless_range_loop)]
 
 use faer::{c64, mat, Mat};
 use synthesis::analysis::{self, Loop, ObserverController};
