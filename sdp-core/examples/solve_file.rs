@@ -1,6 +1,10 @@
-//! Solves one SDPA file and prints the log and a summary: `cargo run --release -p sdp-core --example solve_file -- FILE.dat-s`.
+//! Solves one SDPA file and prints the log and a summary:
+//! `cargo run --release -p sdp-core --example solve_file -- FILE.dat-s`
+//! (set `NOSCALE=1` to switch the automatic scaling off, for comparison).
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::env::args().nth(1).ok_or("usage: solve_file FILE.dat-s")?;
+    let path = std::env::args()
+        .nth(1)
+        .ok_or("usage: solve_file FILE.dat-s")?;
     let problem = sdp_core::sdpa::read_file(std::path::Path::new(&path))?;
     let settings = sdp_core::Settings::builder()
         .verbosity(sdp_core::Verbosity::Iterations)
@@ -8,8 +12,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
     let sol = sdp_core::solve(&problem, &settings)?;
     println!(
-        "{} {} obj {:.10e} dual {:.10e} iters {} time {:.3}s dimacs {:?}",
-        path, sol.status, sol.primal_objective, sol.dual_objective, sol.info.iterations, sol.info.solve_seconds, sol.info.dimacs
+        "{} {} obj {:.10e} dual {:.10e} iters {} fallbacks {} time {:.3}s dimacs {:.1e}",
+        path,
+        sol.status,
+        sol.primal_objective,
+        sol.dual_objective,
+        sol.info.iterations,
+        sol.info.schur_fallbacks,
+        sol.info.solve_seconds,
+        sol.info.dimacs.iter().map(|v| v.abs()).fold(0.0, f64::max)
     );
     Ok(())
 }

@@ -332,8 +332,6 @@ struct Measures {
     rd: Blocks,
     mu: f64,
     gap_s: f64,
-    pinf_s: f64,
-    dinf_s: f64,
     /// DIMACS 1, 3, 5, 6 in user units (2 and 4 are zero for interior iterates).
     dimacs: [f64; 6],
     user_pobj: f64,
@@ -343,10 +341,14 @@ struct Measures {
 struct Context<'a> {
     problem: &'a Problem,
     sf: StdForm,
+    /// The standard form restricted to linearly independent constraints (the Newton
+    /// systems are solved on it; everything is measured on `sf`).
+    red: StdForm,
+    /// `keep[k]` is the constraint of `sf` that is constraint `k` of `red`.
+    keep: Vec<usize>,
     sc: Scaling,
     c_blocks: Blocks,
     norm_b: f64,
-    norm_c: f64,
     user_c_inf: f64,
     user_f0_max: f64,
     n: f64,
@@ -364,8 +366,6 @@ impl Context<'_> {
         let xz = inner(x, z);
         let mu = xz / self.n;
         let gap_s = (pobj - dobj).abs().max(xz) / (1.0 + pobj.abs() + dobj.abs());
-        let pinf_s = rp.iter().map(|v| v * v).sum::<f64>().sqrt() / (1.0 + self.norm_b);
-        let dinf_s = norm(&rd) / (1.0 + self.norm_c);
         // User units.
         let gb = self.sc.gamma * self.sc.beta;
         let user_pobj = -gb * dobj; // cᵀx
@@ -410,8 +410,6 @@ impl Context<'_> {
             rd,
             mu,
             gap_s,
-            pinf_s,
-            dinf_s,
             dimacs,
             user_pobj,
             user_dobj,
@@ -428,12 +426,19 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         Scaling::identity(problem)
     };
     let sf = StdForm::new(problem, &sc);
+    // Linearly dependent constraints make the Schur complement singular; solve the Newton
+    // systems on an independent subset (the others are still measured).
+    let keep = independent_constraints(&sf);
+    let red = if keep.len() == sf.m {
+        sf.clone()
+    } else {
+        sf.restrict(&keep)
+    };
     let mut c_blocks = zeros(&sf);
     for (blk, bd) in sf.blocks.iter().enumerate() {
         add_sparse(&mut c_blocks[blk], &bd.c, 1.0);
     }
     let norm_b = sf.b.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let norm_c = norm(&c_blocks);
     let ctx = Context {
         problem,
         user_c_inf: problem.c().iter().fold(0.0f64, |a, v| a.max(v.abs())),
@@ -442,13 +447,16 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             .iter()
             .fold(0.0f64, |a, e| a.max(e.value.abs())),
         n: sf.cone_dim() as f64,
+        red,
+        keep,
         sf,
         sc,
         c_blocks,
         norm_b,
-        norm_c,
     };
     let sf = &ctx.sf;
+    let red = &ctx.red;
+    let keep = &ctx.keep;
     let m = sf.m;
     let parallel = settings.threads != 1 && rayon::current_num_threads() > 1;
 
@@ -485,7 +493,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let verbose = settings.verbosity == Verbosity::Iterations;
     if verbose {
         eprintln!(
-            "sdp-core: m = {m}, blocks = {}, n = {}, nnz = {}",
+            "sdp-core: m = {m} ({} independent), blocks = {}, n = {}, nnz = {}",
+            keep.len(),
             sf.blocks.len(),
             ctx.n,
             problem.nnz()
@@ -503,7 +512,6 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut last_steps = (0.0, 0.0);
     let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
-    let mut gram: Option<Option<SchurFactor>> = None;
     let mut meas;
     loop {
         meas = ctx.measures(&x, &y, &z);
@@ -513,21 +521,19 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 iterations,
                 meas.user_pobj,
                 meas.user_dobj,
-                meas.gap_s.max(meas.dimacs[4].abs()).max(meas.dimacs[5]),
-                meas.pinf_s.max(meas.dimacs[0]),
-                meas.dinf_s.max(meas.dimacs[2]),
+                meas.dimacs[4].abs().max(meas.dimacs[5]),
+                meas.dimacs[0],
+                meas.dimacs[2],
                 last_steps.0,
                 last_steps.1,
                 meas.mu
             );
         }
         let worst = worst_measure(&meas);
-        let optimal = meas.gap_s <= settings.tol_gap
-            && meas.dimacs[4].abs() <= settings.tol_gap
+        // The tolerances are the user's: DIMACS measures of the unscaled problem.
+        let optimal = meas.dimacs[4].abs() <= settings.tol_gap
             && meas.dimacs[5] <= settings.tol_gap
-            && meas.pinf_s <= settings.tol_primal
             && meas.dimacs[0] <= settings.tol_primal
-            && meas.dinf_s <= settings.tol_dual
             && meas.dimacs[2] <= settings.tol_dual;
         if optimal {
             status = Status::Optimal;
@@ -561,7 +567,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             break;
         };
         let w = &fz.inv;
-        let mmat = schur::assemble(sf, &x, w, parallel);
+        let mmat = schur::assemble(red, &x, w, parallel);
+        let rp_red: Vec<f64> = keep.iter().map(|&i| meas.rp[i]).collect();
         if !mmat.as_ref().norm_max().is_finite() {
             status = Status::NumericalError;
             break;
@@ -583,8 +590,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             if let Some(c) = corr {
                 h = axpy(&h, -1.0, c);
             }
-            let ah = op_a(sf, &h);
-            let rhs: Vec<f64> = sf.b.iter().zip(&ah).map(|(b, a)| b - a).collect();
+            let ah = op_a(red, &h);
+            let rhs: Vec<f64> = red.b.iter().zip(&ah).map(|(b, a)| b - a).collect();
             let mut dy = schur.solve(&rhs);
             // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
             let base = {
@@ -594,10 +601,10 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 }
                 b0
             };
-            let rp_norm = meas.rp.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let rp_norm = rp_red.iter().map(|v| v * v).sum::<f64>().sqrt();
             let mut refine = 0;
             loop {
-                let dz = axpy(&meas.rd, -1.0, &op_at(sf, &dy));
+                let dz = axpy(&meas.rd, -1.0, &op_at(red, &dy));
                 let xdzw: Blocks = x
                     .iter()
                     .zip(&dz)
@@ -607,9 +614,9 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 let dx = axpy(&base, -1.0, &xdzw);
                 // Iterative refinement through the operators themselves: the residual
                 // 𝒜(ΔX) − R_p is what becomes primal infeasibility.
-                if refine < 2 {
-                    let adx = op_a(sf, &dx);
-                    let r: Vec<f64> = meas.rp.iter().zip(&adx).map(|(a, b)| a - b).collect();
+                if refine < 6 {
+                    let adx = op_a(red, &dx);
+                    let r: Vec<f64> = rp_red.iter().zip(&adx).map(|(a, b)| a - b).collect();
                     let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
                     if rn > 1e-15 * (1.0 + ctx.norm_b + rp_norm) {
                         let delta = schur.solve(&r);
@@ -648,37 +655,16 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         x = axpy(&x, ap, &dx);
         z = axpy(&z, ad, &dz);
         // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
-        // project X back onto 𝒜(X) = b in the Frobenius metric, δX = 𝒜*(G⁻¹ R_p) with the
-        // Gram matrix Gᵢⱼ = ⟨Aᵢ,Aⱼ⟩ (well conditioned, unlike the Schur complement), kept
-        // only if X + δX stays positive definite.
-        if meas.gap_s < 1e-3 {
-            if gram.is_none() {
-                gram = Some(gram_factor(sf));
-            }
-            if let Some(Some(g)) = &gram {
-                let rp_new: Vec<f64> = sf.b.iter().zip(op_a(sf, &x)).map(|(b, a)| b - a).collect();
-                let mut corr = g.solve(&rp_new);
-                // one refinement step on the Gram system
-                let dxp = op_at(sf, &corr);
-                let res: Vec<f64> = rp_new
-                    .iter()
-                    .zip(op_a(sf, &dxp))
-                    .map(|(a, b)| a - b)
-                    .collect();
-                let dc = g.solve(&res);
-                corr.iter_mut().zip(&dc).for_each(|(a, b)| *a += b);
-                let dxp = op_at(sf, &corr);
-                // Go at most half-way to the boundary of the cone along δX, so that the
-                // projection never leaves X nearly singular.
-                if let Some(fxn) = factor(&x) {
-                    let t = (0.5 * max_step(&x, &fxn, &dxp)).min(1.0);
-                    if t > 0.0 {
-                        x = axpy(&x, t, &dxp);
-                    }
-                }
-            }
+        // project X back onto 𝒜(X) = b in the metric of X itself, δX = X 𝒜*(N⁻¹ R_p) X with
+        // Nᵢⱼ = ⟨Aᵢ, X Aⱼ X⟩. The correction then lives where X is large and leaves its
+        // near-null space (where the HKM direction's rounding is amplified) alone. It goes at
+        // most half-way to the boundary of the cone.
+        if meas.gap_s < 1e-4 {
+            project_primal(red, &mut x, parallel);
         }
-        y.iter_mut().zip(&dy).for_each(|(a, b)| *a += ad * b);
+        for (&i, d) in keep.iter().zip(&dy) {
+            y[i] += ad * d;
+        }
         last_steps = (ap, ad);
         iterations += 1;
         if ap.max(ad) < 1e-8 {
@@ -723,17 +709,9 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
 }
 
 fn worst_measure(m: &Measures) -> f64 {
-    [
-        m.gap_s,
-        m.pinf_s,
-        m.dinf_s,
-        m.dimacs[0],
-        m.dimacs[2],
-        m.dimacs[4].abs(),
-        m.dimacs[5],
-    ]
-    .into_iter()
-    .fold(0.0, f64::max)
+    [m.dimacs[0], m.dimacs[2], m.dimacs[4].abs(), m.dimacs[5]]
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
 /// Checks the iterate for an infeasibility certificate (after SDPT3's tests), verified in
@@ -897,10 +875,103 @@ fn psd_violation(a: &BlockMatrix) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The factorised Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, assembled block by block as `ÂᵀÂ` with `Â`
-/// the dense (positions × constraints) coefficient matrix (off-diagonal positions weighted
-/// by √2). `None` if it cannot be factored.
-fn gram_factor(sf: &StdForm) -> Option<SchurFactor> {
+/// Fraction of the way to the boundary that a step goes (SDPT3's `0.9 + 0.09 α`, with α
+/// the predictor's step).
+fn step_fraction(alpha_pred: f64) -> f64 {
+    0.9 + 0.09 * alpha_pred
+}
+
+/// One or two steps of the projection of `X` onto `𝒜(X) = b` in the metric of `X`
+/// (see the call site).
+fn project_primal(sf: &StdForm, x: &mut Blocks, parallel: bool) {
+    let nmat = schur::assemble(sf, x, x, parallel);
+    let mut fallbacks = 0;
+    let Some(nf) = SchurFactor::new(nmat, &mut fallbacks) else {
+        return;
+    };
+    for _ in 0..2 {
+        let rp: Vec<f64> = sf.b.iter().zip(op_a(sf, x)).map(|(b, a)| b - a).collect();
+        let u = nf.solve(&rp);
+        let atu = op_at(sf, &u);
+        let dxp: Blocks = sym_blocks(
+            x.iter()
+                .zip(&atu)
+                .zip(x.iter())
+                .map(|((a, b), c)| triple(a, b, c))
+                .collect(),
+        );
+        let Some(fx) = factor(x) else {
+            return;
+        };
+        let t = (0.5 * max_step(x, &fx, &dxp)).min(1.0);
+        if !(t > 0.0) {
+            return;
+        }
+        let trial = axpy(x, t, &dxp);
+        let before: f64 = rp.iter().map(|v| v * v).sum();
+        let after: f64 =
+            sf.b.iter()
+                .zip(op_a(sf, &trial))
+                .map(|(b, a)| (b - a).powi(2))
+                .sum();
+        if !(after < before) {
+            return;
+        }
+        *x = trial;
+        if t < 1.0 {
+            return;
+        }
+    }
+}
+
+/// The constraints kept for the Newton systems: an independent subset found by a pivoted
+/// Cholesky factorisation of the Gram matrix `Gᵢⱼ = ⟨Aᵢ,Aⱼ⟩` (a pivot below `1e-12` of the
+/// largest counts as dependent), in their original order. All of them when `m` is large
+/// (the Gram matrix would cost more than the solve) or nothing is dependent.
+fn independent_constraints(sf: &StdForm) -> Vec<usize> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt_pivoting::factor as piv;
+    let m = sf.m;
+    let all: Vec<usize> = (0..m).collect();
+    if m == 0 || m > 3000 {
+        return all;
+    }
+    let mut g = gram(sf);
+    let dmax = (0..m).map(|i| g[(i, i)]).fold(0.0f64, f64::max);
+    if !(dmax > 0.0) {
+        return all;
+    }
+    let mut perm = vec![0usize; m];
+    let mut perm_inv = vec![0usize; m];
+    let mut buf = MemBuffer::new(piv::cholesky_in_place_scratch::<usize, f64>(
+        m,
+        faer::Par::Seq,
+        Default::default(),
+    ));
+    let Ok((info, _)) = piv::cholesky_in_place(
+        g.as_mut(),
+        &mut perm,
+        &mut perm_inv,
+        faer::Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    ) else {
+        return all;
+    };
+    let rank = (0..info.rank)
+        .take_while(|&k| g[(k, k)] * g[(k, k)] > 1e-12 * dmax)
+        .count();
+    if rank == m {
+        return all;
+    }
+    let mut keep: Vec<usize> = perm[..rank].to_vec();
+    keep.sort_unstable();
+    keep
+}
+
+/// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, assembled block by block as `ÂᵀÂ` with `Â` the
+/// dense (positions × constraints) coefficient matrix, off-diagonal positions weighted by √2.
+fn gram(sf: &StdForm) -> Mat<f64> {
     use std::collections::HashMap;
     let m = sf.m;
     let mut g = Mat::<f64>::zeros(m, m);
@@ -931,12 +1002,5 @@ fn gram_factor(sf: &StdForm) -> Option<SchurFactor> {
             }
         }
     }
-    let mut fallbacks = 0;
-    SchurFactor::new(g, &mut fallbacks)
-}
-
-/// Fraction of the way to the boundary that a step goes (SDPT3's `0.9 + 0.09 α`, with α
-/// the predictor's step).
-fn step_fraction(alpha_pred: f64) -> f64 {
-    0.9 + 0.09 * alpha_pred
+    g
 }

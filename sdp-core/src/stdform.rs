@@ -138,26 +138,7 @@ impl StdForm {
         }
         // Classify every (constraint, block) once by the cheapest formula.
         for bd in &mut blocks {
-            if bd.block.is_diag() {
-                continue;
-            }
-            let n = bd.block.dim() as f64;
-            let mut prefix = 0.0f64; // Σ_{i ≤ j} nnz(upper_i)
-            for cb in &mut bd.cons {
-                prefix += cb.upper.len() as f64;
-                let nnz = cb.full.len() as f64;
-                let r = cb.rows.len() as f64;
-                let dense = n * nnz + 2.0 * n * n * r + prefix;
-                let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
-                let sparse = nnz * 2.0 * prefix;
-                cb.formula = if sparse <= dense.min(row_sparse) {
-                    Formula::Sparse
-                } else if row_sparse <= dense {
-                    Formula::RowSparse
-                } else {
-                    Formula::Dense
-                };
-            }
+            classify(bd);
         }
         StdForm {
             blocks,
@@ -172,8 +153,84 @@ impl StdForm {
         }
     }
 
+    /// The same data with only the constraints `keep` (sorted, distinct), renumbered
+    /// `0..keep.len()`; the Schur formula of each remaining pair is chosen afresh.
+    pub fn restrict(&self, keep: &[usize]) -> StdForm {
+        let mut new_index = vec![usize::MAX; self.m];
+        for (k, &i) in keep.iter().enumerate() {
+            new_index[i] = k;
+        }
+        let mut var_blocks = vec![Vec::new(); keep.len()];
+        let blocks = self
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(blk, bd)| {
+                let mut cons = Vec::new();
+                for cb in &bd.cons {
+                    let k = new_index[cb.var];
+                    if k != usize::MAX {
+                        var_blocks[k].push((blk, cons.len()));
+                        let mut c = cb.clone();
+                        c.var = k;
+                        cons.push(c);
+                    }
+                }
+                let diag_at = bd
+                    .diag_at
+                    .iter()
+                    .map(|list| {
+                        list.iter()
+                            .filter(|(i, _)| new_index[*i] != usize::MAX)
+                            .map(|&(i, v)| (new_index[i], v))
+                            .collect()
+                    })
+                    .collect();
+                let mut out = BlockData {
+                    block: bd.block,
+                    c: bd.c.clone(),
+                    cons,
+                    diag_at,
+                };
+                classify(&mut out);
+                out
+            })
+            .collect();
+        StdForm {
+            blocks,
+            b: keep.iter().map(|&i| self.b[i]).collect(),
+            m: keep.len(),
+            var_blocks,
+        }
+    }
+
     /// Total order `n` of the cone (sum of block orders).
     pub fn cone_dim(&self) -> usize {
         self.blocks.iter().map(|b| b.block.dim()).sum()
+    }
+}
+
+/// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
+/// operation count (Fujisawa, Kojima and Nakata 1997).
+fn classify(bd: &mut BlockData) {
+    if bd.block.is_diag() {
+        return;
+    }
+    let n = bd.block.dim() as f64;
+    let mut prefix = 0.0f64; // Σ_{i ≤ j} nnz(upper_i)
+    for cb in &mut bd.cons {
+        prefix += cb.upper.len() as f64;
+        let nnz = cb.full.len() as f64;
+        let r = cb.rows.len() as f64;
+        let dense = n * nnz + 2.0 * n * n * r + prefix;
+        let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
+        let sparse = nnz * 2.0 * prefix;
+        cb.formula = if sparse <= dense.min(row_sparse) {
+            Formula::Sparse
+        } else if row_sparse <= dense {
+            Formula::RowSparse
+        } else {
+            Formula::Dense
+        };
     }
 }
