@@ -1,6 +1,8 @@
 //! Evaluation of an [`Expr`] tree against a [`Model`]: size inference for `I`, `0` and `*`,
 //! and every check that needs the numbers (sizes, affinity, symmetry, finiteness).
 
+#![allow(clippy::needless_range_loop)] // block grids read best with (i, j) indices
+
 use crate::affine::{max_abs, Affine};
 use crate::error::{sz, ErrorKind, LmiError};
 use crate::expr::{Cell, Expr, Node};

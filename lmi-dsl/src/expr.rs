@@ -271,8 +271,9 @@ pub fn zeros(rows: usize, cols: usize) -> Expr {
 /// use lmi_dsl::prelude::*;
 /// let mut m = Model::new();
 /// let p = m.sym("P", 2);
-/// let x = block(vec![vec![Cell::from(p), Cell::Zero], vec![Cell::Mirror, Cell::from(I)]]);
-/// assert_eq!(x.shape(), Some((4, 4)));
+/// // [ P, 0 ; *, I₃ ]: the 0 is 2×3, its mirror 3×2.
+/// let x = block(vec![vec![Cell::from(p), Cell::Zero], vec![Cell::Mirror, Cell::from(eye(3))]]);
+/// assert_eq!(x.shape(), Some((5, 5)));
 /// ```
 pub fn block(rows: Vec<Vec<Cell>>) -> Expr {
     Expr::node(Node::Block(rows))

@@ -38,9 +38,12 @@
 //! m.add("P >= 0", lmi!{ p >= 0 })?;
 //! m.add("Lyapunov", lmi!{ a.t() * p + p * &a + I <= 0 })?;
 //! m.minimize(tr(p))?;
-//! let sdp = m.problem()?;
-//! assert_eq!(sdp.num_vars(), 3); // P has 3 scalar unknowns
-//! // let sol = m.solve()?; println!("{sol}"); let p = sol.value(p)?;
+//! assert_eq!(m.problem()?.num_vars(), 3); // P has 3 scalar unknowns
+//! let sol = m.solve()?;
+//! println!("{sol}"); // the residual report: one line per constraint
+//! let p = sol.value(p)?; // a faer::Mat
+//! let residual = a.transpose() * p + p * &a + faer::Mat::<f64>::identity(2, 2);
+//! assert!(residual.norm_max() < 1e-6); // the least-trace P solves the Lyapunov equation
 //! # Ok::<(), lmi_dsl::LmiError>(())
 //! ```
 

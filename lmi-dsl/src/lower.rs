@@ -294,11 +294,11 @@ impl Model {
             for i in 0..nrows {
                 if i != r && a[i][q] != 0.0 {
                     let f = a[i][q];
-                    for jj in 0..cols.len() {
-                        let v = a[r][jj];
-                        a[i][jj] -= f * v;
-                        if a[i][jj].abs() <= tol {
-                            a[i][jj] = 0.0;
+                    let pivot_row = a[r].clone();
+                    for (x, v) in a[i].iter_mut().zip(&pivot_row) {
+                        *x -= f * v;
+                        if x.abs() <= tol {
+                            *x = 0.0;
                         }
                     }
                     a[i][q] = 0.0;
@@ -561,10 +561,7 @@ impl Model {
     /// Brings the cached lowering up to date for `mode`: re-lowers when the structure
     /// changed, otherwise re-emits only the constraints whose parameters changed.
     pub(crate) fn prepare(&mut self, mode: Mode) -> Result<(), LmiError> {
-        let fresh = match &self.lowered {
-            Some(l) if l.mode == mode => false,
-            _ => true,
-        };
+        let fresh = !matches!(&self.lowered, Some(l) if l.mode == mode);
         if fresh {
             self.lowered = Some(self.lower(mode)?);
             self.lower_count += 1;

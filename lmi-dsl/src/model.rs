@@ -10,6 +10,9 @@ use sdp_core::Settings;
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// Named scalar unknowns with their sparse basis matrices `(row, col, value)`.
+type Basis = Vec<(String, Vec<(usize, usize, f64)>)>;
+
 static NEXT_MODEL: AtomicU64 = AtomicU64::new(1);
 
 /// The default margin of strict inequalities: `F ≻ 0` is lowered as `F ⪰ 1e-6·I`.
@@ -279,7 +282,7 @@ impl Model {
         kind: VarKind,
         rows: usize,
         cols: usize,
-        basis: Vec<(String, Vec<(usize, usize, f64)>)>,
+        basis: Basis,
         offset: Option<Mat<f64>>,
     ) -> Var {
         self.check_name("variable", name);
@@ -314,7 +317,7 @@ impl Model {
         }
     }
 
-    fn sym_basis(name: &str, n: usize, off: usize) -> Vec<(String, Vec<(usize, usize, f64)>)> {
+    fn sym_basis(name: &str, n: usize, off: usize) -> Basis {
         let mut b = Vec::new();
         for j in 0..n {
             for i in 0..=j {

@@ -204,6 +204,25 @@ impl Model {
     ///
     /// After [`Model::set_param`] the lowered SDP is updated, not rebuilt from the
     /// expressions.
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use faer::mat;
+    /// // A weight sweep: minimise tr(P) s.t. AᵀP + PA + wI ⪯ 0 for several w.
+    /// let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// let w = m.param_scalar("w", 1.0);
+    /// m.add("P >= 0", lmi!{ p >= 0 })?;
+    /// m.add("Lyapunov", lmi!{ sm(a.t() * p) + w * I <= 0 })?;
+    /// m.minimize(tr(p))?;
+    /// let t1 = m.solve()?.objective.unwrap();
+    /// m.set_param_scalar(w, 2.0)?;
+    /// let t2 = m.solve()?.objective.unwrap();
+    /// assert!((t2 - 2.0 * t1).abs() < 1e-6 * t2); // P is linear in w
+    /// assert_eq!(m.lowerings(), 1); // the second solve did not lower again
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
     pub fn solve(&mut self) -> Result<LmiSolution, LmiError> {
         let mode = self.mode();
         self.solve_mode(mode)
@@ -274,6 +293,21 @@ impl Model {
     /// contain `B(x) ≻ 0`. Each step is a feasibility solve that re-uses the lowered SDP.
     ///
     /// Errors if `λ = hi` is infeasible. If `λ = lo` is already feasible it is returned.
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use faer::mat;
+    /// // Decay rate: the largest α with AᵀP + PA ≺ −2αP, P ≻ 0; here α = 1.
+    /// let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// let lam = m.param_scalar("lambda", 0.0);
+    /// m.add("P > 0", lmi!{ p > 0 })?;
+    /// m.add("decay", lmi!{ sm(a.t() * p) < lam * (2.0 * p) })?;
+    /// let g = m.gevp(lam, -10.0, 10.0, 1e-6)?;
+    /// assert!((g.lambda + 1.0).abs() < 1e-4); // λ = −α
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
     pub fn gevp(
         &mut self,
         lambda: Param,
