@@ -13,7 +13,7 @@
 //!   whose sizes are inferred from their block row and column.
 //! * **Constraints** are written with [`lmi!`]: `>`/`<` strict (lowered with a margin
 //!   `ε`, [`DEFAULT_STRICT_MARGIN`], see [`Model::set_strict_margin`]), `>=`/`<=`
-//!   non-strict, `==` matrix equalities (eliminated by substitution, see [`lower`](crate::lower)).
+//!   non-strict, `==` matrix equalities (eliminated by substitution, see [`lower`]).
 //!   [`Model::add_for_each`] writes a polytopic constraint once for every vertex.
 //! * **Checks**: mismatched sizes, mirrored blocks that are not transposes, diagonal blocks
 //!   that are not symmetric (checked symbolically, never symmetrised), unknown or unused
