@@ -876,7 +876,7 @@ fn split_terms(s: &str) -> Vec<(f64, &str)> {
 
 /// Parses `"-2*a + b - 0.5"` into `[(−2, a), (1, b), (−0.5, const)]`.
 fn parse_affine_entry(s: &str) -> Result<Vec<(f64, Option<String>)>, String> {
-    let s: String = s.chars().filter(|c| !c.is_whitespace()).collect();
+    let s = s.trim();
     if s.is_empty() {
         return Err("empty entry".into());
     }
@@ -887,11 +887,13 @@ fn parse_affine_entry(s: &str) -> Result<Vec<(f64, Option<String>)>, String> {
             && t.chars().all(|c| c.is_alphanumeric() || c == '_')
     };
     let mut out = Vec::new();
-    for (sign, term) in split_terms(&s) {
+    for (sign, term) in split_terms(s) {
+        let term = term.trim();
         if term.is_empty() {
             return Err("a sign without a term".into());
         }
         if let Some((c, n)) = term.split_once('*') {
+            let (c, n) = (c.trim(), n.trim());
             let c: f64 = c.parse().map_err(|_| format!("'{c}' is not a number"))?;
             if !is_name(n) {
                 return Err(format!("'{n}' is not a name"));

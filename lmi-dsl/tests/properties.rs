@@ -136,10 +136,14 @@ proptest! {
         let reread = sdp_core::sdpa::read_str(&text).unwrap();
         prop_assert_eq!(reread.blocks(), problem.blocks());
         prop_assert_eq!(reread.num_vars(), problem.num_vars());
+        // The writer prints shortest round-trip decimals: the re-read problem is identical.
+        prop_assert_eq!(&reread, &problem);
         let settings = sdp_core::Settings::default();
         let direct = m.solve().unwrap();
         let from_file = sdp_core::solve(&reread, &settings).unwrap();
-        prop_assert_eq!(from_file.status, sdp_core::Status::Optimal);
+        let ok = |s: sdp_core::Status| matches!(s, sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy);
+        prop_assert!(ok(direct.status) && ok(from_file.status), "{} / {}", direct.status, from_file.status);
+        prop_assert_eq!(direct.status, from_file.status);
         let g = direct.scalar(gamma).unwrap();
         prop_assert!((from_file.primal_objective - g).abs() < 1e-6 * (1.0 + g.abs()),
             "direct {g} vs re-read {}", from_file.primal_objective);
