@@ -139,13 +139,14 @@ fn symmetrize(g: &Mat<f64>) -> Mat<f64> {
     Mat::from_fn(g.nrows(), g.ncols(), |i, j| 0.5 * (g[(i, j)] + g[(j, i)]))
 }
 
-/// Cholesky factors (lower) and inverses of a block matrix; `None` if not positive definite.
+/// Cholesky factors (lower) and, when asked for, inverses of a block matrix; `None` if not
+/// positive definite.
 struct Factor {
     l: Vec<Option<Mat<f64>>>,
     inv: Blocks,
 }
 
-fn factor(a: &[BlockValue]) -> Option<Factor> {
+fn factor(a: &[BlockValue], with_inverse: bool) -> Option<Factor> {
     let mut l = Vec::with_capacity(a.len());
     let mut inv = Vec::with_capacity(a.len());
     for b in a {
@@ -156,17 +157,19 @@ fn factor(a: &[BlockValue]) -> Option<Factor> {
                 if (0..lm.nrows()).any(|i| !(lm[(i, i)] > 0.0) || !lm[(i, i)].is_finite()) {
                     return None;
                 }
-                let mut gi = llt.inverse();
-                gi = symmetrize(&gi);
+                if with_inverse {
+                    inv.push(BlockValue::Dense(symmetrize(&llt.inverse())));
+                }
                 l.push(Some(lm));
-                inv.push(BlockValue::Dense(gi));
             }
             BlockValue::Diag(d) => {
                 if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
                     return None;
                 }
                 l.push(None);
-                inv.push(BlockValue::Diag(d.iter().map(|v| 1.0 / v).collect()));
+                if with_inverse {
+                    inv.push(BlockValue::Diag(d.iter().map(|v| 1.0 / v).collect()));
+                }
             }
         }
     }
@@ -512,6 +515,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut last_steps = (0.0, 0.0);
     let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
+    let mut since_best = 0usize;
     let mut meas;
     loop {
         meas = ctx.measures(&x, &y, &z);
@@ -539,8 +543,17 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             status = Status::Optimal;
             break;
         }
-        if best.as_ref().is_none_or(|b| worst < b.0) {
+        if best.as_ref().is_none_or(|b| worst < 0.9 * b.0) {
             best = Some((worst, x.clone(), y.clone(), z.clone()));
+            since_best = 0;
+        } else {
+            since_best += 1;
+        }
+        // Stalled in the end game: the best point is within `tol_reduced` and there has been
+        // no 10 % progress on the worst measure for five iterations.
+        if since_best >= 5 && best.as_ref().is_some_and(|b| b.0 <= settings.tol_reduced) {
+            status = Status::NumericalError;
+            break;
         }
         // Infeasibility (SDPA primal infeasible ⇔ internal dual infeasible, and vice versa).
         if let Some(cert) = detect_infeasibility(&ctx, &x, &y, &z, &meas, settings) {
@@ -562,7 +575,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             }
         }
         // Factor X and Z.
-        let (Some(fx), Some(fz)) = (factor(&x), factor(&z)) else {
+        let (Some(fx), Some(fz)) = (factor(&x, false), factor(&z, true)) else {
             status = Status::NumericalError;
             break;
         };
@@ -900,7 +913,7 @@ fn project_primal(sf: &StdForm, x: &mut Blocks, parallel: bool) {
                 .map(|((a, b), c)| triple(a, b, c))
                 .collect(),
         );
-        let Some(fx) = factor(x) else {
+        let Some(fx) = factor(x, false) else {
             return;
         };
         let t = (0.5 * max_step(x, &fx, &dxp)).min(1.0);
@@ -969,22 +982,45 @@ fn independent_constraints(sf: &StdForm) -> Vec<usize> {
     keep
 }
 
-/// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, assembled block by block as `ÂᵀÂ` with `Â` the
-/// dense (positions × constraints) coefficient matrix, off-diagonal positions weighted by √2.
+/// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, block by block: from the list of constraints at each
+/// matrix position when those lists are short (sparse data), else as `ÂᵀÂ` with `Â` the dense
+/// (positions × constraints) coefficient matrix; off-diagonal positions count twice.
 fn gram(sf: &StdForm) -> Mat<f64> {
     use std::collections::HashMap;
     let m = sf.m;
     let mut g = Mat::<f64>::zeros(m, m);
     for bd in &sf.blocks {
         let mut pos: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut at: Vec<Vec<(usize, f64)>> = Vec::new();
         for cb in &bd.cons {
-            for &(a, b, _) in &cb.upper {
+            for &(a, b, v) in &cb.upper {
                 let next = pos.len();
-                pos.entry((a, b)).or_insert(next);
+                let k = *pos.entry((a, b)).or_insert(next);
+                if k == at.len() {
+                    at.push(Vec::new());
+                }
+                let w = if a == b {
+                    1.0
+                } else {
+                    std::f64::consts::SQRT_2
+                };
+                at[k].push((cb.var, w * v));
             }
         }
+        let sparse_cost: f64 = at.iter().map(|l| (l.len() * l.len()) as f64).sum();
+        let dense_cost = (at.len() * bd.cons.len() * bd.cons.len()) as f64;
+        if sparse_cost <= 0.2 * dense_cost {
+            for list in &at {
+                for &(i, u) in list {
+                    for &(j, v) in list {
+                        g[(i, j)] += u * v;
+                    }
+                }
+            }
+            continue;
+        }
         let vars: Vec<usize> = bd.cons.iter().map(|c| c.var).collect();
-        let mut ahat = Mat::<f64>::zeros(pos.len(), vars.len());
+        let mut ahat = Mat::<f64>::zeros(at.len(), vars.len());
         for (k, cb) in bd.cons.iter().enumerate() {
             for &(a, b, v) in &cb.upper {
                 let w = if a == b {
