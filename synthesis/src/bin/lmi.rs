@@ -1,7 +1,7 @@
 //! The `lmi` command.
 //!
-//! * `lmi` with no subcommand runs the main job (for now a short demonstration that solves a
-//!   small embedded SDP);
+//! * `lmi` with no subcommand runs the main job, `lmi mip` (the article's Tables 2–5 and
+//!   Kalman gain for the MIP robot; `lmi mip --json` ends with one JSON object);
 //! * `lmi solve FILE.dat-s [--json] [--tol T] [--max-iter N] [--time-limit S] [--threads N]
 //!   [--quiet]` solves an SDPA sparse file.
 //!
@@ -11,7 +11,10 @@
 //! Each subcommand lives in its own module under `src/bin/lmi/`; `main` only dispatches.
 
 #[path = "lmi/demo.rs"]
+#[allow(dead_code)] // superseded as the default by `mip`; kept for its owner
 mod demo;
+#[path = "lmi/mip.rs"]
+mod mip;
 #[path = "lmi/report.rs"]
 mod report;
 #[path = "lmi/solve.rs"]
@@ -27,7 +30,7 @@ use std::process::ExitCode;
     version,
     about = "Semidefinite programming and LMI-based controller synthesis",
     long_about = "Semidefinite programming and LMI-based controller synthesis.\n\n\
-                  Without a subcommand, runs the main job (currently a small demonstration)."
+                  Without a subcommand, runs the main job (`lmi mip`)."
 )]
 struct Cli {
     /// What to do; omit it to run the main job.
@@ -40,12 +43,15 @@ struct Cli {
 enum Command {
     /// Solve an SDP given as an SDPA sparse file (.dat-s).
     Solve(solve::SolveArgs),
+    /// The MIP robot main job: Tables 2–5 and the Kalman gain of the article (the default).
+    Mip(mip::MipArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let code = match cli.command {
-        None => demo::run(),
+        None => mip::run(&mip::MipArgs::default()),
+        Some(Command::Mip(args)) => mip::run(&args),
         Some(Command::Solve(args)) => solve::run(&args),
     };
     ExitCode::from(u8::try_from(code).unwrap_or(1))
