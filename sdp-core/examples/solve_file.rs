@@ -10,7 +10,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .verbosity(sdp_core::Verbosity::Iterations)
         .scaling(std::env::var("NOSCALE").is_err())
         .build()?;
+    // `REPEAT=k` solves k times (for profiling small problems) and reports the last.
+    let repeat: usize = std::env::var("REPEAT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let quiet = sdp_core::Settings {
+        verbosity: sdp_core::Verbosity::Quiet,
+        ..settings.clone()
+    };
+    let start = std::time::Instant::now();
+    for _ in 1..repeat {
+        sdp_core::solve(&problem, &quiet)?;
+    }
     let sol = sdp_core::solve(&problem, &settings)?;
+    if repeat > 1 {
+        println!(
+            "{repeat} solves: {:.3} ms each",
+            start.elapsed().as_secs_f64() * 1e3 / repeat as f64
+        );
+    }
     println!(
         "{} {} obj {:.10e} dual {:.10e} iters {} fallbacks {} time {:.3}s dimacs {:.1e}",
         path,

@@ -461,7 +461,17 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let red = &ctx.red;
     let keep = &ctx.keep;
     let m = sf.m;
-    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1;
+    // Threads pay only when the Schur complement is big enough to amortise waking them
+    // (measured: below about a million multiply-adds per assembly, sequential is faster).
+    let schur_work: f64 = red
+        .blocks
+        .iter()
+        .map(|bd| {
+            let n = bd.block.dim() as f64;
+            bd.cons.len() as f64 * if bd.block.is_diag() { n } else { n * n }
+        })
+        .sum();
+    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1 && schur_work > 1e6;
 
     // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block.
     let mut a_norm_per_block = vec![vec![0.0f64; m]; sf.blocks.len()];

@@ -47,5 +47,15 @@ pub use solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status}
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
+    // `threads = n > 1` runs on a pool of exactly n workers; 0 uses rayon's global pool
+    // (all cores); 1 is sequential.
+    if settings.threads > 1 && settings.threads != rayon::current_num_threads() {
+        if let Ok(pool) = rayon::ThreadPoolBuilder::new()
+            .num_threads(settings.threads)
+            .build()
+        {
+            return Ok(pool.install(|| ipm::run(problem, settings)));
+        }
+    }
     Ok(ipm::run(problem, settings))
 }
