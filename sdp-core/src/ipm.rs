@@ -505,12 +505,21 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
 
     let verbose = settings.verbosity == Verbosity::Iterations;
     if verbose {
+        let mut classes = [0usize; 3];
+        for bd in red.blocks.iter().filter(|b| !b.block.is_diag()) {
+            for cb in &bd.cons {
+                classes[cb.formula as usize] += 1;
+            }
+        }
         eprintln!(
-            "sdp-core: m = {m} ({} independent), blocks = {}, n = {}, nnz = {}",
+            "sdp-core: m = {m} ({} independent), blocks = {}, n = {}, nnz = {}; Schur formulas F1/F2/F3: {}/{}/{}",
             keep.len(),
             sf.blocks.len(),
             ctx.n,
-            problem.nnz()
+            problem.nnz(),
+            classes[0],
+            classes[1],
+            classes[2]
         );
         eprintln!(
             "{:>4} {:>14} {:>14} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9}",

@@ -1,8 +1,9 @@
 //! Assembly of the HKM Schur complement `Mᵢⱼ = Σ_blocks tr(Aᵢ X Aⱼ Z⁻¹)` by constraint class
-//! (see [`crate::stdform::Formula`]), column by column, in parallel over columns.
+//! (see [`crate::stdform::Formula`]): F2 and F3 column by column, in parallel over columns;
+//! F1 batched per block as one matrix product; diagonal blocks as `AᵀDA`.
 
 use crate::solution::BlockValue;
-use crate::stdform::{BlockData, ConstraintBlock, Formula, StdForm};
+use crate::stdform::{BlockData, ConstraintBlock, Formula, StdForm, Svec};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 use rayon::prelude::*;
@@ -17,12 +18,11 @@ pub(crate) fn assemble(
     let m = sf.m;
     let column = |j: usize| -> Vec<f64> {
         let mut col = vec![0.0; j + 1];
-        let mut scratch = Vec::new();
         for &(blk, idx) in &sf.var_blocks[j] {
             let bd = &sf.blocks[blk];
             match (&x[blk], &w[blk]) {
                 (BlockValue::Dense(xb), BlockValue::Dense(wb)) => {
-                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), &mut col, &mut scratch)
+                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), &mut col)
                 }
                 (BlockValue::Diag(xb), BlockValue::Diag(wb)) => {
                     diag_column(bd, idx, xb, wb, &mut col)
@@ -44,35 +44,92 @@ pub(crate) fn assemble(
             mat[(i, j)] = v;
         }
     }
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        if let (Some(sv), BlockValue::Dense(xb), BlockValue::Dense(wb)) =
+            (&bd.svec, &x[blk], &w[blk])
+        {
+            add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, &mut mat);
+        }
+    }
     mat
 }
 
-/// `⟨Aᵢ, G⟩` for a dense `G` (not necessarily symmetric): `Σ_{upper} v (G_ab + G_ba)`.
-#[inline]
-fn inner_upper(upper: &[(usize, usize, f64)], g: MatRef<'_, f64>) -> f64 {
-    upper
-        .iter()
-        .map(|&(a, b, v)| {
-            if a == b {
-                v * g[(a, a)]
-            } else {
-                v * (g[(a, b)] + g[(b, a)])
+/// The F1 contributions of one block, batched as one product `Âᵀ [s_j …]` (see
+/// [`crate::stdform::Svec`]).
+fn add_f1_batched(
+    bd: &BlockData,
+    sv: &Svec,
+    x: MatRef<'_, f64>,
+    w: MatRef<'_, f64>,
+    parallel: bool,
+    mat: &mut Mat<f64>,
+) {
+    let npos = sv.positions.len();
+    let s_column = |&jidx: &usize| -> Vec<f64> {
+        let g = dense_g(&bd.cons[jidx], x, w);
+        sv.positions
+            .iter()
+            .map(|&(a, b)| {
+                if a == b {
+                    g[(a, a)]
+                } else {
+                    g[(a, b)] + g[(b, a)]
+                }
+            })
+            .collect()
+    };
+    let cols: Vec<Vec<f64>> = if parallel {
+        sv.f1.par_iter().map(s_column).collect()
+    } else {
+        sv.f1.iter().map(s_column).collect()
+    };
+    let smat = Mat::<f64>::from_fn(npos, cols.len(), |p, k| cols[k][p]);
+    let mut prod = Mat::<f64>::zeros(bd.cons.len(), cols.len());
+    let par = if parallel { Par::rayon(0) } else { Par::Seq };
+    matmul(
+        prod.as_mut(),
+        Accum::Replace,
+        sv.ahat.transpose(),
+        smat.as_ref(),
+        1.0,
+        par,
+    );
+    for (k, &jidx) in sv.f1.iter().enumerate() {
+        let j = bd.cons[jidx].var;
+        for (iidx, ci) in bd.cons[..=jidx].iter().enumerate() {
+            let v = prod[(iidx, k)];
+            mat[(j, ci.var)] += v;
+            if ci.var != j {
+                mat[(ci.var, j)] += v;
             }
-        })
-        .sum()
+        }
+    }
+}
+
+/// `G = X Aⱼ Z⁻¹ = X[:, R] (Aⱼ Z⁻¹)[R, :]` formed densely.
+fn dense_g(cj: &ConstraintBlock, x: MatRef<'_, f64>, w: MatRef<'_, f64>) -> Mat<f64> {
+    let n = x.nrows();
+    let tt = rows_times(cj, w);
+    let r = cj.rows.len();
+    let mut xr = Mat::<f64>::zeros(n, r);
+    for (kk, &k) in cj.rows.iter().enumerate() {
+        xr.col_mut(kk).copy_from(x.col(k));
+    }
+    let mut g = Mat::<f64>::zeros(n, n);
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        xr.as_ref(),
+        tt.transpose(),
+        1.0,
+        Par::Seq,
+    );
+    g
 }
 
 /// Contributions of column `j = bd.cons[idx].var` in a dense block.
-fn psd_column(
-    bd: &BlockData,
-    idx: usize,
-    x: MatRef<'_, f64>,
-    w: MatRef<'_, f64>,
-    col: &mut [f64],
-    scratch: &mut Vec<f64>,
-) {
+fn psd_column(bd: &BlockData, idx: usize, x: MatRef<'_, f64>, w: MatRef<'_, f64>, col: &mut [f64]) {
     let cj = &bd.cons[idx];
-    let n = x.nrows();
     let earlier = &bd.cons[..=idx];
     match cj.formula {
         Formula::Sparse => {
@@ -86,41 +143,23 @@ fn psd_column(
                 col[ci.var] += s;
             }
         }
-        Formula::RowSparse | Formula::Dense => {
-            let t = rows_times(cj, w);
-            if cj.formula == Formula::Dense {
-                // G = X[:, R] T
-                let r = cj.rows.len();
-                let mut xr = Mat::<f64>::zeros(n, r);
-                for (kk, &k) in cj.rows.iter().enumerate() {
-                    xr.col_mut(kk).copy_from(x.col(k));
-                }
-                let mut g = Mat::<f64>::zeros(n, n);
-                matmul(
-                    g.as_mut(),
-                    Accum::Replace,
-                    xr.as_ref(),
-                    t.as_ref(),
-                    1.0,
-                    Par::Seq,
-                );
-                for ci in earlier {
-                    col[ci.var] += inner_upper(&ci.upper, g.as_ref());
-                }
-            } else {
-                // (X T)_ab = Σ_kk X[a, R_kk] T[kk, b], only where Aᵢ has a nonzero.
-                scratch.clear();
+        // F1 columns are added in one batch by `add_f1_batched`.
+        Formula::Dense => {}
+        Formula::RowSparse => {
+            // (X T)_ab = Σ_kk X[a, R_kk] T[kk, b], only where Aᵢ has a nonzero.
+            let tt = rows_times(cj, w);
+            {
                 for ci in earlier {
                     let mut s = 0.0;
                     for &(a, b, v) in &ci.upper {
                         let mut gab = 0.0;
                         for (kk, &k) in cj.rows.iter().enumerate() {
-                            gab += x[(a, k)] * t[(kk, b)];
+                            gab += x[(a, k)] * tt[(b, kk)];
                         }
                         if a != b {
                             let mut gba = 0.0;
                             for (kk, &k) in cj.rows.iter().enumerate() {
-                                gba += x[(b, k)] * t[(kk, a)];
+                                gba += x[(b, k)] * tt[(a, kk)];
                             }
                             gab += gba;
                         }
@@ -133,21 +172,22 @@ fn psd_column(
     }
 }
 
-/// `T = (Aⱼ W)[R, :]`, `r×n`, for the nonzero rows `R` of `Aⱼ`.
+/// `Tᵀ` (`n×r`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
 fn rows_times(cj: &ConstraintBlock, w: MatRef<'_, f64>) -> Mat<f64> {
     let n = w.nrows();
     let r = cj.rows.len();
-    let mut t = Mat::<f64>::zeros(r, n);
+    let mut tt = Mat::<f64>::zeros(n, r);
     for kk in 0..r {
+        let mut col = tt.col_mut(kk);
         for &(_, c, v) in &cj.full[cj.row_start[kk]..cj.row_start[kk + 1]] {
-            // row kk of T += v · W[c, :]  (W symmetric: use column c)
+            // column kk of Tᵀ += v · W[:, c]  (W symmetric)
             let wc = w.col(c);
             for q in 0..n {
-                t[(kk, q)] += v * wc[q];
+                col[q] += v * wc[q];
             }
         }
     }
-    t
+    tt
 }
 
 /// Contributions of column `j` in a diagonal block: `Σ_k Aᵢ[k] Aⱼ[k] x_k / z_k`.

@@ -12,6 +12,7 @@
 
 use crate::problem::{Block, Problem};
 use crate::scaling::Scaling;
+use faer::Mat;
 
 /// How the HKM Schur contributions `tr(Aᵢ X Aⱼ Z⁻¹)` of one column `j` in one block are
 /// formed (Fujisawa, Kojima and Nakata 1997, formulas F1–F3).
@@ -52,6 +53,21 @@ pub(crate) struct BlockData {
     pub cons: Vec<ConstraintBlock>,
     /// Diagonal blocks: for each diagonal index, the `(var, value)` touching it, by var.
     pub diag_at: Vec<Vec<(usize, f64)>>,
+    /// Dense blocks with F1 columns: the batched form of F1 (see [`Svec`]).
+    pub svec: Option<Svec>,
+}
+
+/// F1 batched: with `s_j` the vector of `G_j = X Aⱼ Z⁻¹` at the block's nonzero positions
+/// (`G_aa` on the diagonal, `G_ab + G_ba` off it), the contributions of all F1 columns are
+/// one matrix product `Âᵀ [s_j …]`, `Â` the (positions × constraints) coefficients.
+#[derive(Clone, Debug)]
+pub(crate) struct Svec {
+    /// Upper-triangle positions `(a, b)`, `a ≤ b`, touched by some constraint.
+    pub positions: Vec<(usize, usize)>,
+    /// `Â`: row = position, column = index into `cons`.
+    pub ahat: Mat<f64>,
+    /// Indices into `cons` of the F1 constraints.
+    pub f1: Vec<usize>,
 }
 
 /// The equilibrated problem in the solver's standard form.
@@ -80,6 +96,7 @@ impl StdForm {
                 } else {
                     Vec::new()
                 },
+                svec: None,
             })
             .collect();
         for e in problem.entries(0) {
@@ -191,6 +208,7 @@ impl StdForm {
                     c: bd.c.clone(),
                     cons,
                     diag_at,
+                    svec: None,
                 };
                 classify(&mut out);
                 out
@@ -210,6 +228,10 @@ impl StdForm {
     }
 }
 
+/// How much faster a multiply-add in faer's matrix product is than one in the sparse
+/// formulas' gathers (used to weigh F1 against F2 and F3).
+const DENSE_SPEEDUP: f64 = 8.0;
+
 /// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
 /// operation count (Fujisawa, Kojima and Nakata 1997).
 fn classify(bd: &mut BlockData) {
@@ -222,7 +244,10 @@ fn classify(bd: &mut BlockData) {
         prefix += cb.upper.len() as f64;
         let nnz = cb.full.len() as f64;
         let r = cb.rows.len() as f64;
-        let dense = n * nnz + 2.0 * n * n * r + prefix;
+        // The dense products run through faer's matmul kernels, several times faster per
+        // multiply-add than the scalar gathers of F2 and F3 (measured on control5: a factor
+        // of about eight), hence the weight.
+        let dense = n * nnz + 2.0 * n * n * r / DENSE_SPEEDUP + prefix;
         let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
         let sparse = nnz * 2.0 * prefix;
         cb.formula = if sparse <= dense.min(row_sparse) {
@@ -233,4 +258,32 @@ fn classify(bd: &mut BlockData) {
             Formula::Dense
         };
     }
+    let f1: Vec<usize> = (0..bd.cons.len())
+        .filter(|&k| bd.cons[k].formula == Formula::Dense)
+        .collect();
+    if f1.is_empty() {
+        bd.svec = None;
+        return;
+    }
+    let mut index = std::collections::HashMap::new();
+    let mut positions = Vec::new();
+    for cb in &bd.cons {
+        for &(a, b, _) in &cb.upper {
+            index.entry((a, b)).or_insert_with(|| {
+                positions.push((a, b));
+                positions.len() - 1
+            });
+        }
+    }
+    let mut ahat = Mat::<f64>::zeros(positions.len(), bd.cons.len());
+    for (k, cb) in bd.cons.iter().enumerate() {
+        for &(a, b, v) in &cb.upper {
+            ahat[(index[&(a, b)], k)] += v;
+        }
+    }
+    bd.svec = Some(Svec {
+        positions,
+        ahat,
+        f1,
+    });
 }
