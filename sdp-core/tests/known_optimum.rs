@@ -440,9 +440,11 @@ fn structure() -> impl Strategy<Value = (Vec<usize>, Option<usize>, u64)> {
 }
 
 proptest! {
+    // A fixed seed keeps CI reproducible; the cases are still random draws.
     #![proptest_config(ProptestConfig {
         cases: 1024,
         failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1a7),
         ..ProptestConfig::default()
     })]
 
