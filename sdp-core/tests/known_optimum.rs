@@ -444,7 +444,7 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 1024,
         failure_persistence: None,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1a7),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d1a7),
         ..ProptestConfig::default()
     })]
 

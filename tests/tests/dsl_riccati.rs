@@ -61,7 +61,7 @@ fn double_integrator_closed_form() {
 
 proptest! {
     // A fixed seed keeps CI reproducible; the cases are still random draws.
-    #![proptest_config(ProptestConfig { cases: 24, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1a7), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 24, rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d1a7), failure_persistence: None, ..ProptestConfig::default() })]
     /// Random controllable systems (n = 2..5, one or two inputs, R = r I).
     #[test]
     fn lqr_lmi_equals_riccati(
