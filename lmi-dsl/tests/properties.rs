@@ -90,7 +90,7 @@ fn data(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
 
 proptest! {
     // A fixed seed keeps CI reproducible; the cases are still random draws.
-    #![proptest_config(ProptestConfig { cases: 48, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1a7), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d1a7), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn lyapunov_lmi_equals_lyapunov_equation(n in 2usize..5, (s, k) in data(4), qd in proptest::collection::vec(0.2..2.0f64, 4)) {
