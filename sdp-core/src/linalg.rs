@@ -1,17 +1,117 @@
 //! Small dense helpers on top of faer (no hand-written kernels that faer has).
 
-use faer::{MatRef, Side};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::tridiag;
+use faer::{Mat, MatRef, Par, Side};
 
-/// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure).
+/// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure), read from
+/// its lower triangle.
+///
+/// faer reduces the matrix to tridiagonal form (Householder, `tridiag_in_place`); the
+/// smallest eigenvalue of the tridiagonal matrix is then found by Sturm-sequence bisection
+/// to full precision. Only one eigenvalue is needed for a step length, and this costs about
+/// half of a full eigenvalue decomposition.
 pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
-    if a.nrows() == 0 {
+    let n = a.nrows();
+    if n == 0 {
         return f64::INFINITY;
     }
-    if a.nrows() == 1 {
+    if n == 1 {
         return a[(0, 0)];
     }
-    match a.self_adjoint_eigenvalues(Side::Lower) {
-        Ok(ev) => ev.first().copied().unwrap_or(f64::NAN),
-        Err(_) => f64::NAN,
+    if !a.norm_max().is_finite() {
+        return f64::NAN;
+    }
+    if n <= 4 {
+        return match a.self_adjoint_eigenvalues(Side::Lower) {
+            Ok(ev) => ev.first().copied().unwrap_or(f64::NAN),
+            Err(_) => f64::NAN,
+        };
+    }
+    let mut t = Mat::<f64>::zeros(n, n);
+    t.copy_from_triangular_lower(a);
+    let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
+    let mut householder = Mat::<f64>::zeros(bs, n - 1);
+    let mut buf = MemBuffer::new(tridiag::tridiag_in_place_scratch::<f64>(
+        n,
+        Par::Seq,
+        Default::default(),
+    ));
+    tridiag::tridiag_in_place(
+        t.as_mut(),
+        householder.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    );
+    let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
+    let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
+    tridiagonal_min_eigenvalue(&d, &e)
+}
+
+/// The smallest eigenvalue of the symmetric tridiagonal matrix with diagonal `d` and
+/// off-diagonal `e`, by bisection on the Sturm count inside the Gershgorin interval.
+fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
+    let n = d.len();
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for i in 0..n {
+        let r = if i > 0 { e[i - 1].abs() } else { 0.0 } + if i < n - 1 { e[i].abs() } else { 0.0 };
+        lo = lo.min(d[i] - r);
+        hi = hi.max(d[i] + r);
+    }
+    let scale = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
+    // Number of eigenvalues below x (LDLᵀ pivots of T − xI that are negative).
+    let count_below = |x: f64| -> usize {
+        let mut count = 0;
+        let mut q = d[0] - x;
+        if q < 0.0 {
+            count += 1;
+        }
+        for i in 1..n {
+            let qq = if q == 0.0 { f64::EPSILON * scale } else { q };
+            q = d[i] - x - e[i - 1] * e[i - 1] / qq;
+            if q < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi || hi - lo <= 2.0 * f64::EPSILON * scale {
+            break;
+        }
+        if count_below(mid) >= 1 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_eigenvalue_matches_full_decomposition() {
+        for n in [2usize, 5, 9, 30, 64] {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 11) as f64 - 5.0);
+            let a = &b + b.transpose();
+            let full = a.self_adjoint_eigenvalues(Side::Lower).unwrap()[0];
+            let ours = min_eigenvalue(a.as_ref());
+            assert!(
+                (ours - full).abs() <= 1e-12 * (1.0 + full.abs()),
+                "n = {n}: {ours} vs {full}"
+            );
+        }
+        assert_eq!(
+            min_eigenvalue(Mat::<f64>::zeros(0, 0).as_ref()),
+            f64::INFINITY
+        );
+        let diag = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { i as f64 - 2.5 } else { 0.0 });
+        assert!((min_eigenvalue(diag.as_ref()) + 2.5).abs() < 1e-14);
     }
 }
