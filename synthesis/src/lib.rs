@@ -22,6 +22,7 @@
 pub mod algorithm1;
 pub mod analysis;
 pub mod error;
+pub mod hinf;
 mod la;
 pub mod lqr;
 pub mod lyapunov;
