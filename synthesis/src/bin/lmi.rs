@@ -1,7 +1,8 @@
 //! The `lmi` command.
 //!
 //! * `lmi` with no subcommand runs the main job, `lmi mip` (the article's Tables 2–5 and
-//!   Kalman gain for the MIP robot; `lmi mip --json` ends with one JSON object);
+//!   Kalman gain for the MIP robot; `lmi mip --json` ends with one JSON object;
+//!   `lmi mip --plots DIR` also writes the simulated Figures 2–4);
 //! * `lmi solve FILE.dat-s [--json] [--tol T] [--max-iter N] [--time-limit S] [--threads N]
 //!   [--quiet]` solves an SDPA sparse file.
 //!
