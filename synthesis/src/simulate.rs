@@ -882,7 +882,7 @@ pub fn simulate(
         return Err(option("burn_in", "must lie in [0, duration)"));
     }
     if let Some(s) = cfg.saturation {
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return Err(option("saturation", format!("{s} is not positive")));
         }
     }
