@@ -12,7 +12,8 @@
 //!   block matrices with `*` (the transpose of the mirrored block), [`I`] and `0` blocks
 //!   whose sizes are inferred from their block row and column.
 //! * **Constraints** are written with [`lmi!`]: `>`/`<` strict (lowered with a margin
-//!   `ε`, [`DEFAULT_STRICT_MARGIN`], see [`Model::set_strict_margin`]), `>=`/`<=`
+//!   `ε` relative to the constraint's own scale, `F ≻ 0` as `D F D ⪰ εI` with a diagonal
+//!   equilibration `D`: [`DEFAULT_STRICT_MARGIN`], see [`Model::set_strict_margin`]), `>=`/`<=`
 //!   non-strict, `==` matrix equalities (eliminated by substitution, see [`lower`]).
 //!   [`Model::add_for_each`] writes a polytopic constraint once for every vertex.
 //! * **Checks**: mismatched sizes, mirrored blocks that are not transposes, diagonal blocks
@@ -23,7 +24,8 @@
 //!   [`Model::solve`] maximises the margin of the strict constraints (like `feasp`);
 //!   [`Model::gevp`] minimises `λ` subject to `A(x) ≺ λB(x)` by bisection (like `gevp`).
 //! * **Results** ([`LmiSolution`]): status, objective, each variable as a `faer::Mat`, and
-//!   for each named constraint its margin (minimum eigenvalue), printed as a residual report.
+//!   for each named constraint its margin (minimum eigenvalue of `F`, and of `D F D` for
+//!   inequalities), printed as a residual report.
 //! * **Re-solves**: after [`Model::set_param`] only the constraints using the parameter
 //!   are re-evaluated and the SDP is rebuilt from the kept entry lists.
 //! * **Export**: [`Model::problem`] returns the [`sdp_core::Problem`].

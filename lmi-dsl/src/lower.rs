@@ -11,9 +11,11 @@
 //! 3. **layout** — every LMI of order `n ≥ 2` becomes a `Block::Psd(n)`; all 1×1
 //!    inequalities (and, in feasibility problems, the bounds `|zⱼ| ≤ R`) share one
 //!    `Block::Diag` placed last;
-//! 4. **emission** — each constraint `F(x) = F₀ + Σ xₖFₖ ⪰ 0` writes `−F₀` (plus `εI` when
-//!    strict) into the SDPA `F₀` and each coefficient into the `Fⱼ` of the SDP variable(s)
-//!    its unknown maps to; only nonzeros of the upper triangle are written;
+//! 4. **emission** — each constraint `F(x) = F₀ + Σ xₖFₖ ⪰ 0` writes `−F₀` (plus `εW` when
+//!    strict, `W = D⁻²` the equilibration described at
+//!    [`DEFAULT_STRICT_MARGIN`](crate::DEFAULT_STRICT_MARGIN)) into the SDPA `F₀` and each coefficient into the `Fⱼ`
+//!    of the SDP variable(s) its unknown maps to; only nonzeros of the upper triangle are
+//!    written;
 //! 5. **compaction** — SDP variables that no entry and no objective coefficient touches
 //!    (e.g. a symmetric unknown that only ever appears multiplied by zero) are dropped and
 //!    reported as 0.
@@ -95,6 +97,36 @@ fn nonzero(m: &faer::Mat<f64>) -> bool {
     max_abs(m.as_ref()) > 0.0
 }
 
+/// The weights `W = D⁻² = diag(w₁, …, w_n)` of the margin of a strict constraint
+/// `F(x) = F₀ + Σₖ xₖFₖ ≻ 0`, which is lowered as `D F(x) D ⪰ εI`, i.e. `F(x) ⪰ εW`.
+///
+/// `D` is the diagonal (Jacobi) equilibration of the stacked matrices `F₀, F₁, …`:
+/// `w_r = d_r⁻² = max(|F₀[r,r]|, maxₖ |Fₖ[r,r]|)`. For a positive semidefinite matrix
+/// `|F_rc| ≤ √(F_rr F_cc)`, so the diagonal fixes the scale of every row and column, and the
+/// weights are exactly covariant under a congruence `F → S F S` with `S` positive diagonal
+/// (`w_r → s_r² w_r`): the lowered constraint `S F S ⪰ ε S W S` is the same set of `x`. They
+/// are not rounded to powers of two — `D` never multiplies the data, only `εw_r` is written —
+/// so the covariance holds to the last bit of `w_r` for any `S`. A row whose diagonal is zero
+/// in every matrix (then `F ≻ 0` is infeasible anyway) gets `w_r = 1` (an absolute margin).
+///
+/// The coefficients are those of the model's scalar unknowns before equality elimination,
+/// so `W` does not depend on which unknowns the elimination keeps.
+pub(crate) fn strict_weights(value: &Affine) -> Vec<f64> {
+    let n = value.nrows().min(value.ncols());
+    (0..n)
+        .map(|r| {
+            let w = std::iter::once(&value.constant)
+                .chain(value.terms.iter().map(|(_, m)| m))
+                .fold(0.0f64, |w, m| w.max(m[(r, r)].abs()));
+            if w > 0.0 && w.is_finite() {
+                w
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
 /// Writes one constraint's entries.
 fn emit(
     ev: &Evaluated,
@@ -109,6 +141,10 @@ fn emit(
         Placement::Equality => return Ok(Vec::new()),
     };
     let v = &ev.value;
+    let weights = match strict {
+        Some(_) => strict_weights(v),
+        None => Vec::new(),
+    };
     let mut out = Vec::new();
     let mut push = |matrix: usize, i: usize, j: usize, value: f64| {
         if value != 0.0 {
@@ -124,10 +160,10 @@ fn emit(
     for j in 0..n {
         for i in 0..=j {
             push(0, i, j, -v.constant[(i, j)]);
-            if i == j {
+            if let (true, Some(&w)) = (i == j, weights.get(j)) {
                 match (strict, t_var) {
-                    (Some(_), Some(t)) => push(t + 1, i, i, -1.0),
-                    (Some(eps), None) => push(0, i, i, eps),
+                    (Some(_), Some(t)) => push(t + 1, j, j, -w),
+                    (Some(eps), None) => push(0, j, j, eps * w),
                     _ => {}
                 }
             }

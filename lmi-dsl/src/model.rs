@@ -15,7 +15,39 @@ type Basis = Vec<(String, Vec<(usize, usize, f64)>)>;
 
 static NEXT_MODEL: AtomicU64 = AtomicU64::new(1);
 
-/// The default margin of strict inequalities: `F ≻ 0` is lowered as `F ⪰ 1e-6·I`.
+/// The default margin `ε` of strict inequalities, **relative to the constraint's own
+/// scale**: `F(x) ≻ 0` is lowered as `D F(x) D ⪰ εI`, i.e. `F(x) ⪰ ε D⁻²`.
+///
+/// `D = diag(d₁, …, d_n)` is the diagonal equilibration of that constraint's data, the
+/// constant `F₀` and the coefficient matrices `Fₖ` of the scalar unknowns in
+/// `F(x) = F₀ + Σₖ xₖFₖ`:
+///
+/// ```text
+/// d_r⁻² = max( |F₀[r,r]|, maxₖ |Fₖ[r,r]| )      (d_r = 1 when all of these are 0)
+/// ```
+///
+/// For a positive semidefinite matrix `|F_rc| ≤ √(F_rr F_cc)`, so the diagonal sets the
+/// scale of each row and column. An absolute margin `εI` is not invariant under the
+/// congruences that make a problem well scaled: an LMI in SI units whose rows differ by many
+/// orders of magnitude (the MIP robot's Theorem 1, where `E` holds 1 and 3.5e-7 and rows of
+/// `sm{A P Eᵀ}` are near 1e-9 at the optimum) becomes infeasible, or its optimum moves, for
+/// any useful `ε`. The relative margin is
+///
+/// * **exactly invariant under a congruence** `F → S F S`, `S` positive diagonal (including
+///   a positive scalar multiple of the constraint): `d_r → d_r / s_r`, so `S F S ⪰ ε (D S⁻¹)⁻²`
+///   is the same set of `x`. `D` is not rounded to powers of two: it never multiplies the
+///   data (only `ε d_r⁻²` is written into the SDP), so the invariance holds for every `S`;
+/// * **invariant under a common change of units of the unknowns and the constant** (e.g. a
+///   constraint in kV instead of V), being a scalar congruence. A change of units of the
+///   unknowns alone, keeping `F₀`, changes `D` only in rows where the coefficients dominate
+///   `F₀`; for a homogeneous constraint (`F₀ = 0`, like `AᵀP + PA ≺ 0`) scaling the unknowns
+///   by `c` is the same as scaling `F` by `c`, and no margin can be invariant under both
+///   readings, so `D` follows the congruence (the margin scales with `F`).
+///
+/// Set it per model with [`Model::set_strict_margin`] or per constraint with
+/// [`Constraint::margin`]; `ε = 0` lowers strict inequalities as non-strict ones. The
+/// residual report gives both the absolute margin `λ_min(F)` and the scaled one
+/// `λ_min(D F D)`, which is the one compared with `ε` ([`Residual`](crate::Residual)).
 pub const DEFAULT_STRICT_MARGIN: f64 = 1e-6;
 
 /// The default bound `R` of feasibility problems: every scalar unknown is kept in
@@ -112,11 +144,12 @@ pub(crate) struct ParamInfo {
 /// The relation of a constraint `lhs ∘ rhs`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Sense {
-    /// `lhs ≻ rhs` (written `>`): lowered as `lhs − rhs ⪰ εI`.
+    /// `lhs ≻ rhs` (written `>`): lowered as `D (lhs − rhs) D ⪰ εI` (relative margin, see
+    /// [`DEFAULT_STRICT_MARGIN`]).
     Gt,
     /// `lhs ⪰ rhs` (written `>=`).
     Ge,
-    /// `lhs ≺ rhs` (written `<`): lowered as `rhs − lhs ⪰ εI`.
+    /// `lhs ≺ rhs` (written `<`): lowered as `D (rhs − lhs) D ⪰ εI`.
     Lt,
     /// `lhs ⪯ rhs` (written `<=`).
     Le,
@@ -163,8 +196,10 @@ impl Constraint {
         }
     }
 
-    /// Sets the margin `ε` of a strict constraint (`F ≻ 0` becomes `F ⪰ εI`), overriding
-    /// the model's [`Model::set_strict_margin`]. Ignored for non-strict constraints.
+    /// Sets the margin `ε` of a strict constraint, relative to the constraint's own scale
+    /// (`F ≻ 0` becomes `D F D ⪰ εI`, i.e. `F ⪰ εD⁻²`, with the equilibration `D` of
+    /// [`DEFAULT_STRICT_MARGIN`]), overriding the model's [`Model::set_strict_margin`].
+    /// Ignored for non-strict constraints.
     pub fn margin(mut self, eps: f64) -> Self {
         self.margin = Some(eps);
         self
@@ -713,10 +748,12 @@ impl Model {
         self.lowered = None;
     }
 
-    /// Sets the default margin `ε ≥ 0` of strict constraints (`F ≻ 0` is lowered as
-    /// `F ⪰ εI`; default [`DEFAULT_STRICT_MARGIN`]). In a feasibility problem and in
-    /// [`Model::gevp`] the margin of the strict constraints is maximised instead and a
-    /// point is called feasible when it reaches `ε`.
+    /// Sets the default margin `ε ≥ 0` of strict constraints, relative to each
+    /// constraint's own scale: `F ≻ 0` is lowered as `D F D ⪰ εI`, i.e. `F ⪰ εD⁻²`, with
+    /// `D` the diagonal equilibration of that constraint's coefficients (default and details:
+    /// [`DEFAULT_STRICT_MARGIN`]). In a feasibility problem and in [`Model::gevp`] the
+    /// relative margin `t` of the strict constraints (`D F D ⪰ tI`) is maximised instead and
+    /// a point is called feasible when it reaches `ε`.
     pub fn set_strict_margin(&mut self, eps: f64) -> Result<(), LmiError> {
         if !(eps.is_finite() && eps >= 0.0) {
             return Err(LmiError::new(

@@ -4,7 +4,7 @@
 use crate::affine::max_abs;
 use crate::error::{sz, ErrorKind, LmiError};
 use crate::expr::{Param, Var};
-use crate::lower::Mode;
+use crate::lower::{strict_weights, Mode};
 use crate::model::{Model, Sense};
 use faer::Mat;
 use sdp_core::{Problem, Status};
@@ -19,14 +19,22 @@ pub struct Residual {
     pub sense: Sense,
     /// Size of the constraint matrix.
     pub size: (usize, usize),
-    /// For an inequality, the smallest eigenvalue of `lhs − rhs` (of `rhs − lhs` for `≺`,
-    /// `⪯`): nonnegative when satisfied. For an equality, `−max |lhs − rhs|`.
+    /// The absolute margin: for an inequality, the smallest eigenvalue of `F = lhs − rhs`
+    /// (of `rhs − lhs` for `≺`, `⪯`), nonnegative when satisfied; for an equality,
+    /// `−max |lhs − rhs|`. It carries the units of the constraint, so for a badly scaled
+    /// LMI it can be tiny (or, at solver accuracy, slightly negative) although the
+    /// constraint holds with a comfortable relative margin; see `scaled_margin`.
     pub margin: f64,
-    /// The margin `ε` a strict constraint was lowered with (`None` for non-strict ones and
-    /// in feasibility problems, where the common margin is maximised).
+    /// For an inequality, the scaled margin `λ_min(D F D)`, where `D` is the constraint's
+    /// equilibration (see [`DEFAULT_STRICT_MARGIN`](crate::DEFAULT_STRICT_MARGIN)): the
+    /// quantity a strict constraint was lowered against (`D F D ⪰ εI`) and the one
+    /// compared with `ε`. `None` for equalities.
+    pub scaled_margin: Option<f64>,
+    /// The relative margin `ε` a strict constraint was lowered with (`None` for non-strict
+    /// ones and in feasibility problems, where the common margin is maximised).
     pub strict_margin: Option<f64>,
-    /// Whether the constraint holds: `margin > 0` for strict ones, `margin ≥ −tol` with
-    /// `tol = 1e-7·(1 + max|entry|)` otherwise.
+    /// Whether the constraint holds: `scaled_margin > 0` for strict ones, `margin ≥ −tol`
+    /// with `tol = 1e-7·(1 + max|entry|)` otherwise.
     pub satisfied: bool,
 }
 
@@ -39,8 +47,9 @@ pub struct LmiSolution {
     pub status: Status,
     /// The objective value (`None` for a feasibility problem).
     pub objective: Option<f64>,
-    /// In a feasibility problem, the maximised margin `t` of the strict constraints
-    /// (`F ⪰ tI`); `None` otherwise or when there is no strict constraint.
+    /// In a feasibility problem, the maximised relative margin `t` of the strict
+    /// constraints (`D F D ⪰ tI`, i.e. `F ⪰ t D⁻²`, each with its own equilibration `D`);
+    /// `None` otherwise or when there is no strict constraint.
     pub feasibility_margin: Option<f64>,
     /// One check per constraint, in the order they were added.
     pub residuals: Vec<Residual>,
@@ -93,7 +102,8 @@ impl LmiSolution {
             })
     }
 
-    /// The margin (minimum eigenvalue) of the named constraint at the solution.
+    /// The absolute margin (minimum eigenvalue of `F`) of the named constraint at the
+    /// solution ([`Residual::margin`]).
     pub fn margin(&self, constraint: &str) -> Option<f64> {
         self.residuals
             .iter()
@@ -101,8 +111,17 @@ impl LmiSolution {
             .map(|r| r.margin)
     }
 
+    /// The scaled margin `λ_min(D F D)` of the named inequality at the solution
+    /// ([`Residual::scaled_margin`]): the one compared with the relative margin `ε`.
+    pub fn scaled_margin(&self, constraint: &str) -> Option<f64> {
+        self.residuals
+            .iter()
+            .find(|r| r.name == constraint)
+            .and_then(|r| r.scaled_margin)
+    }
+
     /// `true` when the solve succeeded and every constraint holds; in a feasibility problem
-    /// the maximised margin must also reach the strict margin `ε`.
+    /// the maximised (relative) margin must also reach the strict margin `ε`.
     pub fn is_feasible(&self) -> bool {
         matches!(self.status, Status::Optimal | Status::ReducedAccuracy)
             && self.residuals.iter().all(|r| r.satisfied)
@@ -136,8 +155,8 @@ impl fmt::Display for LmiSolution {
             .max(10);
         writeln!(
             f,
-            "{:>3}  {:<w$}  {:<8}  {:>7}  {:>12}  check",
-            "#", "constraint", "type", "size", "margin"
+            "{:>3}  {:<w$}  {:<8}  {:>7}  {:>12}  {:>12}  check",
+            "#", "constraint", "type", "size", "margin", "scaled"
         )?;
         for (k, r) in self.residuals.iter().enumerate() {
             let ty = match r.sense {
@@ -145,15 +164,19 @@ impl fmt::Display for LmiSolution {
                 s => format!("{} 0", s.symbol()),
             };
             let ok = if r.satisfied { "ok" } else { "VIOLATED" };
-            let note = match r.strict_margin {
-                Some(eps) if r.margin < eps * (1.0 - 1e-3) && r.satisfied => {
+            let note = match (r.strict_margin, r.scaled_margin) {
+                (Some(eps), Some(s)) if s < eps * (1.0 - 1e-3) && r.satisfied => {
                     format!(" (below ε = {eps:.0e})")
                 }
                 _ => String::new(),
             };
+            let scaled = match r.scaled_margin {
+                Some(s) => format!("{s:>+12.4e}"),
+                None => format!("{:>12}", "-"),
+            };
             writeln!(
                 f,
-                "{:>3}  {:<w$}  {:<8}  {:>7}  {:>+12.4e}  {ok}{note}",
+                "{:>3}  {:<w$}  {:<8}  {:>7}  {:>+12.4e}  {scaled}  {ok}{note}",
                 k + 1,
                 r.name,
                 ty,
@@ -198,8 +221,9 @@ impl Model {
     }
 
     /// Solves the model: minimises or maximises the objective, or, without an objective,
-    /// maximises the margin `t` of the strict constraints (`F ⪰ tI`; non-strict ones stay
-    /// `⪰ 0`) with every scalar unknown in `[−R, R]` ([`Model::set_feasibility_bound`]),
+    /// maximises the relative margin `t` of the strict constraints (`D F D ⪰ tI` with each
+    /// constraint's equilibration `D`, see [`DEFAULT_STRICT_MARGIN`](crate::DEFAULT_STRICT_MARGIN);
+    /// non-strict ones stay `⪰ 0`) with every scalar unknown in `[−R, R]` ([`Model::set_feasibility_bound`]),
     /// like LMI Lab's `feasp`.
     ///
     /// After [`Model::set_param`] the lowered SDP is updated, not rebuilt from the
@@ -246,23 +270,31 @@ impl Model {
                 let v = c.evaluated.value.value_at(&x);
                 let sense = c.constraint.sense;
                 let scale = 1.0 + max_abs(v.as_ref());
-                let margin = if sense == Sense::Eq {
-                    -max_abs(v.as_ref())
+                let (margin, scaled_margin) = if sense == Sense::Eq {
+                    (-max_abs(v.as_ref()), None)
                 } else {
-                    sdp_core::linalg::min_eigenvalue(v.as_ref())
+                    let d: Vec<f64> = strict_weights(&c.evaluated.value)
+                        .iter()
+                        .map(|w| w.sqrt().recip())
+                        .collect();
+                    let dvd = Mat::from_fn(v.nrows(), v.ncols(), |i, j| d[i] * v[(i, j)] * d[j]);
+                    (
+                        sdp_core::linalg::min_eigenvalue(v.as_ref()),
+                        Some(sdp_core::linalg::min_eigenvalue(dvd.as_ref())),
+                    )
                 };
                 let strict_margin = (sense.is_strict() && mode == Mode::Optimize)
                     .then(|| c.constraint.margin.unwrap_or(self.strict_margin));
-                let satisfied = if sense.is_strict() {
-                    margin > 0.0
-                } else {
-                    margin >= -1e-7 * scale
+                let satisfied = match scaled_margin {
+                    Some(s) if sense.is_strict() => s > 0.0,
+                    _ => margin >= -1e-7 * scale,
                 };
                 Residual {
                     name: c.name.clone(),
                     sense,
                     size: (v.nrows(), v.ncols()),
                     margin,
+                    scaled_margin,
                     strict_margin,
                     satisfied,
                 }

@@ -58,7 +58,9 @@ fn strict_constraints_carry_the_margin_and_it_is_settable() {
     };
     let sdp = m.problem().unwrap();
     assert_eq!(f0(&sdp, 0, 0), lmi_dsl::DEFAULT_STRICT_MARGIN);
-    assert_eq!(f0(&sdp, 1, 1), -10.0 + 1e-3);
+    // The margin is relative: row 2 of 10I − P has the diagonal coefficients 10 (constant)
+    // and −1 (P(2,2)), so D⁻² = 10 there and the margin written is 1e-3·10.
+    assert_eq!(f0(&sdp, 1, 1), -10.0 + 1e-3 * 10.0);
     m.set_strict_margin(1e-4).unwrap();
     assert_eq!(f0(&m.problem().unwrap(), 0, 1), 1e-4);
 }
