@@ -16,6 +16,7 @@ use serde_json::{json, Value};
 use crate::algorithm1::{
     stability_on, state_feedback_closed_loop, vertex_points, Controller, StabilityCheck,
 };
+use crate::analysis::state_feedback_cost;
 use crate::mip;
 use crate::model::{Descriptor, ParameterValues, Polytope};
 use crate::riccati::{care, CareProblem};
@@ -88,6 +89,18 @@ pub struct Row {
     pub solve_time: Duration,
     /// Robust-stability evidence.
     pub robustness: Robustness,
+    /// For Theorem 1 rows: the actual cost of Lemma 1 (`J = tr(Ωᵀ Ψ Ω)`, Ψ from the
+    /// Lyapunov equation, `W = I`) at every vertex and grid point, to check against `tr Γ`.
+    pub costs: Option<CostCheck>,
+}
+
+/// The largest actual cost `J` of a state-feedback design over the vertices and the grids.
+#[derive(Debug, Clone, Copy)]
+pub struct CostCheck {
+    /// Largest `J` at the vertices.
+    pub vertices: f64,
+    /// Largest `J` on the tied grid and the box grid.
+    pub grid: f64,
 }
 
 impl Row {
@@ -181,6 +194,19 @@ fn theorem1_table(
         t1.set_r(faer::mat![[r]].as_ref())?;
         let s = t1.solve()?;
         let robustness = grids.check(|d| state_feedback_closed_loop(d, s.k.as_ref()))?;
+        let rm = faer::mat![[r]];
+        let worst = |points: &[(ParameterValues, Descriptor)]| -> Result<f64, DesignError> {
+            let mut j = 0.0f64;
+            for (_, d) in points {
+                let c = state_feedback_cost(d, s.k.as_ref(), q.as_ref(), rm.as_ref(), None)?;
+                j = j.max(c);
+            }
+            Ok(j)
+        };
+        let costs = CostCheck {
+            vertices: worst(&grids.vertices)?,
+            grid: worst(&grids.grid)?.max(worst(&grids.box_grid)?),
+        };
         rows.push(Row {
             r,
             gain: s.k.clone(),
@@ -189,6 +215,7 @@ fn theorem1_table(
             status: Some(s.status),
             solve_time: s.solve_time,
             robustness,
+            costs: Some(costs),
         });
     }
     Ok(rows)
@@ -240,6 +267,7 @@ pub fn mip_report(options: &LmiOptions) -> Result<MipReport, DesignError> {
             status: Some(s.status),
             solve_time: s.solve_time,
             robustness,
+            costs: None,
         });
     }
 
@@ -263,6 +291,7 @@ pub fn mip_report(options: &LmiOptions) -> Result<MipReport, DesignError> {
             status: None,
             solve_time,
             robustness,
+            costs: None,
         });
     }
 
@@ -292,6 +321,7 @@ pub fn mip_report(options: &LmiOptions) -> Result<MipReport, DesignError> {
         status: None,
         solve_time,
         robustness,
+        costs: None,
     };
     Ok(MipReport {
         table2,
@@ -376,6 +406,20 @@ fn write_row(out: &mut String, row: &Row, robust_label: &str) {
         rb.box_grid.points,
         if rb.stable() { "stable at every point checked" } else { "UNSTABLE somewhere" }
     );
+    if let (Some(c), Some(bound)) = (row.costs, row.cost_bound) {
+        let _ = writeln!(
+            out,
+            "    cost J = tr(Ωᵀ Ψ Ω) (Lyapunov): max {:.6e} at the vertices ({}), max {:.6e} on the grids ({})",
+            c.vertices,
+            if c.vertices <= bound * (1.0 + 1e-6) { "≤ tr Γ" } else { "EXCEEDS tr Γ" },
+            c.grid,
+            if c.grid <= bound * (1.0 + 1e-6) {
+                "≤ tr Γ"
+            } else {
+                "above tr Γ: the bound is proved only at the vertices"
+            }
+        );
+    }
 }
 
 impl MipReport {

@@ -83,6 +83,9 @@ pub enum DesignError {
     /// An eigenvalue computation failed.
     #[error("eigenvalue computation of {0} did not converge")]
     Eigenvalues(String),
+    /// A closed-loop analysis (Lyapunov cost) failed.
+    #[error(transparent)]
+    Analysis(#[from] crate::analysis::AnalysisError),
 }
 
 /// Options of the Theorem 1 and Theorem 2 solves.

@@ -212,6 +212,18 @@ fn mip_tables_against_article() {
         assert!(row.robustness.stable(), "unstable design, R = {}", row.r);
         assert_eq!(row.robustness.grid.points, 25);
     }
+    // Lemma 1: the actual cost at every vertex is bounded by tr Γ (computed from a Lyapunov
+    // equation, independently of the LMI solution).
+    for row in rep.table2.iter().chain(&rep.table3) {
+        let c = row.costs.expect("Theorem 1 rows carry the cost check");
+        let bound = row.cost_bound.unwrap();
+        assert!(
+            c.vertices > 0.5 * bound && c.vertices <= bound * (1.0 + 1e-6),
+            "R = {}: J = {} at the vertices, tr Γ = {bound}",
+            row.r,
+            c.vertices
+        );
+    }
     let js = rep.to_json();
     assert_eq!(js["table2"].as_array().unwrap().len(), 3);
     assert_eq!(js["table3"][0]["K"].as_array().unwrap().len(), 3);
