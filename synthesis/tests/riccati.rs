@@ -268,7 +268,8 @@ fn rand_mat(seed: &mut u64, r: usize, c: usize, scale: f64) -> Mat<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, .. ProptestConfig::default() })]
+    // A fixed seed keeps CI reproducible; the cases are still random draws.
+    #![proptest_config(ProptestConfig { cases: 512, rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_d1a7), failure_persistence: None, .. ProptestConfig::default() })]
     #[test]
     fn random_systems(n in 1usize..=12, m_extra in 0usize..=2, p in 1usize..=4, seed in any::<u64>(), shift in -2.0f64..0.5) {
         // Random single-input systems of high order are nearly uncontrollable (‖X‖ up to 1e10
