@@ -1,8 +1,8 @@
 //! Criterion benchmark of `sdp_core::solve` over the SDPLIB subset in `../shared/sdplib`.
 //!
 //! ```text
-//! cargo bench -p benchmarks --bench sdplib                        # every problem
-//! SDPLIB_FILTER=control cargo bench -p benchmarks --bench sdplib  # names containing "control"
+//! cargo bench -p benchmarks --bench reference_suite                        # every problem
+//! SDPLIB_FILTER=control cargo bench -p benchmarks --bench reference_suite  # names containing "control"
 //! ```
 //!
 //! The data are read at run time; when the folder is missing the benchmark prints a
