@@ -32,5 +32,6 @@ pub mod plots;
 pub mod report;
 pub mod riccati;
 pub mod simulate;
+pub mod sweep;
 pub mod theorem1;
 pub mod theorem2;

@@ -20,6 +20,8 @@ mod mip;
 mod report;
 #[path = "lmi/solve.rs"]
 mod solve;
+#[path = "lmi/sweep.rs"]
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -46,6 +48,8 @@ enum Command {
     Solve(solve::SolveArgs),
     /// The MIP robot main job: Tables 2–5 and the Kalman gain of the article (the default).
     Mip(mip::MipArgs),
+    /// Sweep R and the observer weights (Algorithm 1 + simulation); CSV, PNG, best point.
+    Sweep(sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
         None => mip::run(&mip::MipArgs::default()),
         Some(Command::Mip(args)) => mip::run(&args),
         Some(Command::Solve(args)) => solve::run(&args),
+        Some(Command::Sweep(args)) => sweep::run(&args),
     };
     ExitCode::from(u8::try_from(code).unwrap_or(1))
 }
