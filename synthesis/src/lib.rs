@@ -21,6 +21,7 @@
 
 pub mod algorithm1;
 pub mod analysis;
+pub mod design;
 pub mod error;
 pub mod hinf;
 mod la;

@@ -14,6 +14,8 @@
 #[path = "lmi/demo.rs"]
 #[allow(dead_code)] // superseded as the default by `mip`; kept for its owner
 mod demo;
+#[path = "lmi/design.rs"]
+mod design;
 #[path = "lmi/mip.rs"]
 mod mip;
 #[path = "lmi/report.rs"]
@@ -48,6 +50,8 @@ enum Command {
     Solve(solve::SolveArgs),
     /// The MIP robot main job: Tables 2–5 and the Kalman gain of the article (the default).
     Mip(mip::MipArgs),
+    /// Algorithm 1 for a second-order system described in a TOML design file.
+    Design(design::DesignArgs),
     /// Sweep R and the observer weights (Algorithm 1 + simulation); CSV, PNG, best point.
     Sweep(sweep::SweepArgs),
 }
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
     let code = match cli.command {
         None => mip::run(&mip::MipArgs::default()),
         Some(Command::Mip(args)) => mip::run(&args),
+        Some(Command::Design(args)) => design::run(&args),
         Some(Command::Solve(args)) => solve::run(&args),
         Some(Command::Sweep(args)) => sweep::run(&args),
     };
