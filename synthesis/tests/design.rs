@@ -125,3 +125,15 @@ fn unknown_parameter_is_named() {
         parse_err(&bad_tie)
     );
 }
+
+#[test]
+fn infeasible_design_names_a_field_and_line() {
+    // B = 0: the inverted pendulum cannot be stabilised, Theorem 1 has no solution.
+    let start = MIP.find("B = [").unwrap();
+    let end = start + MIP[start..].find("\n]\n").unwrap() + 2;
+    let src = format!("{}B = [[0.0], [0.0]]{}", &MIP[..start], &MIP[end..]);
+    let file = DesignFile::parse(&src).unwrap();
+    let e = file.design(&LmiOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("infeasible or failed"), "{e}");
+    assert!(e.contains("field `") && e.contains("line "), "{e}");
+}
