@@ -89,8 +89,9 @@ const FONT_CANDIDATES: [&str; 6] = [
     "/Library/Fonts/Arial.ttf",
 ];
 
-/// Registers a system TrueType font as `sans-serif` once; `true` when one was found.
-fn font_available() -> bool {
+/// Registers a system TrueType font as `sans-serif` once per process (shared by every plot of
+/// the crate, e.g. [`crate::sweep`]); `true` when one was found.
+pub(crate) fn font_available() -> bool {
     static FONT: OnceLock<bool> = OnceLock::new();
     *FONT.get_or_init(|| {
         let env = std::env::var("LMI_PLOT_FONT").ok();

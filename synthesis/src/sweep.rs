@@ -389,32 +389,6 @@ pub fn write_csv(path: &Path, rows: &[SweepRow]) -> Result<(), SweepError> {
     f.flush().map_err(|e| io_err(path, e))
 }
 
-const FONT_CANDIDATES: [&str; 5] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/truetype/freefont/FreeSans.ttf",
-];
-
-/// Registers a TrueType font as `sans-serif` once (`$LMI_PLOT_FONT` first, then the usual
-/// system paths, like [`crate::plots`]); `true` when one was found.
-fn font_registered() -> bool {
-    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *FONT.get_or_init(|| {
-        let env = std::env::var("LMI_PLOT_FONT").ok();
-        for path in env.iter().map(String::as_str).chain(FONT_CANDIDATES) {
-            if let Ok(bytes) = std::fs::read(path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
-
 const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -452,7 +426,7 @@ pub fn write_plot(
     }
     let (px, py) = (0.08 * (x1 - x0).max(1e-12), 0.08 * (y1 - y0).max(1e-15));
     let (x0, x1, y0, y1) = ((x0 - px).max(0.0), x1 + px, (y0 - py).max(0.0), y1 + py);
-    let labelled = font_registered();
+    let labelled = crate::plots::font_available();
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| io_err(path, e))?;
     let mut builder = ChartBuilder::on(&root);
