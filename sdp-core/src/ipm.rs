@@ -3,6 +3,7 @@
 //! [`crate::stdform`].
 
 use crate::problem::{Block, Problem};
+use crate::refine;
 use crate::scaling::Scaling;
 use crate::schur;
 use crate::settings::{Settings, Verbosity};
@@ -257,7 +258,7 @@ fn sym_blocks(a: Blocks) -> Blocks {
 }
 
 /// The factorised Schur complement with its fallback.
-struct SchurFactor {
+pub(crate) struct SchurFactor {
     m: Mat<f64>,
     kind: SchurKind,
 }
@@ -269,7 +270,7 @@ enum SchurKind {
 
 impl SchurFactor {
     /// Cholesky; on failure add a growing multiple of the diagonal, then Bunch–Kaufman.
-    fn new(m: Mat<f64>, fallbacks: &mut usize) -> Option<Self> {
+    pub(crate) fn new(m: Mat<f64>, fallbacks: &mut usize) -> Option<Self> {
         if let Ok(l) = m.llt(Side::Lower) {
             return Some(SchurFactor {
                 m,
@@ -301,7 +302,7 @@ impl SchurFactor {
     }
 
     /// Solves `M v = rhs` with two steps of iterative refinement.
-    fn solve(&self, rhs: &[f64]) -> Vec<f64> {
+    pub(crate) fn solve(&self, rhs: &[f64]) -> Vec<f64> {
         use faer::linalg::solvers::Solve;
         let n = rhs.len();
         let solve1 = |r: &Mat<f64>| -> Mat<f64> {
@@ -554,11 +555,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         }
         let worst = worst_measure(&meas);
         // The tolerances are the user's: DIMACS measures of the unscaled problem.
-        let optimal = meas.dimacs[4].abs() <= settings.tol_gap
-            && meas.dimacs[5] <= settings.tol_gap
-            && meas.dimacs[0] <= settings.tol_primal
-            && meas.dimacs[2] <= settings.tol_dual;
-        if optimal {
+        if is_optimal(&meas, settings) {
             status = Status::Optimal;
             break;
         }
@@ -714,7 +711,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         status,
         Status::NumericalError | Status::MaxIterations | Status::TimeLimit
     ) {
-        if let Some((worst, bx, by, bz)) = best {
+        if let Some((worst, bx, by, bz)) = best.take() {
             if worst <= settings.tol_reduced {
                 x = bx;
                 y = by;
@@ -723,8 +720,75 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 if status == Status::NumericalError {
                     status = Status::ReducedAccuracy;
                 }
+            } else {
+                best = Some((worst, bx, by, bz));
             }
         }
+    }
+    // Double precision stalled above the tolerances: continue in double-double.
+    if settings.extended_precision
+        && matches!(
+            status,
+            Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations
+        )
+        && refine::iteration_cost(red) <= settings.extended_budget
+    {
+        let eg = refine::EndGame {
+            sf,
+            red,
+            keep,
+            c: &ctx.c_blocks,
+            n: ctx.n,
+        };
+        let mut reached = None;
+        // Start from the best iterate (the last ones may be the stalled, badly centred ones).
+        let (sx, sy, sz) = match &best {
+            Some((_, bx, by, bz)) => (bx, by, bz),
+            None => (&x, &y, &z),
+        };
+        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, EXTENDED_ITERATIONS, |x, y, z| {
+            let me = ctx.measures(x, y, z);
+            if verbose {
+                eprintln!(
+                    "{:>3}x {:>14.7e} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>6} {:>6} {:>9.2e}",
+                    "",
+                    me.user_pobj,
+                    me.user_dobj,
+                    me.dimacs[4].abs().max(me.dimacs[5]),
+                    me.dimacs[0],
+                    me.dimacs[2],
+                    "",
+                    "",
+                    me.mu
+                );
+            }
+            if is_optimal(&me, settings) {
+                reached = Some(Status::Optimal);
+                return None;
+            }
+            if settings
+                .time_limit
+                .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
+            {
+                reached = Some(Status::TimeLimit);
+                return None;
+            }
+            Some(worst_measure(&me))
+        });
+        // Keep whichever is better: the end game's answer or the point it replaces.
+        let me = ctx.measures(&nx, &ny, &nz);
+        if reached.is_some() || worst_measure(&me) < worst_measure(&meas) {
+            x = nx;
+            y = ny;
+            z = nz;
+            meas = me;
+        }
+        iterations += k;
+        status = match reached {
+            Some(s) => s,
+            None if worst_measure(&meas) <= settings.tol_reduced => Status::ReducedAccuracy,
+            None => status,
+        };
     }
     finish(
         &ctx,
@@ -738,6 +802,17 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         certificate,
         start,
     )
+}
+
+/// Iterations the double-double end game may take.
+const EXTENDED_ITERATIONS: usize = 100;
+
+/// The stopping test, on DIMACS measures in the user's units.
+fn is_optimal(meas: &Measures, settings: &Settings) -> bool {
+    meas.dimacs[4].abs() <= settings.tol_gap
+        && meas.dimacs[5] <= settings.tol_gap
+        && meas.dimacs[0] <= settings.tol_primal
+        && meas.dimacs[2] <= settings.tol_dual
 }
 
 fn worst_measure(m: &Measures) -> f64 {

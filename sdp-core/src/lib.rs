@@ -33,6 +33,7 @@ pub mod error;
 mod ipm;
 pub mod linalg;
 pub mod problem;
+mod refine;
 pub mod scaling;
 mod schur;
 pub mod sdpa;

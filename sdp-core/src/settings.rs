@@ -21,6 +21,7 @@ pub enum Verbosity {
 /// assert!(Settings::builder().tol_gap(-1.0).build().is_err());
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Settings {
     /// Relative duality gap `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)` for `optimal` (default 1e-8).
     pub tol_gap: f64,
@@ -44,6 +45,13 @@ pub struct Settings {
     pub scaling: bool,
     /// What is printed.
     pub verbosity: Verbosity,
+    /// When double precision stalls above the tolerances, continue the iterations in
+    /// double-double arithmetic (`faer::fx128`, about 32 digits) if one such iteration is
+    /// estimated below [`Settings::extended_budget`] multiply-adds (default true).
+    pub extended_precision: bool,
+    /// Largest estimated cost of one double-double iteration, in multiply-adds, for which the
+    /// extended-precision end game runs (default 1e8: a fraction of a second each here).
+    pub extended_budget: f64,
 }
 
 impl Default for Settings {
@@ -59,6 +67,8 @@ impl Default for Settings {
             threads: 0,
             scaling: true,
             verbosity: Verbosity::Quiet,
+            extended_precision: true,
+            extended_budget: 1e8,
         }
     }
 }
@@ -127,6 +137,16 @@ impl SettingsBuilder {
         self.0.verbosity = v;
         self
     }
+    /// Turns the double-double end game on or off.
+    pub fn extended_precision(mut self, on: bool) -> Self {
+        self.0.extended_precision = on;
+        self
+    }
+    /// Cost limit of one double-double iteration (multiply-adds).
+    pub fn extended_budget(mut self, flops: f64) -> Self {
+        self.0.extended_budget = flops;
+        self
+    }
     /// Validates and returns the settings.
     pub fn build(self) -> Result<Settings, SettingsError> {
         let s = self.0;
@@ -145,6 +165,12 @@ impl SettingsBuilder {
             return Err(SettingsError::NotPositive {
                 name: "max_iterations",
                 value: 0.0,
+            });
+        }
+        if !(s.extended_budget >= 0.0) {
+            return Err(SettingsError::NotPositive {
+                name: "extended_budget",
+                value: s.extended_budget,
             });
         }
         if let Some(t) = s.time_limit {

@@ -51,20 +51,23 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
     out
 }
 
-/// Problems on which the solver does not yet reach `optimal` at the default tolerance 1e-8:
-/// rounding in the HKM Schur complement limits the final accuracy to 1e-8..1e-5 there
-/// (control2 ends on either side of 1e-8 depending on rounding; CSDP 6.2 also ends with
-/// "Partial Success" on control3 and control5, and with a true gap of 6e-6 on hinf1). For these the test demands an honest status (`reduced_accuracy` or
-/// `numerical_error`, never a wrong `optimal`) and the objective within
-/// [`SHORTFALL_REL_TOL`]; if one of them does report `optimal`, every check applies. The
-/// list is the open part of the sdp-core issue; the test prints the ones that pass fully.
-const SHORTFALL: &[&str] = &[
-    "control2", "control3", "control4", "control5", "hinf1", "hinf2", "hinf3", "hinf4", "hinf5",
-    "hinf6", "hinf7", "hinf8", "qap6",
-];
+/// Problems on which the solver does not reach `optimal` at the default tolerance 1e-8.
+/// Everything else in SDPLIB does, the control, hinf and qap6 problems through the
+/// double-double end game (`Settings::extended_precision`). These three SDPLIB hinf problems
+/// have optima without strict complementarity; the end game takes them to 1e-8 … 2e-7
+/// (measured: worst DIMACS 1.7e-7 on hinf5, 1.7e-8 on hinf7, 1.2e-8 on hinf8) and stops there.
+/// For them the test demands the honest status `reduced_accuracy` (never a wrong `optimal`),
+/// every DIMACS error below [`SHORTFALL_DIMACS`], the objective by the README's rule, and —
+/// the issue's criterion, all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at
+/// tolerance 1e-7 for the ones in [`OPTIMAL_AT_1E7`]. If one of them does reach `optimal`
+/// at 1e-8, every check applies and the test says so.
+const SHORTFALL: &[&str] = &["hinf5", "hinf7", "hinf8"];
 
-/// Objective tolerance (relative) for a problem of [`SHORTFALL`] that ends below `optimal`.
-const SHORTFALL_REL_TOL: f64 = 1e-4;
+/// Largest DIMACS error accepted for a [`SHORTFALL`] problem.
+const SHORTFALL_DIMACS: f64 = 2e-7;
+
+/// Problems of [`SHORTFALL`] that must be `optimal` when solved at tolerance 1e-7.
+const OPTIMAL_AT_1E7: &[&str] = &["hinf7", "hinf8"];
 
 /// One unit of the last printed digit of `text` (`5.69e+01` → 0.1, `23.0` → 0.1, `8` → 1).
 fn last_digit_unit(text: &str) -> f64 {
@@ -166,6 +169,36 @@ fn certificate_checks_reject_bogus_certificates() {
     assert!(!check_dual_certificate(&p, &[0.0]).is_empty());
 }
 
+/// DIMACS errors 1, 2, 4 and 5 recomputed here from the raw data and the returned `x`, `Y`
+/// (dual) and `X` (primal slack), with this file's own inner products and faer eigenvalues:
+/// `‖⟨Fᵢ,Y⟩ − cᵢ‖₂ / (1 + ‖c‖∞)`, `max(0, −λmin(Y))`, `max(0, −λmin(X))` and
+/// `(cᵀx − ⟨F₀,Y⟩) / (1 + |cᵀx| + |⟨F₀,Y⟩|)`, each at most 1e-7. The messages of the ones
+/// that fail.
+fn independent_dimacs(p: &sdp_core::Problem, sol: &sdp_core::Solution) -> Vec<String> {
+    let mut out = Vec::new();
+    let c_inf = p.c().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let r: f64 = (1..=p.num_vars())
+        .map(|i| (inner(p, i, &sol.dual) - p.c()[i - 1]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let cx = dot_c(p, &sol.x);
+    let f0y = inner(p, 0, &sol.dual);
+    let lowest =
+        |y: &sdp_core::BlockMatrix| min_eigs_of(y).into_iter().fold(f64::INFINITY, f64::min);
+    let errs = [
+        ("1 (dual equations)", r / (1.0 + c_inf)),
+        ("2 (Y ⪰ 0)", (-lowest(&sol.dual)).max(0.0) / (1.0 + c_inf)),
+        ("4 (X ⪰ 0)", (-lowest(&sol.primal_slack)).max(0.0)),
+        ("5 (gap)", (cx - f0y) / (1.0 + cx.abs() + f0y.abs())),
+    ];
+    for (what, e) in errs {
+        if !(e.abs() <= 1e-7) {
+            out.push(format!("DIMACS error {what} = {e:e} > 1e-7"));
+        }
+    }
+    out
+}
+
 #[test]
 fn sdplib_all_problems() {
     let dir = shared_dir("sdplib");
@@ -236,19 +269,43 @@ fn sdplib_all_problems() {
             Reference::Optimal { value, text } => {
                 let shortfall = SHORTFALL.contains(&name.as_str());
                 if shortfall && sol.status != Status::Optimal {
-                    if !matches!(sol.status, Status::ReducedAccuracy | Status::NumericalError) {
+                    if sol.status != Status::ReducedAccuracy {
                         failures.push(format!(
-                            "{name}: status {} (expected optimal, reduced_accuracy or numerical_error)",
+                            "{name}: status {} (expected optimal or reduced_accuracy)",
                             sol.status
                         ));
                     }
-                    let tol =
-                        objective_tolerance(value, &text).max(SHORTFALL_REL_TOL * value.abs());
+                    if !(max_dimacs <= SHORTFALL_DIMACS) {
+                        failures.push(format!(
+                            "{name}: worst DIMACS error {max_dimacs:e} > {SHORTFALL_DIMACS:e}"
+                        ));
+                    }
+                    let tol = objective_tolerance(value, &text);
                     if !((objective - value).abs() <= tol) {
                         failures.push(format!(
                             "{name}: objective {objective:.10e} vs reference {text} (|diff| {:e} > {tol:e})",
                             (objective - value).abs()
                         ));
+                    }
+                    if OPTIMAL_AT_1E7.contains(&name.as_str()) {
+                        let loose = Settings::builder().tolerance(1e-7).build().unwrap();
+                        match solve(&problem, &loose) {
+                            Ok(s) if s.status == Status::Optimal => {
+                                for (k, d) in s.info.dimacs.iter().enumerate() {
+                                    if !(d.abs() <= 1e-7) {
+                                        failures.push(format!(
+                                            "{name} at 1e-7: DIMACS error {} = {d:e} > 1e-7",
+                                            k + 1
+                                        ));
+                                    }
+                                }
+                            }
+                            Ok(s) => failures.push(format!(
+                                "{name} at 1e-7: status {} (expected optimal)",
+                                s.status
+                            )),
+                            Err(e) => failures.push(format!("{name} at 1e-7: {e}")),
+                        }
                     }
                     continue;
                 }
@@ -272,6 +329,11 @@ fn sdplib_all_problems() {
                         failures.push(format!("{name}: DIMACS error {} = {d:e} > 1e-7", k + 1));
                     }
                 }
+                failures.extend(
+                    independent_dimacs(&problem, &sol)
+                        .into_iter()
+                        .map(|m| format!("{name}: recomputed from the raw data: {m}")),
+                );
             }
             Reference::PrimalInfeasible => {
                 if sol.status != Status::PrimalInfeasible {

@@ -1,0 +1,706 @@
+//! The extended-precision end game: HKM predictor-corrector iterations in double-double
+//! arithmetic (faer's [`faer::fx128`], about 32 significant digits), started from the
+//! iterate where double precision stalled.
+//!
+//! Why it is needed: near the optimum the rounding error of a double-precision HKM step
+//! grows like `ε‖Δy‖/μ`, so on problems whose optimal `y` is large or whose optimum lacks
+//! strict complementarity (SDPLIB's hinf family, qap6) a step breaks `𝒜(X) = b` by about
+//! `1e-8` once `μ ≈ 1e-8`, and the duality gap is then dominated by `yᵀR_p`. The same
+//! iterations in double-double keep `𝒜(X) = b` to about `1e-25`, and the rounded answer
+//! satisfies it to the last bit of `f64`. (SDPA-DD and SDPA-GMP do this for the whole solve;
+//! here only the last iterations pay for it.)
+//!
+//! Everything is measured, as in the main loop, on the iterate rounded to `f64` in the
+//! user's units, so `optimal` means exactly what it means there.
+
+use crate::solution::BlockValue;
+use crate::stdform::StdForm;
+use faer::Mat;
+
+/// The double-double scalar.
+type D = faer::fx128;
+
+/// One block in double-double.
+#[derive(Clone)]
+enum DBlock {
+    Dense(Mat<D>),
+    Diag(Vec<D>),
+}
+
+type DBlocks = Vec<DBlock>;
+
+#[inline]
+fn d(v: f64) -> D {
+    D::from_f64(v)
+}
+
+fn to_dd(a: &[BlockValue]) -> DBlocks {
+    a.iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => {
+                DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| d(g[(i, j)])))
+            }
+            BlockValue::Diag(v) => DBlock::Diag(v.iter().map(|&x| d(x)).collect()),
+        })
+        .collect()
+}
+
+fn to_f64(a: &[DBlock]) -> Vec<BlockValue> {
+    a.iter()
+        .map(|b| match b {
+            DBlock::Dense(g) => {
+                BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| g[(i, j)].0))
+            }
+            DBlock::Diag(v) => BlockValue::Diag(v.iter().map(|x| x.0).collect()),
+        })
+        .collect()
+}
+
+fn zeros(sf: &StdForm) -> DBlocks {
+    sf.blocks
+        .iter()
+        .map(|bd| {
+            let n = bd.block.dim();
+            if bd.block.is_diag() {
+                DBlock::Diag(vec![D::ZERO; n])
+            } else {
+                DBlock::Dense(Mat::from_fn(n, n, |_, _| D::ZERO))
+            }
+        })
+        .collect()
+}
+
+/// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
+fn op_a(sf: &StdForm, h: &[DBlock]) -> Vec<D> {
+    (0..sf.m)
+        .map(|i| {
+            let mut s = D::ZERO;
+            for &(blk, idx) in &sf.var_blocks[i] {
+                let cb = &sf.blocks[blk].cons[idx];
+                match &h[blk] {
+                    DBlock::Dense(g) => {
+                        for &(a, b, v) in &cb.upper {
+                            let t = if a == b {
+                                g[(a, a)]
+                            } else {
+                                g[(a, b)] + g[(b, a)]
+                            };
+                            s += d(v) * t;
+                        }
+                    }
+                    DBlock::Diag(g) => {
+                        for &(a, _, v) in &cb.upper {
+                            s += d(v) * g[a];
+                        }
+                    }
+                }
+            }
+            s
+        })
+        .collect()
+}
+
+fn add_sparse(target: &mut DBlock, upper: &[(usize, usize, f64)], alpha: D) {
+    match target {
+        DBlock::Dense(g) => {
+            for &(a, b, v) in upper {
+                let t = alpha * d(v);
+                g[(a, b)] += t;
+                if a != b {
+                    g[(b, a)] += t;
+                }
+            }
+        }
+        DBlock::Diag(g) => {
+            for &(a, _, v) in upper {
+                g[a] += alpha * d(v);
+            }
+        }
+    }
+}
+
+/// `𝒜*(y) = Σ yᵢ Aᵢ`.
+fn op_at(sf: &StdForm, y: &[D]) -> DBlocks {
+    let mut out = zeros(sf);
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        for cb in &bd.cons {
+            let yi = y[cb.var];
+            if yi.0 != 0.0 {
+                add_sparse(&mut out[blk], &cb.upper, yi);
+            }
+        }
+    }
+    out
+}
+
+/// `a + α b`.
+fn axpy(a: &[DBlock], alpha: D, b: &[DBlock]) -> DBlocks {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| match (x, y) {
+            (DBlock::Dense(x), DBlock::Dense(y)) => {
+                DBlock::Dense(Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
+                    x[(i, j)] + alpha * y[(i, j)]
+                }))
+            }
+            (DBlock::Diag(x), DBlock::Diag(y)) => {
+                DBlock::Diag(x.iter().zip(y).map(|(p, q)| *p + alpha * *q).collect())
+            }
+            _ => unreachable!("same structure"),
+        })
+        .collect()
+}
+
+fn scale(a: &[DBlock], s: D) -> DBlocks {
+    a.iter()
+        .map(|x| match x {
+            DBlock::Dense(x) => {
+                DBlock::Dense(Mat::from_fn(x.nrows(), x.ncols(), |i, j| s * x[(i, j)]))
+            }
+            DBlock::Diag(x) => DBlock::Diag(x.iter().map(|p| s * *p).collect()),
+        })
+        .collect()
+}
+
+fn inner(a: &[DBlock], b: &[DBlock]) -> D {
+    let mut s = D::ZERO;
+    for (x, y) in a.iter().zip(b) {
+        match (x, y) {
+            (DBlock::Dense(x), DBlock::Dense(y)) => {
+                for j in 0..x.ncols() {
+                    for i in 0..x.nrows() {
+                        s += x[(i, j)] * y[(i, j)];
+                    }
+                }
+            }
+            (DBlock::Diag(x), DBlock::Diag(y)) => {
+                for (p, q) in x.iter().zip(y) {
+                    s += *p * *q;
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+    s
+}
+
+/// `P Q R` (dense) or elementwise (diagonal).
+fn triple(p: &DBlock, q: &DBlock, r: &DBlock) -> DBlock {
+    match (p, q, r) {
+        (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r)) => {
+            DBlock::Dense(dd::matmul(p, &dd::matmul(q, r)))
+        }
+        (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r)) => DBlock::Diag(
+            p.iter()
+                .zip(q)
+                .zip(r)
+                .map(|((a, b), c)| *a * *b * *c)
+                .collect(),
+        ),
+        _ => unreachable!("same structure"),
+    }
+}
+
+fn sym(a: DBlocks) -> DBlocks {
+    let half = d(0.5);
+    a.into_iter()
+        .map(|b| match b {
+            DBlock::Dense(g) => DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                half * (g[(i, j)] + g[(j, i)])
+            })),
+            x => x,
+        })
+        .collect()
+}
+
+/// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
+fn cholesky(a: &[DBlock]) -> Option<Vec<Option<Mat<D>>>> {
+    a.iter()
+        .map(|b| match b {
+            DBlock::Dense(g) => Some(Some(dd::cholesky(g)?)),
+            DBlock::Diag(v) => v
+                .iter()
+                .all(|x| x.0 > 0.0 && x.0.is_finite())
+                .then_some(None),
+        })
+        .collect()
+}
+
+fn inverse(a: &[DBlock]) -> Option<DBlocks> {
+    a.iter()
+        .map(|b| match b {
+            DBlock::Dense(g) => {
+                let inv = dd::spd_inverse(&dd::cholesky(g)?);
+                let half = d(0.5);
+                Some(DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                    half * (inv[(i, j)] + inv[(j, i)])
+                })))
+            }
+            DBlock::Diag(v) => Some(DBlock::Diag(v.iter().map(|x| D::ONE / *x).collect())),
+        })
+        .collect()
+}
+
+/// Largest `α` with `A + α ΔA ⪰ 0`: `λmin(L⁻¹ ΔA L⁻ᵀ)` formed in double-double, its
+/// eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them).
+fn max_step(a: &[DBlock], l: &[Option<Mat<D>>], da: &[DBlock]) -> f64 {
+    let mut alpha = f64::INFINITY;
+    for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
+        match (blk, dblk) {
+            (DBlock::Dense(_), DBlock::Dense(dm)) => {
+                let l = l.as_ref().expect("dense block has a factor");
+                let mut w = dm.clone();
+                dd::solve_lower_in_place(l, &mut w);
+                let mut wt = w.transpose().to_owned();
+                dd::solve_lower_in_place(l, &mut wt);
+                let n = wt.nrows();
+                let s = Mat::from_fn(n, n, |i, j| 0.5 * (wt[(i, j)].0 + wt[(j, i)].0));
+                let lam = crate::linalg::min_eigenvalue(s.as_ref());
+                if lam.is_nan() {
+                    return 0.0;
+                }
+                if lam < 0.0 {
+                    alpha = alpha.min(-1.0 / lam);
+                }
+            }
+            (DBlock::Diag(x), DBlock::Diag(dx)) => {
+                for (x, dx) in x.iter().zip(dx) {
+                    if dx.0 < 0.0 {
+                        alpha = alpha.min((-*x / *dx).0);
+                    }
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+    alpha
+}
+
+/// The HKM Schur complement `Mᵢⱼ = Σ_blocks ⟨Aᵢ, X Aⱼ W⟩` in double-double, column by
+/// column: `G = X[:, rows] (Aⱼ W)[rows, :]` on the nonzero rows of
+/// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. Sequential: the same loop over columns with rayon ran
+/// forty times slower on control5 (measured; two threads each doing double-double work
+/// through `fma` calls), so the threads are left to the `f64` phase.
+fn schur(sf: &StdForm, x: &[DBlock], w: &[DBlock]) -> Mat<D> {
+    let m = sf.m;
+    let column = |j: usize| -> Vec<D> {
+        let mut col = vec![D::ZERO; m];
+        for &(blk, idx) in &sf.var_blocks[j] {
+            let bd = &sf.blocks[blk];
+            let cj = &bd.cons[idx];
+            match (&x[blk], &w[blk]) {
+                (DBlock::Dense(xb), DBlock::Dense(wb)) => {
+                    let n = xb.nrows();
+                    // Row k of T = (Aⱼ W)[rows, :] is Σ v W[:, c] over row k's nonzeros.
+                    let mut t = vec![D::ZERO; cj.rows.len() * n];
+                    for (k, tk) in t.chunks_mut(n).enumerate() {
+                        for &(_, c, v) in &cj.full[cj.row_start[k]..cj.row_start[k + 1]] {
+                            let v = d(v);
+                            for (a, b) in tk.iter_mut().zip(wb.col_as_slice(c)) {
+                                *a += v * *b;
+                            }
+                        }
+                    }
+                    // G[:, c] = Σ_k T[k, c] X[:, rows[k]].
+                    let mut g = vec![D::ZERO; n * n];
+                    for (c, gc) in g.chunks_mut(n).enumerate() {
+                        for (k, &r) in cj.rows.iter().enumerate() {
+                            let tkc = t[k * n + c];
+                            for (a, b) in gc.iter_mut().zip(xb.col_as_slice(r)) {
+                                *a += tkc * *b;
+                            }
+                        }
+                    }
+                    for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
+                        let mut acc = D::ZERO;
+                        for &(a, b, v) in &ci.upper {
+                            let e = if a == b {
+                                g[a * n + a]
+                            } else {
+                                g[b * n + a] + g[a * n + b]
+                            };
+                            acc += d(v) * e;
+                        }
+                        col[ci.var] += acc;
+                    }
+                }
+                (DBlock::Diag(xb), DBlock::Diag(wb)) => {
+                    for &(a, _, v) in &cj.upper {
+                        let xw = xb[a] * wb[a] * d(v);
+                        for &(i, u) in bd.diag_at[a].iter().filter(|e| e.0 >= j) {
+                            col[i] += xw * d(u);
+                        }
+                    }
+                }
+                _ => unreachable!("same structure"),
+            }
+        }
+        col
+    };
+    let cols: Vec<Vec<D>> = (0..m).map(column).collect();
+    Mat::from_fn(m, m, |i, j| if i >= j { cols[j][i] } else { cols[i][j] })
+}
+
+/// Rough cost of one double-double iteration in double-double multiply-adds (Schur
+/// complement, its Cholesky, the block products), to decide whether the end game pays.
+pub(crate) fn iteration_cost(sf: &StdForm) -> f64 {
+    let m = sf.m as f64;
+    let mut c = m * m * m / 3.0;
+    for bd in &sf.blocks {
+        let n = bd.block.dim() as f64;
+        if bd.block.is_diag() {
+            c += bd
+                .diag_at
+                .iter()
+                .map(|l| (l.len() * l.len()) as f64)
+                .sum::<f64>();
+        } else {
+            let nnz: f64 = bd.cons.iter().map(|cb| cb.upper.len() as f64).sum();
+            for cb in &bd.cons {
+                c += n * n * cb.rows.len() as f64 + n * cb.full.len() as f64 + 0.5 * nnz;
+            }
+            c += 12.0 * n * n * n;
+        }
+    }
+    c
+}
+
+/// An iterate rounded to `f64`: `(X, y, Z)`.
+type Rounded = (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>);
+
+/// What the end game needs from the main loop.
+pub(crate) struct EndGame<'a> {
+    /// The standard form the iterates live in (all constraints, for the residuals).
+    pub sf: &'a StdForm,
+    /// The independent constraints the Newton systems are solved on, and their indices.
+    pub red: &'a StdForm,
+    pub keep: &'a [usize],
+    /// `C` as blocks.
+    pub c: &'a [BlockValue],
+    /// Total cone dimension (for `μ`).
+    pub n: f64,
+}
+
+/// One double-double iterate, with a callback deciding from its `f64` rounding whether it is
+/// good enough (returns the worst DIMACS measure, or `None` to stop: optimal or out of time).
+///
+/// Runs at most `max_iter` iterations from `(x, y, z)` and returns the rounded iterate with
+/// the smallest measure seen (the starting point if none is better), and how many iterations
+/// ran.
+pub(crate) fn run(
+    eg: &EndGame<'_>,
+    x0: &[BlockValue],
+    y0: &[f64],
+    z0: &[BlockValue],
+    max_iter: usize,
+    mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Option<f64>,
+) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
+    let _ftz = FlushDenormals::new();
+    let (sf, red) = (eg.sf, eg.red);
+    let mut x = to_dd(x0);
+    let mut z = to_dd(z0);
+    let mut y: Vec<D> = y0.iter().map(|&v| d(v)).collect();
+    let c = to_dd(eg.c);
+    let b: Vec<D> = red.b.iter().map(|&v| d(v)).collect();
+    let nn = d(eg.n);
+    let mut best: Option<(f64, Rounded)> = None;
+    let mut iterations = 0;
+    loop {
+        // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in double-double):
+        // with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
+        let yr: Vec<f64> = y.iter().map(|v| v.0).collect();
+        let dy: Vec<D> = y.iter().zip(&yr).map(|(a, b)| *a - d(*b)).collect();
+        let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, D::ONE, &op_at(sf, &dy))));
+        let Some(worst) = judge(&xr, &yr, &zr) else {
+            return (xr, yr, zr, iterations);
+        };
+        if best.as_ref().is_none_or(|bst| worst < bst.0) {
+            best = Some((worst, (xr, yr, zr)));
+        }
+        if iterations >= max_iter {
+            break;
+        }
+        iterations += 1;
+        let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z) else {
+            break;
+        };
+        (x, y, z) = step;
+    }
+    let (_, (xr, yr, zr)) = best.expect("judged at least once");
+    (xr, yr, zr, iterations)
+}
+
+/// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
+///
+/// Everything in double-double, the Schur complement too: assembled and factored in `f64`
+/// it is no preconditioner at all once `cond(M) ε ≥ 1`, which is where the end game runs
+/// (measured: refinement with an `f64` factor stalls on every hinf problem).
+#[allow(clippy::too_many_arguments)]
+fn iterate(
+    eg: &EndGame<'_>,
+    c: &[DBlock],
+    b: &[D],
+    nn: D,
+    x: &[DBlock],
+    y: &[D],
+    z: &[DBlock],
+) -> Option<(DBlocks, Vec<D>, DBlocks)> {
+    let (sf, red, keep) = (eg.sf, eg.red, eg.keep);
+    let mu = inner(x, z) / nn;
+    let rd = axpy(&axpy(c, -D::ONE, z), -D::ONE, &op_at(sf, y));
+    let (Some(lx), Some(lz), Some(w)) = (cholesky(x), cholesky(z), inverse(z)) else {
+        debug("X or Z not positive definite");
+        return None;
+    };
+    let mmat = schur(red, x, &w);
+    // Cholesky; when even double-double loses definiteness (the hinf problems' Schur
+    // complements reach cond(M) > 1e32), a growing multiple of the diagonal is added and
+    // refinement against the unregularised `M` removes its effect.
+    let dmax = (0..mmat.nrows())
+        .map(|i| mmat[(i, i)].0.abs())
+        .fold(0.0, f64::max);
+    let mut factor = dd::cholesky(&mmat);
+    for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
+        if factor.is_some() {
+            break;
+        }
+        let mut reg = mmat.clone();
+        for i in 0..reg.nrows() {
+            reg[(i, i)] += d(k * dmax.max(1e-300));
+        }
+        factor = dd::cholesky(&reg);
+    }
+    let Some(llt) = factor else {
+        debug("Schur complement not positive definite");
+        return None;
+    };
+    let solve = |rhs: &[D]| -> Vec<D> {
+        let mut v = dd::llt_solve(&llt, rhs);
+        // Refinement on the Schur system (it also undoes a regularisation).
+        let norm = rhs.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
+        let mut last = f64::INFINITY;
+        for _ in 0..4 {
+            let r: Vec<D> = (0..rhs.len())
+                .map(|i| {
+                    let mut s = rhs[i];
+                    for (j, vj) in v.iter().enumerate() {
+                        s -= mmat[(i, j)] * *vj;
+                    }
+                    s
+                })
+                .collect();
+            let rn = r.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
+            if !(rn > 1e-30 * norm && rn < 0.5 * last) {
+                break;
+            }
+            last = rn;
+            for (a, b) in v.iter_mut().zip(dd::llt_solve(&llt, &r)) {
+                *a += b;
+            }
+        }
+        v
+    };
+    let xrdw: DBlocks = x
+        .iter()
+        .zip(&rd)
+        .zip(&w)
+        .map(|((a, r), c)| triple(a, r, c))
+        .collect();
+    let direction = |sigma_mu: D, corr: Option<&DBlocks>| -> (DBlocks, Vec<D>, DBlocks) {
+        let mut h = axpy(&scale(&w, sigma_mu), -D::ONE, &xrdw);
+        if let Some(cr) = corr {
+            h = axpy(&h, -D::ONE, cr);
+        }
+        let ah = op_a(red, &h);
+        let rhs: Vec<D> = b.iter().zip(&ah).map(|(b, a)| *b - *a).collect();
+        let dyv = solve(&rhs);
+        let dz = axpy(&rd, -D::ONE, &op_at(red, &dyv));
+        let mut base = axpy(&scale(&w, sigma_mu), -D::ONE, x);
+        if let Some(cr) = corr {
+            base = axpy(&base, -D::ONE, cr);
+        }
+        let xdzw: DBlocks = x
+            .iter()
+            .zip(&dz)
+            .zip(&w)
+            .map(|((a, r), c)| triple(a, r, c))
+            .collect();
+        let dx = sym(axpy(&base, -D::ONE, &xdzw));
+        (dx, dyv, dz)
+    };
+    let (dxa, _, dza) = direction(D::ZERO, None);
+    let ap = max_step(x, &lx, &dxa).min(1.0);
+    let ad = max_step(z, &lz, &dza).min(1.0);
+    let mu_aff = inner(&axpy(x, d(ap), &dxa), &axpy(z, d(ad), &dza)) / nn;
+    let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
+    let sigma = (mu_aff / mu).0.max(0.0).powf(expon).min(1.0);
+    let corr: DBlocks = dxa
+        .iter()
+        .zip(&dza)
+        .zip(&w)
+        .map(|((a, r), c)| triple(a, r, c))
+        .collect();
+    let (dx, dy, dz) = direction(d(sigma) * mu, Some(&corr));
+    let gamma = 0.9 + 0.09 * ap.min(ad);
+    let ap = (gamma * max_step(x, &lx, &dx)).min(1.0);
+    let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
+    if !(ap.is_finite() && ad.is_finite()) || ap.max(ad) < 1e-12 {
+        debug("step vanished");
+        return None;
+    }
+    let xn = axpy(x, d(ap), &dx);
+    let zn = axpy(z, d(ad), &dz);
+    let mut yn = y.to_vec();
+    for (&i, v) in keep.iter().zip(&dy) {
+        yn[i] += d(ad) * *v;
+    }
+    Some((xn, yn, zn))
+}
+
+/// Why the end game stopped, printed when `SDP_CORE_DEBUG` is set.
+fn debug(what: &str) {
+    if std::env::var_os("SDP_CORE_DEBUG").is_some() {
+        eprintln!("sdp-core: double-double end game stops: {what}");
+    }
+}
+
+/// Flush-to-zero and denormals-are-zero for this thread while the end game runs (restored
+/// on drop): double-double low parts reach the subnormal range and every `fma` on them
+/// takes a microcode assist (measured 1.6× on control5's Schur complement).
+struct FlushDenormals {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+impl FlushDenormals {
+    #[allow(deprecated)]
+    fn new() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: reading and setting MXCSR only changes how this thread rounds
+            // subnormal results; the previous value is restored in `drop`.
+            let saved = unsafe { core::arch::x86_64::_mm_getcsr() };
+            unsafe { core::arch::x86_64::_mm_setcsr(saved | 0x8040) };
+            FlushDenormals { saved }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        FlushDenormals {}
+    }
+}
+
+impl Drop for FlushDenormals {
+    #[allow(deprecated)]
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: restores the value read in `new`.
+        unsafe {
+            core::arch::x86_64::_mm_setcsr(self.saved)
+        };
+    }
+}
+
+/// The few dense kernels the end game needs, in double-double.
+///
+/// Hand-written because faer 0.24.4's `fx128` support stops short of them: its matrix
+/// product panics for `fx128` outside faer's own test builds (`matmul_vertical`, "explicit
+/// panic"), and so does its Cholesky factorisation from order 130 on, where it turns
+/// blocked (both checked here). They are the textbook loops, in column order.
+mod dd {
+    use super::D;
+    use faer::Mat;
+
+    /// `A B`.
+    pub fn matmul(a: &Mat<D>, b: &Mat<D>) -> Mat<D> {
+        let (n, k, p) = (a.nrows(), a.ncols(), b.ncols());
+        let mut c = Mat::from_fn(n, p, |_, _| D::ZERO);
+        for j in 0..p {
+            for l in 0..k {
+                let blj = b[(l, j)];
+                if blj.0 == 0.0 {
+                    continue;
+                }
+                for i in 0..n {
+                    c[(i, j)] += a[(i, l)] * blj;
+                }
+            }
+        }
+        c
+    }
+
+    /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
+    /// unless every pivot is positive and finite.
+    pub fn cholesky(a: &Mat<D>) -> Option<Mat<D>> {
+        let n = a.nrows();
+        let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { D::ZERO });
+        for j in 0..n {
+            let mut djj = l[(j, j)];
+            for k in 0..j {
+                djj -= l[(j, k)] * l[(j, k)];
+            }
+            if !(djj.0 > 0.0 && djj.0.is_finite()) {
+                return None;
+            }
+            let ljj = djj.sqrt();
+            l[(j, j)] = ljj;
+            let inv = D::ONE / ljj;
+            for i in j + 1..n {
+                let mut s = l[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * l[(j, k)];
+                }
+                l[(i, j)] = s * inv;
+            }
+        }
+        Some(l)
+    }
+
+    /// `B ← L⁻¹ B` for lower-triangular `L`.
+    pub fn solve_lower_in_place(l: &Mat<D>, b: &mut Mat<D>) {
+        let n = l.nrows();
+        for c in 0..b.ncols() {
+            for i in 0..n {
+                let mut s = b[(i, c)];
+                for k in 0..i {
+                    s -= l[(i, k)] * b[(k, c)];
+                }
+                b[(i, c)] = s / l[(i, i)];
+            }
+        }
+    }
+
+    /// `(L Lᵀ)⁻¹ r`.
+    pub fn llt_solve(l: &Mat<D>, r: &[D]) -> Vec<D> {
+        let n = l.nrows();
+        let mut v = r.to_vec();
+        for i in 0..n {
+            let mut s = v[i];
+            for k in 0..i {
+                s -= l[(i, k)] * v[k];
+            }
+            v[i] = s / l[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = v[i];
+            for k in i + 1..n {
+                s -= l[(k, i)] * v[k];
+            }
+            v[i] = s / l[(i, i)];
+        }
+        v
+    }
+
+    /// `(L Lᵀ)⁻¹` from the factor.
+    pub fn spd_inverse(l: &Mat<D>) -> Mat<D> {
+        let n = l.nrows();
+        let mut inv = Mat::from_fn(n, n, |_, _| D::ZERO);
+        for c in 0..n {
+            let mut e = vec![D::ZERO; n];
+            e[c] = D::ONE;
+            let col = llt_solve(l, &e);
+            for (i, v) in col.into_iter().enumerate() {
+                inv[(i, c)] = v;
+            }
+        }
+        inv
+    }
+}
