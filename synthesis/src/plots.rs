@@ -90,8 +90,10 @@ const FONT_CANDIDATES: [&str; 6] = [
 ];
 
 /// Registers a system TrueType font as `sans-serif` once per process (shared by every plot of
-/// the crate, e.g. [`crate::sweep`]); `true` when one was found.
-pub(crate) fn font_available() -> bool {
+/// the crate, e.g. [`crate::sweep`], and by other crates' plots such as the `scaling` binary
+/// of the benchmarks crate); `true` when one was found (see the module documentation for the
+/// search order).
+pub fn font_available() -> bool {
     static FONT: OnceLock<bool> = OnceLock::new();
     *FONT.get_or_init(|| {
         let env = std::env::var("LMI_PLOT_FONT").ok();
