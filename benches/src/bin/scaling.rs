@@ -230,6 +230,9 @@ struct Fits {
     primary_wall: Option<PowerFit>,
     vars_sdp: Option<PowerFit>,
     order_sdp: Option<PowerFit>,
+    /// Solver time against the primary size over the larger half of the points (size ≥
+    /// the sweep's median size), where the small-size overheads matter less.
+    tail_sdp: Option<PowerFit>,
 }
 
 fn fits(s: &Sweep) -> Fits {
@@ -247,6 +250,12 @@ fn fits(s: &Sweep) -> Fits {
         primary_wall: fit_power_law(&x, &wall),
         vars_sdp: fit_power_law(&vars, &sdp),
         order_sdp: fit_power_law(&order, &sdp),
+        tail_sdp: {
+            let mid = benchmarks::median(&x);
+            let (tx, ty): (Vec<f64>, Vec<f64>) =
+                x.iter().zip(&sdp).filter(|(x, _)| **x >= mid).unzip();
+            fit_power_law(&tx, &ty)
+        },
     }
 }
 
@@ -327,24 +336,26 @@ fn markdown(sweeps: &[Sweep], header: &str) -> String {
     }
     let _ = writeln!(
         s,
-        "\nFitted exponents p of time ≈ c·sizeᵖ (least squares on log–log, all points of the sweep):\n"
+        "\nFitted exponents p of time ≈ c·sizeᵖ (least squares on log–log; all points of the sweep, \
+         and in the last column only the points with size ≥ the sweep's median size):\n"
     );
     let _ = writeln!(
         s,
-        "| sweep | size | p (solver time) | p (wall time) | p in vars m (solver) | p in total order (solver) |"
+        "| sweep | size | p (solver time) | p (wall time) | p in vars m (solver) | p in total order (solver) | p, larger half (solver) |"
     );
-    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|");
     for sw in sweeps {
         let f = fits(sw);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |",
             sw.id,
             primary_name(sw.id),
             fmt_fit(f.primary_sdp),
             fmt_fit(f.primary_wall),
             fmt_fit(f.vars_sdp),
-            fmt_fit(f.order_sdp)
+            fmt_fit(f.order_sdp),
+            fmt_fit(f.tail_sdp)
         );
     }
     for sw in sweeps {
@@ -407,10 +418,13 @@ fn panel<DB: DrawingBackend>(
     if labelled {
         mesh.x_desc(x_label)
             .y_desc("time [s]")
+            .light_line_style(WHITE)
+            .x_labels(12)
+            .y_labels(10)
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .x_label_formatter(&|v| format!("{v}"));
     } else {
-        mesh.x_labels(0).y_labels(0);
+        mesh.x_labels(0).y_labels(0).light_line_style(WHITE);
     }
     mesh.draw().map_err(|e| e.to_string())?;
     for (i, sw) in group.iter().enumerate() {
@@ -500,7 +514,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, sweeps: &[Sweep]) -> R
     )?;
     panel(
         &areas[2],
-        "SDPLIB control1-5: time vs m",
+        "SDPLIB control1-5: time vs m (hollow: wall)",
         "m (scalar variables)",
         &pick(&["control"]),
         |p| p.m.size.vars as f64,
