@@ -158,12 +158,16 @@ impl Affine {
         v
     }
 
-    /// The first non-finite entry: `(None | Some(scalar), row, col)`.
+    /// The first entry that is NaN, infinite or beyond ±[`MAX_MAGNITUDE`](crate::MAX_MAGNITUDE):
+    /// `(None | Some(scalar), row, col)`.
     pub fn first_non_finite(&self) -> Option<(Option<usize>, usize, usize)> {
         let find = |m: &Mat<f64>| {
             (0..m.ncols())
                 .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
-                .find(|&(i, j)| !m[(i, j)].is_finite())
+                .find(|&(i, j)| {
+                    let v = m[(i, j)];
+                    !v.is_finite() || v.abs() > crate::error::MAX_MAGNITUDE
+                })
         };
         if let Some((i, j)) = find(&self.constant) {
             return Some((None, i, j));

@@ -20,7 +20,7 @@ pub enum ErrorKind {
     UnknownVariable,
     /// A declared variable that no constraint or objective uses.
     UnusedVariable,
-    /// NaN or infinity in the data.
+    /// NaN or infinity in the data, or a magnitude beyond [`MAX_MAGNITUDE`].
     NonFinite,
     /// A product of two expressions that both depend on variables.
     NotAffine,
@@ -35,6 +35,48 @@ pub enum ErrorKind {
     Gevp,
     /// The SDP solver failed (not a status: those are in the solution).
     Solver,
+    /// A variable, `eye(n)`, `zeros(r, c)` or an intermediate expression would need more
+    /// than [`MAX_DENSE_ENTRIES`] stored numbers (sizes near `usize::MAX` included).
+    TooLarge,
+}
+
+/// The largest magnitude a datum (or a coefficient after evaluation) may have. The SDP
+/// solver forms squares and products of the data (norms, `X·Z`), which overflow `f64`
+/// beyond about 1e154; with data near 1e300 its relative tolerances (relative to the largest
+/// datum) also no longer say anything about the other constraints. Larger entries are a
+/// [`ErrorKind::NonFinite`] error naming the entry.
+pub const MAX_MAGNITUDE: f64 = 1e150;
+
+/// The most numbers one evaluated expression may store: an expression is kept as a dense
+/// `r×c` constant and one dense `r×c` coefficient per scalar unknown it depends on, so it
+/// stores `(unknowns + 1)·r·c` numbers. 2²⁷ numbers are 1 GiB; a symmetric `n×n` variable
+/// stays under the limit up to `n = 125`. Larger declarations and expressions are a
+/// [`ErrorKind::TooLarge`] error instead of an allocation failure or an overflow.
+pub const MAX_DENSE_ENTRIES: usize = 1 << 27;
+
+/// `Err(TooLarge)` when `(unknowns + 1)·rows·cols` exceeds [`MAX_DENSE_ENTRIES`]
+/// (computed without overflow); `what` names the object in the message.
+pub(crate) fn check_dense(
+    what: &str,
+    rows: usize,
+    cols: usize,
+    unknowns: usize,
+) -> Result<(), LmiError> {
+    // In u128 with checked products: rows·cols·(unknowns + 1) can exceed even 2¹²⁸.
+    let n = (rows as u128)
+        .checked_mul(cols as u128)
+        .and_then(|rc| rc.checked_mul(unknowns as u128 + 1));
+    if n.is_none_or(|n| n > MAX_DENSE_ENTRIES as u128) {
+        let n = n.map_or_else(|| "over 2^128".to_string(), |n| n.to_string());
+        return Err(LmiError::new(
+            ErrorKind::TooLarge,
+            format!(
+                "{what} is {} with {unknowns} scalar unknowns: {n} stored numbers, more than the limit MAX_DENSE_ENTRIES = {MAX_DENSE_ENTRIES}",
+                sz(rows, cols)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// An error in building, lowering or solving an LMI [`Model`](crate::Model).

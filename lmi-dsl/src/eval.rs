@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)] // block grids read best with (i, j) indices
 
 use crate::affine::{max_abs, Affine};
-use crate::error::{sz, ErrorKind, LmiError};
+use crate::error::{check_dense, sz, ErrorKind, LmiError};
 use crate::expr::{Cell, Expr, Node};
 use crate::model::{Constraint, Model, Sense};
 use faer::Mat;
@@ -284,7 +284,7 @@ impl Model {
                     return Err(LmiError::new(
                         NonFinite,
                         format!(
-                            "a {} constant matrix has {} at entry ({}, {})",
+                            "a {} constant matrix has {:e} at entry ({}, {}) (NaN, infinite or beyond ±MAX_MAGNITUDE = 1e150)",
                             sz(m.nrows(), m.ncols()),
                             m[(i, j)],
                             i + 1,
@@ -314,10 +314,14 @@ impl Model {
                         ))
                     }
                 };
+                check_dense("the identity", n, n, 0)?;
                 Affine::constant(Mat::identity(n, n))
             }
             Node::Zero(s) => match (*s, hint) {
-                (Some((r, c)), _) | (None, (Some(r), Some(c))) => Affine::zeros(r, c),
+                (Some((r, c)), _) | (None, (Some(r), Some(c))) => {
+                    check_dense("the zero matrix", r, c, 0)?;
+                    Affine::zeros(r, c)
+                }
                 _ => {
                     return Err(LmiError::new(
                         CannotInferSize,
@@ -342,6 +346,12 @@ impl Model {
                         ),
                     ));
                 }
+                check_dense(
+                    "the sum",
+                    x.nrows(),
+                    x.ncols(),
+                    x.terms.len() + y.terms.len(),
+                )?;
                 x.add_scaled(&y, if sub { -1.0 } else { 1.0 })
             }
             Node::Neg(a) => self.eval(a, hint)?.scale(-1.0),
@@ -402,15 +412,19 @@ impl Model {
                 ),
             ));
         }
+        let unknowns = x.terms.len() + y.terms.len();
         if x.ncols() == y.nrows() {
+            check_dense("the product", x.nrows(), y.ncols(), unknowns)?;
             Ok(if x.is_constant() {
                 Affine::lmul(&x.constant, &y)
             } else {
                 Affine::rmul(&x, &y.constant)
             })
         } else if x.nrows() == 1 && x.ncols() == 1 {
+            check_dense("the product", y.nrows(), y.ncols(), unknowns)?;
             Ok(Affine::scalar_mul(&x, &y))
         } else if y.nrows() == 1 && y.ncols() == 1 {
+            check_dense("the product", x.nrows(), x.ncols(), unknowns)?;
             Ok(Affine::scalar_mul(&y, &x))
         } else {
             Err(LmiError::new(
@@ -521,6 +535,10 @@ impl Model {
         }
         let h: Vec<usize> = h.into_iter().map(|s| s.unwrap().0).collect();
         let w: Vec<usize> = w.into_iter().map(|s| s.unwrap().0).collect();
+        // The assembled matrix, before any block is evaluated (sizes near usize::MAX
+        // saturate instead of wrapping).
+        let total = |v: &[usize]| v.iter().fold(0usize, |a, &b| a.saturating_add(b));
+        check_dense("the block matrix", total(&h), total(&w), 0)?;
         let mut grid: Vec<Vec<Option<Affine>>> = vec![vec![None; nc]; nr];
         for i in 0..nr {
             for j in 0..nc {
@@ -632,6 +650,14 @@ impl Model {
                     .collect()
             })
             .collect();
+        let mut keys: Vec<usize> = grid
+            .iter()
+            .flatten()
+            .flat_map(|a| a.terms.iter().map(|t| t.0))
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        check_dense("the block matrix", total(&h), total(&w), keys.len())?;
         Ok((Affine::assemble(&grid, &h, &w), h, w))
     }
 
@@ -679,11 +705,16 @@ impl Model {
             return Err(LmiError::new(
                 NonFinite,
                 format!(
-                    "{} is not finite at entry ({}, {}) of the {} matrix (overflow in the data?)",
+                    "{} is {:e} at entry ({}, {}) of the {} matrix: NaN, infinite or beyond ±MAX_MAGNITUDE = {:e} (overflow in the data?)",
                     self.place_name(k),
+                    match k {
+                        None => value.constant[(i, j)],
+                        Some(k) => value.terms.iter().find(|t| t.0 == k).map_or(f64::NAN, |t| t.1[(i, j)]),
+                    },
                     i + 1,
                     j + 1,
-                    sz(value.nrows(), value.ncols())
+                    sz(value.nrows(), value.ncols()),
+                    crate::error::MAX_MAGNITUDE
                 ),
             )
             .at_block(1, 1));

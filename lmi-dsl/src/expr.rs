@@ -145,7 +145,9 @@ impl Expr {
                 let (h, w) = crate::eval::block_sizes(rows);
                 let h: Option<Vec<usize>> = h.into_iter().collect();
                 let w: Option<Vec<usize>> = w.into_iter().collect();
-                Some((h?.iter().sum(), w?.iter().sum()))
+                // Saturating: absurd sizes must not wrap around to small ones.
+                let total = |v: Vec<usize>| v.iter().fold(0usize, |a, &b| a.saturating_add(b));
+                Some((total(h?), total(w?)))
             }
         }
     }

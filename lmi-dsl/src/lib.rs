@@ -60,7 +60,7 @@ mod macros;
 pub mod model;
 pub mod solve;
 
-pub use error::{ErrorKind, LmiError};
+pub use error::{ErrorKind, LmiError, MAX_DENSE_ENTRIES, MAX_MAGNITUDE};
 pub use eval::SYMMETRY_RTOL;
 pub use expr::{block, eye, sm, tr, zeros, Cell, Expr, IntoExpr, Param, Transpose, Var, I};
 pub use model::{

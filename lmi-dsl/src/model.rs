@@ -311,6 +311,21 @@ impl Model {
         }
     }
 
+    /// Records a [`ErrorKind::TooLarge`] declaration error (and returns `true`) when a
+    /// `rows×cols` variable with `unknowns` scalar unknowns would exceed
+    /// [`MAX_DENSE_ENTRIES`](crate::MAX_DENSE_ENTRIES) once evaluated; its basis is then not
+    /// built at all.
+    fn oversized(&mut self, name: &str, rows: usize, cols: usize, unknowns: u128) -> bool {
+        let unknowns = usize::try_from(unknowns).unwrap_or(usize::MAX);
+        match crate::error::check_dense(&format!("variable '{name}'"), rows, cols, unknowns) {
+            Ok(()) => false,
+            Err(e) => {
+                self.decl_errors.push(e);
+                true
+            }
+        }
+    }
+
     fn declare(
         &mut self,
         name: &str,
@@ -370,12 +385,19 @@ impl Model {
 
     /// Declares a symmetric `n×n` variable (`n(n+1)/2` scalar unknowns).
     pub fn sym(&mut self, name: &str, n: usize) -> Var {
+        let unknowns = n as u128 * (n as u128 + 1) / 2;
+        if self.oversized(name, n, n, unknowns) {
+            return self.declare(name, VarKind::Symmetric, n, n, Vec::new(), None);
+        }
         let b = Self::sym_basis(name, n, 0);
         self.declare(name, VarKind::Symmetric, n, n, b, None)
     }
 
     /// Declares a full `rows×cols` variable.
     pub fn full(&mut self, name: &str, rows: usize, cols: usize) -> Var {
+        if self.oversized(name, rows, cols, rows as u128 * cols as u128) {
+            return self.declare(name, VarKind::Full, rows, cols, Vec::new(), None);
+        }
         let mut b = Vec::new();
         for j in 0..cols {
             for i in 0..rows {
@@ -387,6 +409,9 @@ impl Model {
 
     /// Declares a diagonal `n×n` variable.
     pub fn diag(&mut self, name: &str, n: usize) -> Var {
+        if self.oversized(name, n, n, n as u128) {
+            return self.declare(name, VarKind::Diagonal, n, n, Vec::new(), None);
+        }
         let b = (0..n)
             .map(|i| (format!("{name}({},{})", i + 1, i + 1), vec![(i, i, 1.0)]))
             .collect();
@@ -402,7 +427,13 @@ impl Model {
     /// Declares a block-diagonal variable `diag(P₁, …, P_k)` with symmetric blocks of the
     /// given sizes.
     pub fn block_diag(&mut self, name: &str, sizes: &[usize]) -> Var {
-        let n = sizes.iter().sum();
+        // Sizes near usize::MAX must not wrap: the order saturates and is then too large.
+        let n = sizes.iter().fold(0usize, |a, &s| a.saturating_add(s));
+        let unknowns: u128 = sizes.iter().map(|&s| s as u128 * (s as u128 + 1) / 2).sum();
+        let kind = VarKind::BlockDiagonal(sizes.to_vec());
+        if self.oversized(name, n, n, unknowns) {
+            return self.declare(name, kind, n, n, Vec::new(), None);
+        }
         let mut b = Vec::new();
         let mut off = 0;
         for &s in sizes {
@@ -415,7 +446,7 @@ impl Model {
                 format!("variable '{name}' has an empty diagonal block in {sizes:?}"),
             ));
         }
-        self.declare(name, VarKind::BlockDiagonal(sizes.to_vec()), n, n, b, None)
+        self.declare(name, kind, n, n, b, None)
     }
 
     /// Declares a structured variable whose entries are affine in named scalars, like
@@ -484,6 +515,9 @@ impl Model {
                     )),
                 }
             }
+        }
+        if self.oversized(name, nr, nc, names.len() as u128) {
+            return self.declare(name, VarKind::Structured, nr, nc, Vec::new(), None);
         }
         let b = names
             .into_iter()
@@ -708,7 +742,7 @@ impl Model {
         if v.first_non_finite().is_some() {
             return Err(LmiError::new(
                 ErrorKind::NonFinite,
-                "the objective has a non-finite coefficient",
+                "the objective has a coefficient that is NaN, infinite or beyond ±MAX_MAGNITUDE = 1e150",
             )
             .in_constraint("objective"));
         }
@@ -863,8 +897,14 @@ impl Model {
 
 fn non_finite(m: &Mat<f64>) -> Option<String> {
     let a = Affine::constant(m.clone());
-    a.first_non_finite()
-        .map(|(_, i, j)| format!("{} at entry ({}, {})", m[(i, j)], i + 1, j + 1))
+    a.first_non_finite().map(|(_, i, j)| {
+        format!(
+            "{:e} at entry ({}, {}) (NaN, infinite or beyond ±MAX_MAGNITUDE = 1e150)",
+            m[(i, j)],
+            i + 1,
+            j + 1
+        )
+    })
 }
 
 fn params_of(es: &[&Expr]) -> Vec<usize> {

@@ -277,3 +277,53 @@ fn bad_declarations() {
     assert_eq!(e.kind(), ErrorKind::Dimension);
     has(&e, &["constraint 'rect'", "square", "2×3"]);
 }
+
+/// Regressions from the lowering fuzz (tests/fuzz_lowering.rs): huge declared sizes used to
+/// build an n(n+1)/2 basis (allocation failure, abort) and `(n·n)·(k+1)` wrapped in u128
+/// for n = usize::MAX; now each is a `TooLarge` error naming the variable and the sizes.
+#[test]
+fn huge_sizes_are_errors_not_allocations() {
+    for n in [46_341, 1 << 32, usize::MAX] {
+        let mut m = Model::new();
+        let p = m.sym("P", n);
+        let e = m.add("P > 0", lmi! { p > 0 }).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::TooLarge, "{e}");
+        has(
+            &e,
+            &["variable 'P'", &format!("{n}×{n}"), "MAX_DENSE_ENTRIES"],
+        );
+    }
+    let mut m = Model::new();
+    let x = m.block_diag("X", &[usize::MAX, 2]);
+    assert_eq!(x.nrows(), usize::MAX); // saturated, not wrapped to 1
+    assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::TooLarge);
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let e = m
+        .add(
+            "big I",
+            lmi! { [ p, zeros(2, 1 << 40) ; *, eye(1 << 40) ] >= 0 },
+        )
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::TooLarge, "{e}");
+    has(&e, &["constraint 'big I'"]);
+}
+
+/// Regression from the fuzz: data near 1e308 passed the finiteness checks and the solver
+/// reported `optimal` at a point violating another constraint by 1e139 (relative to data of
+/// 1e308 that is within tolerance). Entries beyond ±MAX_MAGNITUDE are now rejected.
+#[test]
+fn enormous_data_is_rejected_naming_the_entry() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let big = mat![[1.0, 0.0], [0.0, 1e300]];
+    let e = m.add("big", lmi! { p >= &big }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    has(
+        &e,
+        &["constraint 'big'", "(2, 2)", "1e300", "MAX_MAGNITUDE"],
+    );
+    assert!(lmi_dsl::MAX_MAGNITUDE < 1e154); // its square must not overflow
+    let fine = mat![[1.0, 0.0], [0.0, 1e100]];
+    m.add("fine", lmi! { p >= &fine }).unwrap();
+}
