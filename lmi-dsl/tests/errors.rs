@@ -323,7 +323,7 @@ fn enormous_data_is_rejected_naming_the_entry() {
         &e,
         &["constraint 'big'", "(2, 2)", "1e300", "MAX_MAGNITUDE"],
     );
-    assert!(lmi_dsl::MAX_MAGNITUDE < 1e154); // its square must not overflow
+    assert!((lmi_dsl::MAX_MAGNITUDE * lmi_dsl::MAX_MAGNITUDE).is_finite()); // squares do not overflow
     let fine = mat![[1.0, 0.0], [0.0, 1e100]];
     m.add("fine", lmi! { p >= &fine }).unwrap();
 }
