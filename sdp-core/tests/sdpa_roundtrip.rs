@@ -6,6 +6,16 @@ use proptest::prelude::*;
 use sdp_core::sdpa::{read_str, write_string};
 use sdp_core::{Block, Problem, ProblemBuilder};
 
+/// `n` cases, times `FUZZ_SCALE` (default 1) for a big run:
+/// `FUZZ_SCALE=50 cargo test --release -p sdp-core --test sdpa_roundtrip`.
+fn cases(n: u32) -> u32 {
+    let scale: u32 = std::env::var("FUZZ_SCALE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    n.saturating_mul(scale.max(1))
+}
+
 /// Finite nonzero-or-zero floats of every magnitude, plus "nice" decimals.
 fn value() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -183,7 +193,7 @@ fn base_file_is_valid() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(2000))]
+    #![proptest_config(ProptestConfig::with_cases(cases(2000)))]
 
     #[test]
     fn write_then_read_is_identity(p in problem()) {
@@ -193,7 +203,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(8000), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
@@ -202,7 +212,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(8000), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn token_soup_never_panics(tokens in prop::collection::vec(soup_token(), 0..80),
@@ -224,7 +234,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 10000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(10000), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_valid_files_never_panic(mutations in prop::collection::vec(mutation(), 1..6)) {
