@@ -300,8 +300,18 @@ impl Model {
                 }
             }
         }
-        let amax = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-        let bmax = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // Each row is scaled to max |coefficient| = 1 first, and each right-hand side keeps
+        // the magnitude of what was combined into it (`bscale`): the tolerances are then per
+        // row. (With tolerances relative to the largest coefficient of all equalities, a row
+        // with coefficients near 1e150 made every other row's coefficients "zero" and an
+        // inconsistent pair of equalities was accepted — found by tests/fuzz_lowering.rs.)
+        for (row, rhs) in a.iter_mut().zip(b.iter_mut()) {
+            let s = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            row.iter_mut().for_each(|x| *x /= s);
+            *rhs /= s;
+        }
+        let mut bscale: Vec<f64> = b.iter().map(|v| v.abs()).collect();
+        let amax = 1.0;
         let tol = 1e-12 * amax * (cols.len().max(a.len()) as f64);
         let mut pivot_col_of_row: Vec<usize> = Vec::new();
         let mut is_pivot = vec![false; cols.len()];
@@ -321,12 +331,14 @@ impl Model {
             let (_, p, q) = best;
             a.swap(r, p);
             b.swap(r, p);
+            bscale.swap(r, p);
             origin.swap(r, p);
             let d = a[r][q];
             for x in a[r].iter_mut() {
                 *x /= d;
             }
             b[r] /= d;
+            bscale[r] /= d.abs();
             for i in 0..nrows {
                 if i != r && a[i][q] != 0.0 {
                     let f = a[i][q];
@@ -339,6 +351,7 @@ impl Model {
                     }
                     a[i][q] = 0.0;
                     b[i] -= f * b[r];
+                    bscale[i] = bscale[i].max((f * bscale[r]).abs());
                 }
             }
             is_pivot[q] = true;
@@ -346,7 +359,7 @@ impl Model {
         }
         let rank = pivot_col_of_row.len();
         for r in rank..nrows {
-            if b[r].abs() > 1e-9 * amax.max(bmax) {
+            if b[r].abs() > 1e-9 * bscale[r] {
                 let (k, i, j) = origin[r];
                 return Err(self.inconsistent(k, i, j, b[r]));
             }

@@ -327,3 +327,28 @@ fn enormous_data_is_rejected_naming_the_entry() {
     let fine = mat![[1.0, 0.0], [0.0, 1e100]];
     m.add("fine", lmi! { p >= &fine }).unwrap();
 }
+
+/// Regression from the fuzz: x·[1e150, 0.5] + [0.5, −1] = 0 asks x = −5e-151 and x = 2.
+/// The elimination's tolerances were relative to the largest coefficient of all equalities
+/// (1e150), so the second row counted as 0 = 1·(tiny) and the model solved as `optimal` with
+/// the equality violated by 1. Rows are now scaled one by one.
+#[test]
+fn inconsistent_equalities_of_very_different_scales() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let (r, k) = (mat![[1e150, 0.5]], mat![[0.5, -1.0]]);
+    m.add("eq", lmi! { x * &r + &k == 0 }).unwrap();
+    m.add("x >= -10", lmi! { x >= -10.0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InconsistentEquality, "{e}");
+    has(&e, &["constraint 'eq'", "1×2"]);
+    // Consistent rows of the same scales are fine: x = −5e-151 from both.
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let (r, k) = (mat![[1e150, 2.0]], mat![[0.5, 1e-150]]);
+    m.add("eq", lmi! { x * &r + &k == 0 }).unwrap();
+    m.add("x >= -10", lmi! { x >= -10.0 }).unwrap();
+    m.minimize(x).unwrap();
+    // x is eliminated (consistently): nothing is left to solve for, not an inconsistency.
+    assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::UnusedVariable);
+}
