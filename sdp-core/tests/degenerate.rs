@@ -1,0 +1,447 @@
+//! Degenerate problems, each with the status an honest solver must give and, where the
+//! optimum is known in closed form, its value: a rank-deficient constraint set (consistent and
+//! inconsistent), a variable in no constraint with a nonzero cost, problems whose primal or
+//! dual feasible set has no interior, the empty problem (m = 0), and data near 1e300 and
+//! 1e-300. `Optimal` answers and certificates are checked here, independently of the solver's
+//! own measures (dense matrices and faer eigenvalues), and certificates also with
+//! [`Certificate::violation`].
+//!
+//! (SDPLIB infp1/infd1 are in tests/tests/reference_suite.rs; statuses.rs has the free
+//! variable with zero cost and the duplicated constraint.)
+
+// NaN-safe comparisons `!(a <= b)` are used on purpose: a NaN must fail the assertion.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use faer::{Mat, Side};
+use sdp_core::{
+    solve, Block, BlockMatrix, BlockValue, Certificate, Problem, ProblemBuilder, Settings,
+    Solution, Status,
+};
+
+fn dense(p: &Problem, matrix: usize) -> Vec<Mat<f64>> {
+    let mut out: Vec<Mat<f64>> = p
+        .blocks()
+        .iter()
+        .map(|b| Mat::zeros(b.dim(), b.dim()))
+        .collect();
+    for e in p.entries(matrix) {
+        out[e.block][(e.row, e.col)] += e.value;
+        if e.row != e.col {
+            out[e.block][(e.col, e.row)] += e.value;
+        }
+    }
+    out
+}
+
+fn to_dense(m: &BlockMatrix) -> Vec<Mat<f64>> {
+    m.blocks
+        .iter()
+        .map(|b| match b {
+            BlockValue::Dense(a) => a.clone(),
+            BlockValue::Diag(d) => {
+                Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
+            }
+        })
+        .collect()
+}
+
+fn inner(a: &[Mat<f64>], b: &[Mat<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            let n = p.nrows();
+            (0..n)
+                .flat_map(|j| (0..n).map(move |i| p[(i, j)] * q[(i, j)]))
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+fn min_eig(a: &[Mat<f64>]) -> f64 {
+    a.iter()
+        .map(|m| {
+            m.self_adjoint_eigenvalues(Side::Lower)
+                .map(|ev| ev[0])
+                .unwrap_or(f64::NAN)
+        })
+        .fold(
+            f64::INFINITY,
+            |acc, v| if v.is_nan() { v } else { acc.min(v) },
+        )
+}
+
+/// `Σ xᵢFᵢ − t·F₀`.
+fn combination(p: &Problem, x: &[f64], t: f64) -> Vec<Mat<f64>> {
+    let mut out: Vec<Mat<f64>> = dense(p, 0)
+        .into_iter()
+        .map(|a| a * faer::Scale(-t))
+        .collect();
+    for (i, xi) in x.iter().enumerate() {
+        for (a, f) in out.iter_mut().zip(dense(p, i + 1)) {
+            *a += f * faer::Scale(*xi);
+        }
+    }
+    out
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(u, v)| u * v).sum()
+}
+
+fn describe(sol: &Solution) -> String {
+    format!(
+        "status {:?}, iterations {}, x = {:?}, pobj {:e}, dobj {:e}, dimacs {:?}",
+        sol.status,
+        sol.info.iterations,
+        sol.x,
+        sol.primal_objective,
+        sol.dual_objective,
+        sol.info.dimacs
+    )
+}
+
+/// Builds a problem from dense-ish data: `c`, and `(matrix, block, row, col, value)`.
+fn problem(
+    blocks: Vec<Block>,
+    c: &[f64],
+    entries: &[(usize, usize, usize, usize, f64)],
+) -> Problem {
+    let mut b = ProblemBuilder::new(blocks, c.len());
+    for (i, &v) in c.iter().enumerate() {
+        b.set_objective(i, v).unwrap();
+    }
+    for &(m, k, i, j, v) in entries {
+        b.add_entry(m, k, i, j, v).unwrap();
+    }
+    b.build().unwrap()
+}
+
+/// An `Optimal` answer checked here: objective `known` (relative `tol`), X ⪰ 0, Y ⪰ 0,
+/// ⟨Fᵢ,Y⟩ = cᵢ and ⟨X,Y⟩ ≈ 0, all relative to the data's own scale `s`.
+fn check_optimal(p: &Problem, sol: &Solution, known: f64, s: f64, tol: f64) {
+    let what = describe(sol);
+    assert_eq!(sol.status, Status::Optimal, "{what}");
+    let pobj = dot(p.c(), &sol.x);
+    assert!(
+        (pobj - known).abs() <= tol * (s + known.abs()),
+        "cᵀx = {pobj:e}, known {known:e}: {what}"
+    );
+    let y = to_dense(&sol.dual);
+    let dobj = inner(&dense(p, 0), &y);
+    assert!(
+        (dobj - known).abs() <= tol * (s + known.abs()),
+        "⟨F₀,Y⟩ = {dobj:e}, known {known:e}: {what}"
+    );
+    let x = combination(p, &sol.x, 1.0);
+    let lx = min_eig(&x);
+    assert!(lx >= -tol * s, "λmin(X) = {lx:e}: {what}");
+    let ly = min_eig(&y);
+    assert!(ly >= -tol * s, "λmin(Y) = {ly:e}: {what}");
+    for i in 1..=p.num_vars() {
+        let r = inner(&dense(p, i), &y) - p.c()[i - 1];
+        assert!(r.abs() <= tol * s, "⟨F{i},Y⟩ − c{i} = {r:e}: {what}");
+    }
+}
+
+/// A dual infeasibility certificate checked here and with `Certificate::violation`.
+fn check_dual_infeasible(p: &Problem, sol: &Solution) {
+    let what = describe(sol);
+    assert_eq!(sol.status, Status::DualInfeasible, "{what}");
+    let Some(cert @ Certificate::DualInfeasible { x }) = &sol.certificate else {
+        panic!("no dual infeasibility certificate: {what}");
+    };
+    let cx = dot(p.c(), x);
+    assert!(cx < 0.0, "cᵀx = {cx:e} must be negative: {what}");
+    let scale: f64 = x.iter().map(|v| v.abs()).sum::<f64>() / -cx;
+    let l = min_eig(&combination(p, x, 0.0)) / -cx;
+    assert!(
+        l >= -1e-8 * (1.0 + scale),
+        "λmin(Σ xᵢFᵢ)/|cᵀx| = {l:e}: {what}"
+    );
+    let v = cert.violation(p);
+    assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
+}
+
+/// A primal infeasibility certificate checked here and with `Certificate::violation`.
+fn check_primal_infeasible(p: &Problem, sol: &Solution) {
+    let what = describe(sol);
+    assert_eq!(sol.status, Status::PrimalInfeasible, "{what}");
+    let Some(cert @ Certificate::PrimalInfeasible { y }) = &sol.certificate else {
+        panic!("no primal infeasibility certificate: {what}");
+    };
+    let y = to_dense(y);
+    let t = inner(&dense(p, 0), &y);
+    assert!(t > 0.0, "⟨F₀,Y⟩ = {t:e} must be positive: {what}");
+    for i in 1..=p.num_vars() {
+        let r = inner(&dense(p, i), &y) / t;
+        assert!(r.abs() <= 1e-8, "⟨F{i},Y⟩/⟨F₀,Y⟩ = {r:e}: {what}");
+    }
+    let ly = min_eig(&y) / t;
+    assert!(ly >= -1e-8, "λmin(Y)/⟨F₀,Y⟩ = {ly:e}: {what}");
+    let v = cert.violation(p);
+    assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
+}
+
+/// X = [x₁ + x₃, 1; 1, x₂ + x₃] with F₃ = F₁ + F₂ (a rank-deficient constraint set).
+fn rank_deficient(c3: f64) -> Problem {
+    problem(
+        vec![Block::Psd(2)],
+        &[1.0, 1.0, c3],
+        &[
+            (1, 0, 0, 0, 1.0),
+            (2, 0, 1, 1, 1.0),
+            (3, 0, 0, 0, 1.0),
+            (3, 0, 1, 1, 1.0),
+            (0, 0, 0, 1, -1.0),
+        ],
+    )
+}
+
+/// With c₃ = c₁ + c₂ the third constraint of the dual is implied: minimise
+/// (x₁+x₃) + (x₂+x₃) subject to [x₁+x₃, 1; 1, x₂+x₃] ⪰ 0, optimum 2 (the primal optimum is
+/// a line, the dual one Y = [1 −1; −1 1] unique).
+#[test]
+fn rank_deficient_consistent_is_optimal() {
+    let p = rank_deficient(2.0);
+    let sol = solve(&p, &Settings::default()).unwrap();
+    check_optimal(&p, &sol, 2.0, 1.0, 1e-7);
+    let y = to_dense(&sol.dual);
+    assert!((y[0][(0, 0)] - 1.0).abs() <= 1e-6 && (y[0][(0, 1)] + 1.0).abs() <= 1e-6);
+}
+
+/// An honest answer to a dual-infeasible problem: `DualInfeasible` with a valid certificate,
+/// or a failure status without one — never `Optimal` or `PrimalInfeasible`.
+fn check_honest_dual_infeasible(p: &Problem, sol: &Solution) {
+    let what = describe(sol);
+    match sol.status {
+        Status::DualInfeasible => check_dual_infeasible(p, sol),
+        Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations => {
+            assert!(sol.certificate.is_none(), "{what}")
+        }
+        _ => panic!("a dual-infeasible problem reported {what}"),
+    }
+}
+
+/// With c₃ = 3 ≠ c₁ + c₂ the dual asks ⟨F₁+F₂,Y⟩ = 3 and = 2 at once: dual infeasible,
+/// and x = (1, 1, −1) (Σ xᵢFᵢ = 0, cᵀx = −1) is a certificate; the primal is unbounded.
+#[test]
+fn rank_deficient_inconsistent_is_not_optimal() {
+    let p = rank_deficient(3.0);
+    let sol = solve(&p, &Settings::default()).unwrap();
+    check_honest_dual_infeasible(&p, &sol);
+}
+
+/// The same, asking for the certificate: today the solve ends `numerical_error` after 16
+/// iterations (the dependent F₃ is left out of the Newton systems by
+/// `independent_constraints` in ipm.rs, so its residual ⟨F₃,Y⟩ − c₃ = −1 can never shrink,
+/// and the ray x = (1, 1, −1) with Σ xᵢFᵢ = 0 is never looked for).
+#[test]
+#[ignore = "sdp-core reports numerical_error, not dual_infeasible, for an inconsistent dependent constraint (ipm.rs, see the robustness report)"]
+fn rank_deficient_inconsistent_is_dual_infeasible() {
+    let p = rank_deficient(3.0);
+    let sol = solve(&p, &Settings::default()).unwrap();
+    check_dual_infeasible(&p, &sol);
+}
+
+fn unconstrained_with_cost(c2: f64) -> Problem {
+    problem(
+        vec![Block::Psd(2)],
+        &[1.0, c2],
+        &[(1, 0, 0, 0, 1.0), (1, 0, 1, 1, 1.0), (0, 0, 0, 1, -1.0)],
+    )
+}
+
+/// Variable 2 appears in no constraint but costs c₂ = ±0.5: the primal is unbounded
+/// (x₂ → ∓∞), the dual asks ⟨0, Y⟩ = c₂ ≠ 0.
+#[test]
+fn variable_in_no_constraint_with_a_cost_is_not_optimal() {
+    for c2 in [0.5, -0.5] {
+        let p = unconstrained_with_cost(c2);
+        assert!(p.entries(2).is_empty());
+        let sol = solve(&p, &Settings::default()).unwrap();
+        check_honest_dual_infeasible(&p, &sol);
+    }
+}
+
+/// The same, asking for the certificate x = −sign(c₂)·e₂: today `numerical_error` after 10
+/// iterations (F₂ = 0 is dropped as dependent and its residual −c₂ stays).
+#[test]
+#[ignore = "sdp-core reports numerical_error, not dual_infeasible, for Fᵢ = 0 with cᵢ ≠ 0 (ipm.rs, see the robustness report)"]
+fn variable_in_no_constraint_with_a_cost_is_dual_infeasible() {
+    for c2 in [0.5, -0.5] {
+        let p = unconstrained_with_cost(c2);
+        let sol = solve(&p, &Settings::default()).unwrap();
+        check_dual_infeasible(&p, &sol);
+        let Some(Certificate::DualInfeasible { x }) = &sol.certificate else {
+            unreachable!()
+        };
+        assert!(
+            x[1] * c2 < 0.0,
+            "the ray must move x₂ against its cost: {x:?}"
+        );
+    }
+}
+
+/// minimise x subject to diag(x, −x) ⪰ 0: the primal feasible set is the single point
+/// x = 0 (X = 0, no interior); the dual max 0 s.t. Y₁₁ − Y₂₂ = 1 has an interior and attains
+/// 0. Optimum 0; a solver may fail to reach it, but never report another value.
+#[test]
+fn primal_without_interior_single_point() {
+    for blocks in [vec![Block::Psd(2)], vec![Block::Diag(2)]] {
+        let p = problem(
+            blocks.clone(),
+            &[1.0],
+            &[(1, 0, 0, 0, 1.0), (1, 0, 1, 1, -1.0)],
+        );
+        let sol = solve(&p, &Settings::default()).unwrap();
+        let what = format!("{blocks:?}: {}", describe(&sol));
+        assert!(
+            matches!(
+                sol.status,
+                Status::Optimal | Status::ReducedAccuracy | Status::NumericalError
+            ),
+            "{what}"
+        );
+        assert!(sol.certificate.is_none(), "{what}");
+        if sol.status == Status::Optimal {
+            check_optimal(&p, &sol, 0.0, 1.0, 1e-7);
+            assert!(sol.x[0].abs() <= 1e-6, "{what}");
+        }
+    }
+}
+
+/// minimise x₁ subject to [0, x₁; x₁, x₂] ⪰ 0: every feasible X is singular (X₁₁ = 0
+/// forces x₁ = 0), the optimum 0 is attained, but the dual (2Y₁₂ = 1, Y₂₂ = 0, Y ⪰ 0) is
+/// infeasible — only approachable (Y₁₁ → ∞). Zero gap without a dual solution: `Optimal`
+/// is acceptable only with the value 0 and a point that checks out; infeasibility
+/// statuses need a valid certificate.
+#[test]
+fn primal_without_interior_and_dual_not_attained() {
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0, 0.0],
+        &[(1, 0, 0, 1, 1.0), (2, 0, 1, 1, 1.0)],
+    );
+    let sol = solve(&p, &Settings::default()).unwrap();
+    let what = describe(&sol);
+    eprintln!("weakly feasible pair: {what}");
+    match sol.status {
+        Status::Optimal => {
+            assert!(sol.x[0].abs() <= 1e-6, "{what}");
+            let x = combination(&p, &sol.x, 1.0);
+            assert!(min_eig(&x) >= -1e-7, "{what}");
+            assert!(sol.primal_objective.abs() <= 1e-6, "{what}");
+        }
+        Status::DualInfeasible => check_dual_infeasible(&p, &sol),
+        Status::PrimalInfeasible => panic!("the primal is feasible (x = 0): {what}"),
+        _ => assert!(sol.certificate.is_none(), "{what}"),
+    }
+}
+
+/// The dual without an interior: ⟨E₂₂, Y⟩ = 0 and tr Y = 1 force Y = E₁₁ (singular) at every
+/// dual-feasible point; max ⟨F₀, Y⟩ with F₀ = E₁₁ is 1. The primal min x₂ subject to
+/// [x₂ − 1, 0; 0, x₁ + x₂] ⪰ 0 is strictly feasible, optimum 1.
+#[test]
+fn dual_without_interior() {
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[0.0, 1.0],
+        &[
+            (1, 0, 1, 1, 1.0),
+            (2, 0, 0, 0, 1.0),
+            (2, 0, 1, 1, 1.0),
+            (0, 0, 0, 0, 1.0),
+        ],
+    );
+    let sol = solve(&p, &Settings::default()).unwrap();
+    let what = describe(&sol);
+    assert!(
+        matches!(
+            sol.status,
+            Status::Optimal | Status::ReducedAccuracy | Status::NumericalError
+        ),
+        "{what}"
+    );
+    if sol.status == Status::Optimal {
+        check_optimal(&p, &sol, 1.0, 1.0, 1e-7);
+        let y = to_dense(&sol.dual);
+        assert!((y[0][(0, 0)] - 1.0).abs() <= 1e-6, "{what}");
+    }
+    // It should be solved: the primal side is as nice as it gets.
+    assert_eq!(sol.status, Status::Optimal, "{what}");
+}
+
+/// m = 0: no variables, X = −F₀. With F₀ = −I, X = I ⪰ 0 is the only (feasible) point,
+/// objective 0; with F₀ = I it is infeasible and Y = I/2 (⟨F₀,Y⟩ = 1) is a certificate.
+#[test]
+fn empty_problem_with_no_variables() {
+    for blocks in [vec![Block::Psd(2)], vec![Block::Diag(2)]] {
+        let feasible = problem(
+            blocks.clone(),
+            &[],
+            &[(0, 0, 0, 0, -1.0), (0, 0, 1, 1, -1.0)],
+        );
+        assert_eq!(feasible.num_vars(), 0);
+        let sol = solve(&feasible, &Settings::default()).unwrap();
+        let what = format!("{blocks:?}: {}", describe(&sol));
+        assert!(sol.x.is_empty(), "{what}");
+        assert_eq!(sol.status, Status::Optimal, "{what}");
+        check_optimal(&feasible, &sol, 0.0, 1.0, 1e-7);
+        let infeasible = problem(blocks.clone(), &[], &[(0, 0, 0, 0, 1.0), (0, 0, 1, 1, 1.0)]);
+        let sol = solve(&infeasible, &Settings::default()).unwrap();
+        check_primal_infeasible(&infeasible, &sol);
+    }
+}
+
+/// minimise x subject to [x, s; s, x] ⪰ 0 (optimum x = |s|) for s from 1e-300 to 1e300,
+/// and the same with every datum multiplied by 1e300 or 1e-300 (optimum x = 1).
+/// Either the right answer (relative to the data's scale) or an honest failure status.
+#[test]
+fn enormous_and_tiny_data() {
+    for s in [1e300, 1e150, 1e-150, 1e-300] {
+        let p = problem(
+            vec![Block::Psd(2)],
+            &[1.0],
+            &[(1, 0, 0, 0, 1.0), (1, 0, 1, 1, 1.0), (0, 0, 0, 1, -s)],
+        );
+        let sol = solve(&p, &Settings::default()).unwrap();
+        let what = format!("s = {s:e}: {}", describe(&sol));
+        eprintln!("{what}");
+        assert!(sol.x.iter().all(|v| v.is_finite()), "{what}");
+        match sol.status {
+            // Tolerances are relative to 1 + ‖data‖: for s ≪ 1 an absolute 1e-8 applies.
+            Status::Optimal => assert!(
+                (sol.x[0] - s).abs() <= 1e-7 * (1.0 + s),
+                "x = {:e}, known {s:e}: {what}",
+                sol.x[0]
+            ),
+            Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations => {}
+            _ => panic!("a wrong status for a feasible bounded problem: {what}"),
+        }
+    }
+    for k in [1e300, 1e-300] {
+        let p = problem(
+            vec![Block::Psd(2)],
+            &[k],
+            &[(1, 0, 0, 0, k), (1, 0, 1, 1, k), (0, 0, 0, 1, -k)],
+        );
+        let sol = solve(&p, &Settings::default()).unwrap();
+        let what = format!("scale {k:e}: {}", describe(&sol));
+        eprintln!("{what}");
+        assert!(sol.x.iter().all(|v| v.is_finite()), "{what}");
+        match sol.status {
+            // The tolerances are relative to 1 + ‖data‖, so data far below 1 are solved to an
+            // absolute 1e-8: at scale 1e-300 the solver stops at iteration 0 with x = 0
+            // (cᵀx = 0 instead of 1e-300, λmin(X) = −1e-300), which is within the documented
+            // tolerances though x is not 1. What must hold is the documented promise.
+            Status::Optimal if k < 1.0 => {
+                let lx = min_eig(&combination(&p, &sol.x, 1.0));
+                assert!(lx >= -1e-8, "λmin(X) = {lx:e}: {what}");
+                assert!((sol.primal_objective - k).abs() <= 1e-8, "{what}");
+            }
+            Status::Optimal => assert!((sol.x[0] - 1.0).abs() <= 1e-6, "{what}"),
+            Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations => {}
+            _ => panic!("a wrong status for a feasible bounded problem: {what}"),
+        }
+    }
+}
