@@ -1,0 +1,89 @@
+//! Time limits are honoured within 10 %: problems that need far longer than the limit stop
+//! with `time_limit`, and the wall time of the whole `solve` call (set-up included) is at
+//! most `1.1 × limit + SLACK`.
+//!
+//! `SLACK` = 50 ms is for process noise, not for the solver: on the shared 2-core CI machine
+//! a thread can wait a scheduler time slice or two (tens of ms under load) before it runs
+//! again, and `solve` also frees the iterates after the check. The limit is checked once per
+//! interior-point iteration (ipm.rs), so a problem whose single iteration (or set-up) takes
+//! longer than `0.1 × limit + SLACK` would overshoot: the problems here are chosen so that
+//! one iteration takes a few ms to ~30 ms (measured, see the robustness report), and the
+//! measured overshoot is printed. `TIME_LIMIT_RUNS=20` repeats each solve for a measurement.
+
+use sdp_core::sdpa::read_file;
+use sdp_core::{solve, Problem, Settings, Status};
+use std::path::Path;
+use std::time::Instant;
+
+const SLACK: f64 = 0.05;
+
+fn shared(name: &str) -> Problem {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/sdplib")
+        .join(name);
+    read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn runs() -> usize {
+    std::env::var("TIME_LIMIT_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1)
+}
+
+/// Solves `p` with `limit` (and `threads`) `runs()` times; returns the worst overshoot
+/// `elapsed − limit` in seconds.
+fn check(name: &str, p: &Problem, limit: f64, threads: usize, late: &mut Vec<String>) -> f64 {
+    let s = Settings::builder()
+        .time_limit(limit)
+        .threads(threads)
+        .build()
+        .unwrap();
+    let mut worst = f64::NEG_INFINITY;
+    for _ in 0..runs() {
+        let t0 = Instant::now();
+        let sol = solve(p, &s).unwrap();
+        let elapsed = t0.elapsed().as_secs_f64();
+        eprintln!(
+            "{name}: limit {limit} s, threads {threads}: {} after {} iterations, elapsed {elapsed:.4} s (overshoot {:+.1} ms)",
+            sol.status,
+            sol.info.iterations,
+            1e3 * (elapsed - limit)
+        );
+        assert_eq!(sol.status, Status::TimeLimit, "{name}: {elapsed} s");
+        assert!(sol.certificate.is_none());
+        assert!(sol.x.iter().all(|v| v.is_finite()));
+        if elapsed > 1.1 * limit + SLACK {
+            late.push(format!(
+                "{name}, threads {threads}: limit {limit} s, elapsed {elapsed:.3} s > 1.1 × limit + {SLACK} s"
+            ));
+        }
+        worst = worst.max(elapsed - limit);
+    }
+    worst
+}
+
+/// The limit of a problem: `TIME_LIMIT` (seconds) overrides the default for a measurement.
+fn limit(default: f64) -> f64 {
+    std::env::var("TIME_LIMIT")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// arch0 (m = 174, n = 335) needs 21 iterations, ~0.8 s, ~37 ms each; control5 (m = 351,
+/// n = 75) 21 iterations, ~1.2 s, ~56 ms each (release, one thread, this machine). The
+/// limits leave one iteration inside 10 % + SLACK; both solves need about twice the limit.
+#[test]
+fn time_limit_is_honoured_within_ten_percent() {
+    let mut worst = f64::NEG_INFINITY;
+    let mut late = Vec::new();
+    for (name, default) in [("arch0.dat-s", 0.4), ("control5.dat-s", 0.6)] {
+        let p = shared(name);
+        for threads in [1, 2] {
+            worst = worst.max(check(name, &p, limit(default), threads, &mut late));
+        }
+    }
+    eprintln!("worst overshoot: {:+.1} ms", 1e3 * worst);
+    assert!(late.is_empty(), "{late:#?}");
+}
