@@ -1,0 +1,83 @@
+//! Results are bit-identical for the same input and the same thread count, on problems large
+//! enough for the parallel Schur assembly (statuses.rs covers `threads(1)` on small ones).
+
+use sdp_core::sdpa::read_file;
+use sdp_core::{solve, BlockMatrix, BlockValue, Problem, Settings, Solution};
+use std::path::Path;
+
+fn shared(name: &str) -> Problem {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/sdplib")
+        .join(name);
+    read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The solver's measure of Schur work (ipm.rs): Σ over blocks of (constraints touching the
+/// block) × n² (× n for a diagonal block); above 1e6 it assembles in parallel.
+fn schur_work(p: &Problem) -> f64 {
+    p.blocks()
+        .iter()
+        .enumerate()
+        .map(|(k, b)| {
+            let touching = (1..=p.num_vars())
+                .filter(|&i| p.entries(i).iter().any(|e| e.block == k))
+                .count() as f64;
+            let n = b.dim() as f64;
+            touching * if b.is_diag() { n } else { n * n }
+        })
+        .sum()
+}
+
+fn bits(m: &BlockMatrix) -> Vec<u64> {
+    m.blocks
+        .iter()
+        .flat_map(|b| match b {
+            BlockValue::Dense(a) => {
+                let n = a.nrows();
+                (0..n)
+                    .flat_map(|j| (0..n).map(move |i| a[(i, j)].to_bits()))
+                    .collect::<Vec<_>>()
+            }
+            BlockValue::Diag(d) => d.iter().map(|v| v.to_bits()).collect(),
+        })
+        .collect()
+}
+
+fn assert_bit_identical(name: &str, a: &Solution, b: &Solution) {
+    assert_eq!(a.status, b.status, "{name}");
+    assert_eq!(a.info.iterations, b.info.iterations, "{name}");
+    let xa: Vec<u64> = a.x.iter().map(|v| v.to_bits()).collect();
+    let xb: Vec<u64> = b.x.iter().map(|v| v.to_bits()).collect();
+    assert_eq!(xa, xb, "{name}: x differs");
+    assert_eq!(bits(&a.dual), bits(&b.dual), "{name}: Y differs");
+    assert_eq!(
+        bits(&a.primal_slack),
+        bits(&b.primal_slack),
+        "{name}: X differs"
+    );
+    assert_eq!(a.primal_objective.to_bits(), b.primal_objective.to_bits());
+    assert_eq!(a.dual_objective.to_bits(), b.dual_objective.to_bits());
+    let da: Vec<u64> = a.info.dimacs.iter().map(|v| v.to_bits()).collect();
+    let db: Vec<u64> = b.info.dimacs.iter().map(|v| v.to_bits()).collect();
+    assert_eq!(da, db, "{name}: DIMACS measures differ");
+    assert_eq!(a.info.schur_fallbacks, b.info.schur_fallbacks, "{name}");
+}
+
+/// theta2 (Schur work ≈ 5e6) and arch0 (≈ 5e6), three solves each with two threads.
+#[test]
+fn two_thread_solves_are_bit_identical() {
+    let s = Settings::builder().threads(2).build().unwrap();
+    for name in ["theta2.dat-s", "arch0.dat-s"] {
+        let p = shared(name);
+        let w = schur_work(&p);
+        assert!(
+            w > 1e6,
+            "{name}: Schur work {w:e} would not use the parallel path"
+        );
+        let a = solve(&p, &s).unwrap();
+        for _ in 0..2 {
+            let b = solve(&p, &s).unwrap();
+            assert_bit_identical(name, &a, &b);
+        }
+    }
+}
