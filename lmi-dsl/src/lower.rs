@@ -344,8 +344,14 @@ impl Model {
                     let f = a[i][q];
                     let pivot_row = a[r].clone();
                     for (x, v) in a[i].iter_mut().zip(&pivot_row) {
-                        *x -= f * v;
-                        if x.abs() <= tol {
+                        // Only what cancels to rounding noise is zeroed, relative to the two
+                        // terms: a genuine small coefficient (2e-150 beside 1 after the row
+                        // scaling) is kept. Zeroing everything below an absolute `tol`
+                        // dropped such terms and a 6×6 system with a 1e150 entry was
+                        // "solved" with its equality violated by 11 (found by the fuzz).
+                        let (old, d) = (*x, f * v);
+                        *x = old - d;
+                        if x.abs() <= 8.0 * f64::EPSILON * (old.abs() + d.abs()) {
                             *x = 0.0;
                         }
                     }

@@ -352,3 +352,32 @@ fn inconsistent_equalities_of_very_different_scales() {
     // x is eliminated (consistently): nothing is left to solve for, not an inconsistency.
     assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::UnusedVariable);
 }
+
+/// Regression from the fuzz: K = M·Vᵀ with M = [1e150 0 2; 0 −0.075 1; −0.675 0 −1.139]
+/// determines the 2×3 V uniquely, but the elimination zeroed the coefficient 2 (2e-150 after
+/// scaling its row) and solved with the equality violated by 11. The returned V must satisfy
+/// it now.
+#[test]
+fn equality_with_widely_scaled_coefficients_is_solved_exactly() {
+    let mm = mat![[1e150, 0.0, 2.0], [0.0, -0.075, 1.0], [-0.675, 0.0, -1.139]];
+    let k = mat![[1.0, -2.0], [0.5, 1.0], [-1.0, 3.0]];
+    let mut m = Model::new();
+    let v = m.full("V", 2, 3);
+    let s = m.scalar("s");
+    m.add("eq", lmi! { &k == &mm * v.t() }).unwrap();
+    m.add("s >= 1", lmi! { s >= 1.0 }).unwrap();
+    m.minimize(s + tr(&mm * v.t() * mat![[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+        .unwrap();
+    let sol = m.solve().unwrap();
+    assert_eq!(sol.status, sdp_core::Status::Optimal, "{sol}");
+    let vv = sol.value(v).unwrap();
+    let r = &k - &mm * vv.transpose();
+    let mut worst: f64 = 0.0;
+    for j in 0..2 {
+        for i in 0..3 {
+            worst = worst.max(r[(i, j)].abs());
+        }
+    }
+    // Entries of M·Vᵀ add terms up to |1e150 · V₁ⱼ| ≈ |K| = 3, so rounding is ~1e-15.
+    assert!(worst <= 1e-9, "residual {worst:e}: {sol}");
+}
