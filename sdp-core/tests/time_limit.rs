@@ -56,6 +56,11 @@ fn check(name: &str, p: &Problem, limit: f64, threads: usize, late: &mut Vec<Str
                 sol.info.iterations,
                 1e3 * (elapsed - limit)
             );
+            if sol.status != Status::TimeLimit && elapsed < limit && limit > 0.05 {
+                // A faster machine solved it first: halve the limit (the margin an
+                // iteration needs shrinks with the machine's speed too) and try again.
+                return check(name, p, limit / 2.0, threads, late).max(worst);
+            }
             assert_eq!(sol.status, Status::TimeLimit, "{name}: {elapsed} s");
             assert!(sol.certificate.is_none());
             assert!(sol.x.iter().all(|v| v.is_finite()));
@@ -82,16 +87,21 @@ fn limit(default: f64) -> f64 {
         .unwrap_or(default)
 }
 
-/// arch0 (m = 174, n = 335) needs 21 iterations, ~0.8 s, ~37 ms each; control5 (m = 351,
-/// n = 75) 21 iterations, ~1.2 s, ~56 ms each (release, one thread, this machine). The
-/// limits leave one iteration inside 10 % + SLACK; both solves need about twice the limit.
+/// arch0 (m = 174, n = 335) needs 21 iterations, ~0.8 s, ~37 ms each with one thread (with
+/// two it solves in ~0.4 s, too close to its limit); control5 (m = 351, n = 75) 21
+/// iterations, ~1.2 s, ~56 ms each (release, this machine). The limits leave one iteration
+/// inside 10 % + SLACK; the solves need about twice the limit. On a machine fast enough to
+/// solve before the limit, the limit is halved (see `check`).
 #[test]
 fn time_limit_is_honoured_within_ten_percent() {
     let mut worst = f64::NEG_INFINITY;
     let mut late = Vec::new();
-    for (name, default) in [("arch0.dat-s", 0.4), ("control5.dat-s", 0.6)] {
+    for (name, default, threads) in [
+        ("arch0.dat-s", 0.4, &[1][..]),
+        ("control5.dat-s", 0.6, &[1, 2][..]),
+    ] {
         let p = shared(name);
-        for threads in [1, 2] {
+        for &threads in threads {
             worst = worst.max(check(name, &p, limit(default), threads, &mut late));
         }
     }
