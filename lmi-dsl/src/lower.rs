@@ -300,6 +300,7 @@ impl Model {
                 }
             }
         }
+        let (a0, b0, origin0) = (a.clone(), b.clone(), origin.clone());
         // Each row is scaled to max |coefficient| = 1 first, and each right-hand side keeps
         // the magnitude of what was combined into it (`bscale`): the tolerances are then per
         // row. (With tolerances relative to the largest coefficient of all equalities, a row
@@ -391,6 +392,55 @@ impl Model {
                 constant: b[r],
                 terms,
             };
+        }
+        // Check the substitution against the equalities as given: every row must hold
+        // identically in the free unknowns. Badly scaled systems (an unknown of size 1e-150
+        // next to ones of size 1) can lose the small information to rounding; that is then
+        // an error rather than a model that solves as `optimal` with an equality violated
+        // (found by tests/fuzz_lowering.rs).
+        let value_of = |q: usize| -> (f64, Vec<(usize, f64)>) {
+            match &map[cols[q]] {
+                ScalarMap::Affine { constant, terms } => (*constant, terms.clone()),
+                ScalarMap::Var(k) => (0.0, vec![(*k, 1.0)]),
+                ScalarMap::Zero => (0.0, Vec::new()),
+            }
+        };
+        let values: Vec<(f64, Vec<(usize, f64)>)> = (0..cols.len()).map(value_of).collect();
+        for (i, row) in a0.iter().enumerate() {
+            let mut constant = -b0[i];
+            let mut scale = b0[i].abs();
+            let mut coef = vec![(0.0f64, 0.0f64); n];
+            for (q, &x) in row.iter().enumerate() {
+                if x == 0.0 {
+                    continue;
+                }
+                constant += x * values[q].0;
+                scale += (x * values[q].0).abs();
+                for &(k, w) in &values[q].1 {
+                    coef[k].0 += x * w;
+                    coef[k].1 += (x * w).abs();
+                }
+            }
+            let bad =
+                constant.abs() > 1e-8 * scale || coef.iter().any(|&(c, s)| c.abs() > 1e-8 * s);
+            if bad {
+                let (k, ii, jj) = origin0[i];
+                let c = &self.constraints[k];
+                let (bi, bj) = block_of(c.evaluated.partition.as_deref(), ii, jj);
+                return Err(LmiError::new(
+                    ErrorKind::InconsistentEquality,
+                    format!(
+                        "the equalities are too badly scaled to eliminate accurately: entry ({}, {}) of this {}×{} equality is off by {constant:.3e} after substitution (relative {:.1e}); rescale the unknowns",
+                        ii + 1,
+                        jj + 1,
+                        c.evaluated.value.nrows(),
+                        c.evaluated.value.ncols(),
+                        constant.abs() / scale.max(f64::MIN_POSITIVE)
+                    ),
+                )
+                .at_block(bi, bj)
+                .in_constraint(&c.name));
+            }
         }
         Ok((map, n))
     }

@@ -381,3 +381,21 @@ fn equality_with_widely_scaled_coefficients_is_solved_exactly() {
     // Entries of M·Vᵀ add terms up to |1e150 · V₁ⱼ| ≈ |K| = 3, so rounding is ~1e-15.
     assert!(worst <= 1e-9, "residual {worst:e}: {sol}");
 }
+
+/// Regression from the fuzz: −Vᵀ·M = r with M = [0.5 1e150 2; −1 −1 0.5; 0 0 −1] has the
+/// unique solution V₁ ≈ 1.5e-150, V₂ ≈ 0.5, but the elimination lost V₁ to rounding (V₁ = 0)
+/// and the model solved as `optimal` with the equality off by 1.5. The substitution is now
+/// checked against the equalities as given, and such a loss is an error.
+#[test]
+fn badly_scaled_equalities_are_an_error_not_a_wrong_optimum() {
+    let mm = mat![[0.5, 1e150, 2.0], [-1.0, -1.0, 0.5], [0.0, 0.0, -1.0]];
+    let r = mat![[0.5, -1.0, -1.0]];
+    let mut m = Model::new();
+    let v = m.full("V", 3, 1);
+    let s = m.scalar("s");
+    m.add("eq", lmi! { -(v.t()) * &mm == &r }).unwrap();
+    m.add("s", lmi! { s + 5.0 > 0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InconsistentEquality, "{e}");
+    has(&e, &["constraint 'eq'", "badly scaled", "1×3"]);
+}
