@@ -697,6 +697,18 @@ impl Model {
             )
             .at_block(1, 1));
         }
+        if l.nrows() == 0 || l.ncols() == 0 {
+            // An empty LMI used to be laid out as a `Psd(0)` block, shifting the shared
+            // diagonal block's index (found by tests/fuzz_lowering.rs).
+            return Err(LmiError::new(
+                Dimension,
+                format!(
+                    "the constraint is empty ({}); every side has no entry",
+                    sz(l.nrows(), l.ncols())
+                ),
+            )
+            .at_block(1, 1));
+        }
         let value = match c.sense {
             Sense::Ge | Sense::Gt | Sense::Eq => l.add_scaled(&r, -1.0),
             Sense::Le | Sense::Lt => r.add_scaled(&l, -1.0),

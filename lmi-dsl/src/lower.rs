@@ -659,7 +659,7 @@ impl Model {
             t_var,
             problem: ProblemBuilder::new(vec![Block::Diag(1)], 0).build()?,
         };
-        low.problem = low.build()?;
+        low.problem = low.build().map_err(overflow_error)?;
         Ok(low)
     }
 
@@ -721,6 +721,22 @@ impl Model {
             self.lowered = Some(low);
         }
         res
+    }
+}
+
+/// A non-finite entry of the lowered SDP is an overflow in the lowering (a substitution
+/// constant times a coefficient, or a sum of such products, beyond f64): a `NonFinite` error
+/// about the data, not a bug report (found by tests/fuzz_lowering.rs).
+fn overflow_error(e: sdp_core::ProblemError) -> LmiError {
+    match e {
+        sdp_core::ProblemError::NonFiniteEntry { .. }
+        | sdp_core::ProblemError::NonFiniteObjective { .. } => LmiError::new(
+            ErrorKind::NonFinite,
+            format!(
+                "the lowered SDP overflows ({e}): after substituting the equalities, the data span more orders of magnitude than f64 holds; rescale the unknowns or the data"
+            ),
+        ),
+        e => e.into(),
     }
 }
 

@@ -399,3 +399,19 @@ fn badly_scaled_equalities_are_an_error_not_a_wrong_optimum() {
     assert_eq!(e.kind(), ErrorKind::InconsistentEquality, "{e}");
     has(&e, &["constraint 'eq'", "badly scaled", "1×3"]);
 }
+
+/// Regression from the fuzz: `sm(0×0 constant) >= 0` was accepted and laid out as a
+/// `Psd(0)` block, which shifted the index of the shared diagonal block: the lowered SDP had
+/// an entry outside its block and sdp-core rejected it ("a bug in lmi-dsl").
+#[test]
+fn empty_constraint_is_an_error() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let e = m
+        .add("empty", lmi! { sm(Mat::<f64>::zeros(0, 0)) >= 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension, "{e}");
+    has(&e, &["constraint 'empty'", "0×0"]);
+    m.add("x > 0", lmi! { x > 0 }).unwrap();
+    m.problem().unwrap();
+}

@@ -887,6 +887,9 @@ fn kind_of(e: &LmiError, st: &mut Stats) -> Result<(), String> {
     if s.is_empty() || e.message().is_empty() {
         return Err(format!("an error without a message: {e:?}"));
     }
+    if s.contains("a bug in lmi-dsl") {
+        return Err(format!("lmi-dsl lowered an SDP that sdp-core rejects: {e}"));
+    }
     *st.error_kinds.entry(format!("{:?}", e.kind())).or_default() += 1;
     Ok(())
 }
