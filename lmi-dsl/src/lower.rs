@@ -300,8 +300,19 @@ impl Model {
                 }
             }
         }
-        let amax = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-        let bmax = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let (a0, b0, origin0) = (a.clone(), b.clone(), origin.clone());
+        // Each row is scaled to max |coefficient| = 1 first, and each right-hand side keeps
+        // the magnitude of what was combined into it (`bscale`): the tolerances are then per
+        // row. (With tolerances relative to the largest coefficient of all equalities, a row
+        // with coefficients near 1e150 made every other row's coefficients "zero" and an
+        // inconsistent pair of equalities was accepted — found by tests/fuzz_lowering.rs.)
+        for (row, rhs) in a.iter_mut().zip(b.iter_mut()) {
+            let s = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            row.iter_mut().for_each(|x| *x /= s);
+            *rhs /= s;
+        }
+        let mut bscale: Vec<f64> = b.iter().map(|v| v.abs()).collect();
+        let amax = 1.0;
         let tol = 1e-12 * amax * (cols.len().max(a.len()) as f64);
         let mut pivot_col_of_row: Vec<usize> = Vec::new();
         let mut is_pivot = vec![false; cols.len()];
@@ -321,24 +332,33 @@ impl Model {
             let (_, p, q) = best;
             a.swap(r, p);
             b.swap(r, p);
+            bscale.swap(r, p);
             origin.swap(r, p);
             let d = a[r][q];
             for x in a[r].iter_mut() {
                 *x /= d;
             }
             b[r] /= d;
+            bscale[r] /= d.abs();
             for i in 0..nrows {
                 if i != r && a[i][q] != 0.0 {
                     let f = a[i][q];
                     let pivot_row = a[r].clone();
                     for (x, v) in a[i].iter_mut().zip(&pivot_row) {
-                        *x -= f * v;
-                        if x.abs() <= tol {
+                        // Only what cancels to rounding noise is zeroed, relative to the two
+                        // terms: a genuine small coefficient (2e-150 beside 1 after the row
+                        // scaling) is kept. Zeroing everything below an absolute `tol`
+                        // dropped such terms and a 6×6 system with a 1e150 entry was
+                        // "solved" with its equality violated by 11 (found by the fuzz).
+                        let (old, d) = (*x, f * v);
+                        *x = old - d;
+                        if x.abs() <= 8.0 * f64::EPSILON * (old.abs() + d.abs()) {
                             *x = 0.0;
                         }
                     }
                     a[i][q] = 0.0;
                     b[i] -= f * b[r];
+                    bscale[i] = bscale[i].max((f * bscale[r]).abs());
                 }
             }
             is_pivot[q] = true;
@@ -346,7 +366,7 @@ impl Model {
         }
         let rank = pivot_col_of_row.len();
         for r in rank..nrows {
-            if b[r].abs() > 1e-9 * amax.max(bmax) {
+            if b[r].abs() > 1e-9 * bscale[r] {
                 let (k, i, j) = origin[r];
                 return Err(self.inconsistent(k, i, j, b[r]));
             }
@@ -372,6 +392,55 @@ impl Model {
                 constant: b[r],
                 terms,
             };
+        }
+        // Check the substitution against the equalities as given: every row must hold
+        // identically in the free unknowns. Badly scaled systems (an unknown of size 1e-150
+        // next to ones of size 1) can lose the small information to rounding; that is then
+        // an error rather than a model that solves as `optimal` with an equality violated
+        // (found by tests/fuzz_lowering.rs).
+        let value_of = |q: usize| -> (f64, Vec<(usize, f64)>) {
+            match &map[cols[q]] {
+                ScalarMap::Affine { constant, terms } => (*constant, terms.clone()),
+                ScalarMap::Var(k) => (0.0, vec![(*k, 1.0)]),
+                ScalarMap::Zero => (0.0, Vec::new()),
+            }
+        };
+        let values: Vec<(f64, Vec<(usize, f64)>)> = (0..cols.len()).map(value_of).collect();
+        for (i, row) in a0.iter().enumerate() {
+            let mut constant = -b0[i];
+            let mut scale = b0[i].abs();
+            let mut coef = vec![(0.0f64, 0.0f64); n];
+            for (q, &x) in row.iter().enumerate() {
+                if x == 0.0 {
+                    continue;
+                }
+                constant += x * values[q].0;
+                scale += (x * values[q].0).abs();
+                for &(k, w) in &values[q].1 {
+                    coef[k].0 += x * w;
+                    coef[k].1 += (x * w).abs();
+                }
+            }
+            let bad =
+                constant.abs() > 1e-8 * scale || coef.iter().any(|&(c, s)| c.abs() > 1e-8 * s);
+            if bad {
+                let (k, ii, jj) = origin0[i];
+                let c = &self.constraints[k];
+                let (bi, bj) = block_of(c.evaluated.partition.as_deref(), ii, jj);
+                return Err(LmiError::new(
+                    ErrorKind::InconsistentEquality,
+                    format!(
+                        "the equalities are too badly scaled to eliminate accurately: entry ({}, {}) of this {}×{} equality is off by {constant:.3e} after substitution (relative {:.1e}); rescale the unknowns",
+                        ii + 1,
+                        jj + 1,
+                        c.evaluated.value.nrows(),
+                        c.evaluated.value.ncols(),
+                        constant.abs() / scale.max(f64::MIN_POSITIVE)
+                    ),
+                )
+                .at_block(bi, bj)
+                .in_constraint(&c.name));
+            }
         }
         Ok((map, n))
     }
@@ -590,7 +659,7 @@ impl Model {
             t_var,
             problem: ProblemBuilder::new(vec![Block::Diag(1)], 0).build()?,
         };
-        low.problem = low.build()?;
+        low.problem = low.build().map_err(overflow_error)?;
         Ok(low)
     }
 
@@ -652,6 +721,22 @@ impl Model {
             self.lowered = Some(low);
         }
         res
+    }
+}
+
+/// A non-finite entry of the lowered SDP is an overflow in the lowering (a substitution
+/// constant times a coefficient, or a sum of such products, beyond f64): a `NonFinite` error
+/// about the data, not a bug report (found by tests/fuzz_lowering.rs).
+fn overflow_error(e: sdp_core::ProblemError) -> LmiError {
+    match e {
+        sdp_core::ProblemError::NonFiniteEntry { .. }
+        | sdp_core::ProblemError::NonFiniteObjective { .. } => LmiError::new(
+            ErrorKind::NonFinite,
+            format!(
+                "the lowered SDP overflows ({e}): after substituting the equalities, the data span more orders of magnitude than f64 holds; rescale the unknowns or the data"
+            ),
+        ),
+        e => e.into(),
     }
 }
 

@@ -277,3 +277,141 @@ fn bad_declarations() {
     assert_eq!(e.kind(), ErrorKind::Dimension);
     has(&e, &["constraint 'rect'", "square", "2×3"]);
 }
+
+/// Regressions from the lowering fuzz (tests/fuzz_lowering.rs): huge declared sizes used to
+/// build an n(n+1)/2 basis (allocation failure, abort) and `(n·n)·(k+1)` wrapped in u128
+/// for n = usize::MAX; now each is a `TooLarge` error naming the variable and the sizes.
+#[test]
+fn huge_sizes_are_errors_not_allocations() {
+    for n in [46_341, 1 << 32, usize::MAX] {
+        let mut m = Model::new();
+        let p = m.sym("P", n);
+        let e = m.add("P > 0", lmi! { p > 0 }).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::TooLarge, "{e}");
+        has(
+            &e,
+            &["variable 'P'", &format!("{n}×{n}"), "MAX_DENSE_ENTRIES"],
+        );
+    }
+    let mut m = Model::new();
+    let x = m.block_diag("X", &[usize::MAX, 2]);
+    assert_eq!(x.nrows(), usize::MAX); // saturated, not wrapped to 1
+    assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::TooLarge);
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let e = m
+        .add(
+            "big I",
+            lmi! { [ p, zeros(2, 1 << 40) ; *, eye(1 << 40) ] >= 0 },
+        )
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::TooLarge, "{e}");
+    has(&e, &["constraint 'big I'"]);
+}
+
+/// Regression from the fuzz: data near 1e308 passed the finiteness checks and the solver
+/// reported `optimal` at a point violating another constraint by 1e139 (relative to data of
+/// 1e308 that is within tolerance). Entries beyond ±MAX_MAGNITUDE are now rejected.
+#[test]
+fn enormous_data_is_rejected_naming_the_entry() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let big = mat![[1.0, 0.0], [0.0, 1e300]];
+    let e = m.add("big", lmi! { p >= &big }).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    has(
+        &e,
+        &["constraint 'big'", "(2, 2)", "1e300", "MAX_MAGNITUDE"],
+    );
+    assert!((lmi_dsl::MAX_MAGNITUDE * lmi_dsl::MAX_MAGNITUDE).is_finite()); // squares do not overflow
+    let fine = mat![[1.0, 0.0], [0.0, 1e100]];
+    m.add("fine", lmi! { p >= &fine }).unwrap();
+}
+
+/// Regression from the fuzz: x·[1e150, 0.5] + [0.5, −1] = 0 asks x = −5e-151 and x = 2.
+/// The elimination's tolerances were relative to the largest coefficient of all equalities
+/// (1e150), so the second row counted as 0 = 1·(tiny) and the model solved as `optimal` with
+/// the equality violated by 1. Rows are now scaled one by one.
+#[test]
+fn inconsistent_equalities_of_very_different_scales() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let (r, k) = (mat![[1e150, 0.5]], mat![[0.5, -1.0]]);
+    m.add("eq", lmi! { x * &r + &k == 0 }).unwrap();
+    m.add("x >= -10", lmi! { x >= -10.0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InconsistentEquality, "{e}");
+    has(&e, &["constraint 'eq'", "1×2"]);
+    // Consistent rows of the same scales are fine: x = −5e-151 from both.
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let (r, k) = (mat![[1e150, 2.0]], mat![[0.5, 1e-150]]);
+    m.add("eq", lmi! { x * &r + &k == 0 }).unwrap();
+    m.add("x >= -10", lmi! { x >= -10.0 }).unwrap();
+    m.minimize(x).unwrap();
+    // x is eliminated (consistently): nothing is left to solve for, not an inconsistency.
+    assert_eq!(m.problem().unwrap_err().kind(), ErrorKind::UnusedVariable);
+}
+
+/// Regression from the fuzz: K = M·Vᵀ with M = [1e150 0 2; 0 −0.075 1; −0.675 0 −1.139]
+/// determines the 2×3 V uniquely, but the elimination zeroed the coefficient 2 (2e-150 after
+/// scaling its row) and solved with the equality violated by 11. The returned V must satisfy
+/// it now.
+#[test]
+fn equality_with_widely_scaled_coefficients_is_solved_exactly() {
+    let mm = mat![[1e150, 0.0, 2.0], [0.0, -0.075, 1.0], [-0.675, 0.0, -1.139]];
+    let k = mat![[1.0, -2.0], [0.5, 1.0], [-1.0, 3.0]];
+    let mut m = Model::new();
+    let v = m.full("V", 2, 3);
+    let s = m.scalar("s");
+    m.add("eq", lmi! { &k == &mm * v.t() }).unwrap();
+    m.add("s >= 1", lmi! { s >= 1.0 }).unwrap();
+    m.minimize(s + tr(&mm * v.t() * mat![[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+        .unwrap();
+    let sol = m.solve().unwrap();
+    assert_eq!(sol.status, sdp_core::Status::Optimal, "{sol}");
+    let vv = sol.value(v).unwrap();
+    let r = &k - &mm * vv.transpose();
+    let mut worst: f64 = 0.0;
+    for j in 0..2 {
+        for i in 0..3 {
+            worst = worst.max(r[(i, j)].abs());
+        }
+    }
+    // Entries of M·Vᵀ add terms up to |1e150 · V₁ⱼ| ≈ |K| = 3, so rounding is ~1e-15.
+    assert!(worst <= 1e-9, "residual {worst:e}: {sol}");
+}
+
+/// Regression from the fuzz: −Vᵀ·M = r with M = [0.5 1e150 2; −1 −1 0.5; 0 0 −1] has the
+/// unique solution V₁ ≈ 1.5e-150, V₂ ≈ 0.5, but the elimination lost V₁ to rounding (V₁ = 0)
+/// and the model solved as `optimal` with the equality off by 1.5. The substitution is now
+/// checked against the equalities as given, and such a loss is an error.
+#[test]
+fn badly_scaled_equalities_are_an_error_not_a_wrong_optimum() {
+    let mm = mat![[0.5, 1e150, 2.0], [-1.0, -1.0, 0.5], [0.0, 0.0, -1.0]];
+    let r = mat![[0.5, -1.0, -1.0]];
+    let mut m = Model::new();
+    let v = m.full("V", 3, 1);
+    let s = m.scalar("s");
+    m.add("eq", lmi! { -(v.t()) * &mm == &r }).unwrap();
+    m.add("s", lmi! { s + 5.0 > 0 }).unwrap();
+    let e = m.problem().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InconsistentEquality, "{e}");
+    has(&e, &["constraint 'eq'", "badly scaled", "1×3"]);
+}
+
+/// Regression from the fuzz: `sm(0×0 constant) >= 0` was accepted and laid out as a
+/// `Psd(0)` block, which shifted the index of the shared diagonal block: the lowered SDP had
+/// an entry outside its block and sdp-core rejected it ("a bug in lmi-dsl").
+#[test]
+fn empty_constraint_is_an_error() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let e = m
+        .add("empty", lmi! { sm(Mat::<f64>::zeros(0, 0)) >= 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Dimension, "{e}");
+    has(&e, &["constraint 'empty'", "0×0"]);
+    m.add("x > 0", lmi! { x > 0 }).unwrap();
+    m.problem().unwrap();
+}
