@@ -6,9 +6,12 @@ use crate::problem::{Block, Problem};
 use crate::scaling::Scaling;
 use crate::schur;
 use crate::settings::{Settings, Verbosity};
-use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status};
+use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, Solution, Status};
 use crate::stdform::StdForm;
-use faer::linalg::solvers::DenseSolveCore;
+use crate::work::{
+    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_into,
+    sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, Workspace,
+};
 use faer::{Mat, Side};
 use std::time::Instant;
 
@@ -135,196 +138,8 @@ fn axpy(a: &[BlockValue], alpha: f64, b: &[BlockValue]) -> Blocks {
         .collect()
 }
 
-fn symmetrize(g: &Mat<f64>) -> Mat<f64> {
-    Mat::from_fn(g.nrows(), g.ncols(), |i, j| 0.5 * (g[(i, j)] + g[(j, i)]))
-}
-
-/// Cholesky factors (lower) and, when asked for, inverses of a block matrix; `None` if not
-/// positive definite.
-struct Factor {
-    l: Vec<Option<Mat<f64>>>,
-    inv: Blocks,
-}
-
-fn factor(a: &[BlockValue], with_inverse: bool) -> Option<Factor> {
-    let mut l = Vec::with_capacity(a.len());
-    let mut inv = Vec::with_capacity(a.len());
-    for b in a {
-        match b {
-            BlockValue::Dense(g) => {
-                let llt = g.llt(Side::Lower).ok()?;
-                let lm = llt.L().to_owned();
-                if (0..lm.nrows()).any(|i| !(lm[(i, i)] > 0.0) || !lm[(i, i)].is_finite()) {
-                    return None;
-                }
-                if with_inverse {
-                    inv.push(BlockValue::Dense(symmetrize(&llt.inverse())));
-                }
-                l.push(Some(lm));
-            }
-            BlockValue::Diag(d) => {
-                if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
-                    return None;
-                }
-                l.push(None);
-                if with_inverse {
-                    inv.push(BlockValue::Diag(d.iter().map(|v| 1.0 / v).collect()));
-                }
-            }
-        }
-    }
-    Some(Factor { l, inv })
-}
-
-/// Largest α with `A + α ΔA ⪰ 0` given the Cholesky factor of `A` (∞ if unbounded).
-fn max_step(a: &[BlockValue], fac: &Factor, da: &[BlockValue]) -> f64 {
-    let mut alpha = f64::INFINITY;
-    for ((blk, l), d) in a.iter().zip(&fac.l).zip(da) {
-        match (blk, d) {
-            (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
-                let l = l.as_ref().expect("dense block has a factor");
-                // W = L⁻¹ ΔA L⁻ᵀ
-                let mut w = dm.clone();
-                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-                    l.as_ref(),
-                    w.as_mut(),
-                    faer::Par::Seq,
-                );
-                let mut wt = w.transpose().to_owned();
-                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-                    l.as_ref(),
-                    wt.as_mut(),
-                    faer::Par::Seq,
-                );
-                let lam = crate::linalg::min_eigenvalue(symmetrize(&wt).as_ref());
-                if lam.is_nan() {
-                    return 0.0;
-                }
-                if lam < 0.0 {
-                    alpha = alpha.min(-1.0 / lam);
-                }
-            }
-            (BlockValue::Diag(av), BlockValue::Diag(dv)) => {
-                for (x, dx) in av.iter().zip(dv) {
-                    if *dx < 0.0 {
-                        alpha = alpha.min(-x / dx);
-                    }
-                }
-            }
-            _ => unreachable!("same structure"),
-        }
-    }
-    alpha
-}
-
-/// `P Q R` for dense blocks, elementwise for diagonal ones.
-fn triple(p: &BlockValue, q: &BlockValue, r: &BlockValue) -> BlockValue {
-    match (p, q, r) {
-        (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r)) => {
-            BlockValue::Dense(p * (q * r))
-        }
-        (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r)) => BlockValue::Diag(
-            p.iter()
-                .zip(q)
-                .zip(r)
-                .map(|((a, b), c)| a * b * c)
-                .collect(),
-        ),
-        _ => unreachable!("same structure"),
-    }
-}
-
 fn scale_blocks(a: &[BlockValue], s: f64) -> Blocks {
     axpy(&zeros_like(a), s, a)
-}
-
-fn zeros_like(a: &[BlockValue]) -> Blocks {
-    a.iter()
-        .map(|b| match b {
-            BlockValue::Dense(g) => BlockValue::Dense(Mat::zeros(g.nrows(), g.ncols())),
-            BlockValue::Diag(d) => BlockValue::Diag(vec![0.0; d.len()]),
-        })
-        .collect()
-}
-
-fn sym_blocks(a: Blocks) -> Blocks {
-    a.into_iter()
-        .map(|b| match b {
-            BlockValue::Dense(g) => BlockValue::Dense(symmetrize(&g)),
-            d => d,
-        })
-        .collect()
-}
-
-/// The factorised Schur complement with its fallback.
-struct SchurFactor {
-    m: Mat<f64>,
-    kind: SchurKind,
-}
-
-enum SchurKind {
-    Llt(faer::linalg::solvers::Llt<f64>),
-    Lblt(faer::linalg::solvers::Lblt<f64>),
-}
-
-impl SchurFactor {
-    /// Cholesky; on failure add a growing multiple of the diagonal, then Bunch–Kaufman.
-    fn new(m: Mat<f64>, fallbacks: &mut usize) -> Option<Self> {
-        if let Ok(l) = m.llt(Side::Lower) {
-            return Some(SchurFactor {
-                m,
-                kind: SchurKind::Llt(l),
-            });
-        }
-        *fallbacks += 1;
-        let dmax = (0..m.nrows()).map(|i| m[(i, i)].abs()).fold(0.0, f64::max);
-        for k in [1e-14, 1e-12, 1e-10] {
-            let mut reg = m.clone();
-            for i in 0..m.nrows() {
-                reg[(i, i)] += k * dmax.max(1e-300);
-            }
-            if let Ok(l) = reg.llt(Side::Lower) {
-                return Some(SchurFactor {
-                    m,
-                    kind: SchurKind::Llt(l),
-                });
-            }
-        }
-        if m.as_ref().norm_max().is_finite() {
-            let lb = m.lblt(Side::Lower);
-            return Some(SchurFactor {
-                m,
-                kind: SchurKind::Lblt(lb),
-            });
-        }
-        None
-    }
-
-    /// Solves `M v = rhs` with two steps of iterative refinement.
-    fn solve(&self, rhs: &[f64]) -> Vec<f64> {
-        use faer::linalg::solvers::Solve;
-        let n = rhs.len();
-        let solve1 = |r: &Mat<f64>| -> Mat<f64> {
-            let mut v = r.clone();
-            match &self.kind {
-                SchurKind::Llt(l) => l.solve_in_place(v.as_mut()),
-                SchurKind::Lblt(l) => l.solve_in_place(v.as_mut()),
-            }
-            v
-        };
-        let b = Mat::from_fn(n, 1, |i, _| rhs[i]);
-        let mut v = solve1(&b);
-        for _ in 0..2 {
-            let r = &b - &self.m * &v;
-            let rn = r.norm_l2();
-            if !(rn > 1e-15 * b.norm_l2()) {
-                break;
-            }
-            let dv = solve1(&r);
-            v += &dv;
-        }
-        (0..n).map(|i| v[(i, 0)]).collect()
-    }
 }
 
 /// Residuals and measures of one iterate, scaled and in the user's units.
@@ -535,7 +350,26 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
     let mut since_best = 0usize;
+    let mut best_worst: Option<f64> = None;
     let mut meas;
+    // Buffers of the iterations, allocated once.
+    let mut phases = PhaseTimes::default();
+    let assembly_flops = red.assembly_flops();
+    let chol_flops = (red.m as f64).powi(3) / 3.0;
+    let mut ws = Workspace::new(&x, red.m, parallel);
+    let mut fx = Factor::new(&x);
+    let mut fz = Factor::new(&z);
+    let mut w = zeros_like(&z);
+    let mut schur = SchurFactor::new(red.m, parallel);
+    let mut bufs = DirBuffers::new(&x, red.m);
+    let mut xrdw = zeros_like(&x);
+    let mut corr = zeros_like(&x);
+    let mut tmp2 = zeros_like(&x);
+    let mut dxa = zeros_like(&x);
+    let mut dza = zeros_like(&x);
+    let mut dx = zeros_like(&x);
+    let mut dz = zeros_like(&x);
+    let mut rp_red = vec![0.0; red.m];
     loop {
         meas = ctx.measures(&x, &y, &z);
         if verbose {
@@ -562,15 +396,28 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             status = Status::Optimal;
             break;
         }
-        if best.as_ref().is_none_or(|b| worst < 0.9 * b.0) {
-            best = Some((worst, x.clone(), y.clone(), z.clone()));
+        // The best iterate is only ever used when its worst measure is within `tol_reduced`,
+        // so it is copied (into buffers kept for the solve) only then.
+        if best_worst.is_none_or(|b| worst < 0.9 * b) {
+            best_worst = Some(worst);
+            if worst <= settings.tol_reduced {
+                match &mut best {
+                    Some((bw, bx, by, bz)) => {
+                        *bw = worst;
+                        copy_blocks(bx, &x);
+                        by.copy_from_slice(&y);
+                        copy_blocks(bz, &z);
+                    }
+                    None => best = Some((worst, x.clone(), y.clone(), z.clone())),
+                }
+            }
             since_best = 0;
         } else {
             since_best += 1;
         }
         // Stalled in the end game: the best point is within `tol_reduced` and there has been
         // no 10 % progress on the worst measure for five iterations.
-        if since_best >= 5 && best.as_ref().is_some_and(|b| b.0 <= settings.tol_reduced) {
+        if since_best >= 5 && best_worst.is_some_and(|b| b <= settings.tol_reduced) {
             status = Status::NumericalError;
             break;
         }
@@ -594,105 +441,81 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             }
         }
         // Factor X and Z.
-        let (Some(fx), Some(fz)) = (factor(&x, false), factor(&z, true)) else {
-            status = Status::NumericalError;
-            break;
-        };
-        let w = &fz.inv;
-        let mmat = schur::assemble(red, &x, w, parallel);
-        let rp_red: Vec<f64> = keep.iter().map(|&i| meas.rp[i]).collect();
-        if !mmat.as_ref().norm_max().is_finite() {
+        if !(fx.factor(&x, None, &mut ws, parallel)
+            && fz.factor(&z, Some(&mut w), &mut ws, parallel))
+        {
             status = Status::NumericalError;
             break;
         }
-        let Some(schur) = SchurFactor::new(mmat, &mut fallbacks) else {
+        let t_assembly = Instant::now();
+        schur::assemble(red, &x, &w, parallel, &mut schur.m);
+        phases.schur_flops += assembly_flops;
+        let t_chol = Instant::now();
+        phases.schur_assembly_seconds += (t_chol - t_assembly).as_secs_f64();
+        for (r, &i) in rp_red.iter_mut().zip(keep.iter()) {
+            *r = meas.rp[i];
+        }
+        if !schur.m.as_ref().norm_max().is_finite() {
             status = Status::NumericalError;
             break;
-        };
+        }
+        let factored = schur.factor(&mut fallbacks);
+        phases.schur_cholesky_seconds += t_chol.elapsed().as_secs_f64();
+        phases.schur_flops += chol_flops;
+        if !factored {
+            status = Status::NumericalError;
+            break;
+        }
         // X Rd Z⁻¹
-        let xrdw: Blocks = x
-            .iter()
-            .zip(&meas.rd)
-            .zip(w)
-            .map(|((a, b), c)| triple(a, b, c))
-            .collect();
-        let direction = |sigma_mu: f64, corr: Option<&Blocks>| -> (Blocks, Vec<f64>, Blocks) {
-            // H = σμ W − X Rd W − ΔXa ΔZa W
-            let mut h = axpy(&scale_blocks(w, sigma_mu), -1.0, &xrdw);
-            if let Some(c) = corr {
-                h = axpy(&h, -1.0, c);
-            }
-            let ah = op_a(red, &h);
-            let rhs: Vec<f64> = red.b.iter().zip(&ah).map(|(b, a)| b - a).collect();
-            let mut dy = schur.solve(&rhs);
-            // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
-            let base = {
-                let mut b0 = axpy(&scale_blocks(w, sigma_mu), -1.0, &x);
-                if let Some(c) = corr {
-                    b0 = axpy(&b0, -1.0, c);
-                }
-                b0
-            };
-            let rp_norm = rp_red.iter().map(|v| v * v).sum::<f64>().sqrt();
-            let mut refine = 0;
-            loop {
-                let dz = axpy(&meas.rd, -1.0, &op_at(red, &dy));
-                let xdzw: Blocks = x
-                    .iter()
-                    .zip(&dz)
-                    .zip(w)
-                    .map(|((a, b), c)| triple(a, b, c))
-                    .collect();
-                let dx = axpy(&base, -1.0, &xdzw);
-                // Iterative refinement through the operators themselves: the residual
-                // 𝒜(ΔX) − R_p is what becomes primal infeasibility.
-                if refine < 6 {
-                    let adx = op_a(red, &dx);
-                    let r: Vec<f64> = rp_red.iter().zip(&adx).map(|(a, b)| a - b).collect();
-                    let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-                    if rn > 1e-15 * (1.0 + ctx.norm_b + rp_norm) {
-                        let delta = schur.solve(&r);
-                        dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
-                        refine += 1;
-                        continue;
-                    }
-                }
-                return (sym_blocks(dx), dy, dz);
-            }
+        triple_blocks(&mut xrdw, &x, &meas.rd, &w, &mut tmp2, parallel);
+        let dir = Direction {
+            red,
+            x: &x,
+            w: &w,
+            rd: &meas.rd,
+            xrdw: &xrdw,
+            rp_red: &rp_red,
+            norm_b: ctx.norm_b,
+            schur: &schur,
+            parallel,
         };
         // Predictor.
-        let (dxa, _dya, dza) = direction(0.0, None);
-        let ap = max_step(&x, &fx, &dxa).min(1.0);
-        let ad = max_step(&z, &fz, &dza).min(1.0);
-        let mu_aff = inner(&axpy(&x, ap, &dxa), &axpy(&z, ad, &dza)) / ctx.n;
+        let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
+        let t_step = Instant::now();
+        let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws);
+        let ad = max_step(&z, &fz, &dza, 1.0, &mut ws);
+        phases.step_length_seconds += t_step.elapsed().as_secs_f64();
+        axpy_into(&mut bufs.tmp, &x, ap, &dxa);
+        axpy_into(&mut bufs.tmp2, &z, ad, &dza);
+        let mu_aff = inner(&bufs.tmp, &bufs.tmp2) / ctx.n;
         let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
         let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
         // Corrector.
-        let corr: Blocks = dxa
-            .iter()
-            .zip(&dza)
-            .zip(w)
-            .map(|((a, b), c)| triple(a, b, c))
-            .collect();
-        let (dx, dy, dz) = direction(sigma * meas.mu, Some(&corr));
-        let apm = max_step(&x, &fx, &dx);
-        let adm = max_step(&z, &fz, &dz);
+        triple_blocks(&mut corr, &dxa, &dza, &w, &mut tmp2, parallel);
+        let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
         let gamma = step_fraction(ap.min(ad));
+        // The step is min(γ α_max, 1), so α_max matters only up to 1/γ.
+        let t_step = Instant::now();
+        let apm = max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws);
+        let adm = max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws);
+        phases.step_length_seconds += t_step.elapsed().as_secs_f64();
         let ap = (gamma * apm).min(1.0);
         let ad = (gamma * adm).min(1.0);
         if !(ap.is_finite() && ad.is_finite()) {
             status = Status::NumericalError;
             break;
         }
-        x = axpy(&x, ap, &dx);
-        z = axpy(&z, ad, &dz);
+        axpy_in_place(&mut x, ap, &dx);
+        axpy_in_place(&mut z, ad, &dz);
         // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
         // project X back onto 𝒜(X) = b in the metric of X itself, δX = X 𝒜*(N⁻¹ R_p) X with
         // Nᵢⱼ = ⟨Aᵢ, X Aⱼ X⟩. The correction then lives where X is large and leaves its
         // near-null space (where the HKM direction's rounding is amplified) alone. It goes at
         // most half-way to the boundary of the cone.
         if meas.gap_s < 1e-4 {
-            project_primal(red, &mut x, parallel);
+            project_primal(
+                red, &mut x, parallel, &mut schur, &mut fx, &mut ws, &mut bufs, &mut dx,
+            );
         }
         for (&i, d) in keep.iter().zip(&dy) {
             y[i] += ad * d;
@@ -737,6 +560,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         fallbacks,
         certificate,
         start,
+        phases,
     )
 }
 
@@ -830,6 +654,7 @@ fn finish(
     fallbacks: usize,
     certificate: Option<Certificate>,
     start: Instant,
+    mut phases: PhaseTimes,
 ) -> Solution {
     let sc = &ctx.sc;
     // Unscale: x = β s ∘ x̃ (x̃ = −y), X = β D⁻¹ Z D⁻¹, Y = γ D X D.
@@ -866,15 +691,22 @@ fn finish(
     {
         status = Status::ReducedAccuracy;
     }
+    let solve_seconds = start.elapsed().as_secs_f64();
+    phases.other_seconds = (solve_seconds
+        - phases.schur_assembly_seconds
+        - phases.schur_cholesky_seconds
+        - phases.step_length_seconds)
+        .max(0.0);
     let info = Info {
         iterations,
-        solve_seconds: start.elapsed().as_secs_f64(),
+        solve_seconds,
         dimacs,
         rel_gap: dimacs[4].abs().max(dimacs[5]),
         rel_primal_infeasibility: dimacs[0],
         rel_dual_infeasibility: dimacs[2],
         mu: meas.mu * sc.gamma * sc.beta,
         schur_fallbacks: fallbacks,
+        phases,
     };
     Solution {
         status,
@@ -914,44 +746,139 @@ fn step_fraction(alpha_pred: f64) -> f64 {
 }
 
 /// One or two steps of the projection of `X` onto `𝒜(X) = b` in the metric of `X`
-/// (see the call site).
-fn project_primal(sf: &StdForm, x: &mut Blocks, parallel: bool) {
-    let nmat = schur::assemble(sf, x, x, parallel);
+/// (see the call site). Uses the Schur buffers (the Newton system is solved by then), the
+/// factor buffer of `X` and `trial` as scratch.
+#[allow(clippy::too_many_arguments)]
+fn project_primal(
+    sf: &StdForm,
+    x: &mut Blocks,
+    parallel: bool,
+    schur: &mut SchurFactor,
+    fx: &mut Factor,
+    ws: &mut Workspace,
+    bufs: &mut DirBuffers,
+    trial: &mut Blocks,
+) {
+    schur::assemble(sf, x, x, parallel, &mut schur.m);
     let mut fallbacks = 0;
-    let Some(nf) = SchurFactor::new(nmat, &mut fallbacks) else {
+    if !schur.factor(&mut fallbacks) {
         return;
-    };
+    }
     for _ in 0..2 {
-        let rp: Vec<f64> = sf.b.iter().zip(op_a(sf, x)).map(|(b, a)| b - a).collect();
-        let u = nf.solve(&rp);
-        let atu = op_at(sf, &u);
-        let dxp: Blocks = sym_blocks(
-            x.iter()
-                .zip(&atu)
-                .zip(x.iter())
-                .map(|((a, b), c)| triple(a, b, c))
-                .collect(),
-        );
-        let Some(fx) = factor(x, false) else {
+        op_a_into(sf, x, &mut bufs.ah);
+        let rp: Vec<f64> = sf.b.iter().zip(&bufs.ah).map(|(b, a)| b - a).collect();
+        let u = schur.solve(&rp);
+        op_at_into(sf, &u, &mut bufs.aty);
+        triple_blocks(&mut bufs.base, x, &bufs.aty, x, &mut bufs.tmp2, parallel);
+        sym_in_place(&mut bufs.base);
+        if !fx.factor(x, None, ws, parallel) {
             return;
-        };
-        let t = (0.5 * max_step(x, &fx, &dxp)).min(1.0);
+        }
+        let t = (0.5 * max_step(x, fx, &bufs.base, 2.0, ws)).min(1.0);
         if !(t > 0.0) {
             return;
         }
-        let trial = axpy(x, t, &dxp);
+        axpy_into(trial, x, t, &bufs.base);
         let before: f64 = rp.iter().map(|v| v * v).sum();
+        op_a_into(sf, trial, &mut bufs.ah);
         let after: f64 =
             sf.b.iter()
-                .zip(op_a(sf, &trial))
+                .zip(&bufs.ah)
                 .map(|(b, a)| (b - a).powi(2))
                 .sum();
         if !(after < before) {
             return;
         }
-        *x = trial;
+        std::mem::swap(x, trial);
         if t < 1.0 {
             return;
+        }
+    }
+}
+
+/// Scratch of the Newton direction (and of the primal projection).
+struct DirBuffers {
+    base: Blocks,
+    tmp: Blocks,
+    tmp2: Blocks,
+    aty: Blocks,
+    ah: Vec<f64>,
+}
+
+impl DirBuffers {
+    fn new(like: &[BlockValue], m: usize) -> Self {
+        DirBuffers {
+            base: zeros_like(like),
+            tmp: zeros_like(like),
+            tmp2: zeros_like(like),
+            aty: zeros_like(like),
+            ah: vec![0.0; m],
+        }
+    }
+}
+
+/// The data of one iteration's Newton systems (predictor and corrector share them).
+struct Direction<'a> {
+    red: &'a StdForm,
+    x: &'a [BlockValue],
+    w: &'a [BlockValue],
+    rd: &'a [BlockValue],
+    xrdw: &'a [BlockValue],
+    rp_red: &'a [f64],
+    norm_b: f64,
+    schur: &'a SchurFactor,
+    parallel: bool,
+}
+
+impl Direction<'_> {
+    /// The HKM direction for target `σμ` and second-order term `corr = ΔXa ΔZa W`: writes
+    /// `ΔX` (symmetrised) and `ΔZ`, returns `Δy`.
+    fn solve(
+        &self,
+        sigma_mu: f64,
+        corr: Option<&[BlockValue]>,
+        b: &mut DirBuffers,
+        dx: &mut [BlockValue],
+        dz: &mut [BlockValue],
+    ) -> Vec<f64> {
+        let red = self.red;
+        // H = σμ W − X Rd W − ΔXa ΔZa W
+        scale_into(&mut b.base, sigma_mu, self.w);
+        axpy_in_place(&mut b.base, -1.0, self.xrdw);
+        if let Some(c) = corr {
+            axpy_in_place(&mut b.base, -1.0, c);
+        }
+        op_a_into(red, &b.base, &mut b.ah);
+        let rhs: Vec<f64> = red.b.iter().zip(&b.ah).map(|(b, a)| b - a).collect();
+        let mut dy = self.schur.solve(&rhs);
+        // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
+        scale_into(&mut b.base, sigma_mu, self.w);
+        axpy_in_place(&mut b.base, -1.0, self.x);
+        if let Some(c) = corr {
+            axpy_in_place(&mut b.base, -1.0, c);
+        }
+        let rp_norm = self.rp_red.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut refine = 0;
+        loop {
+            op_at_into(red, &dy, &mut b.aty);
+            axpy_into(dz, self.rd, -1.0, &b.aty);
+            triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
+            axpy_into(dx, &b.base, -1.0, &b.tmp);
+            // Iterative refinement through the operators themselves: the residual
+            // 𝒜(ΔX) − R_p is what becomes primal infeasibility.
+            if refine < 6 {
+                op_a_into(red, dx, &mut b.ah);
+                let r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
+                let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if rn > 1e-15 * (1.0 + self.norm_b + rp_norm) {
+                    let delta = self.schur.solve(&r);
+                    dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
+                    refine += 1;
+                    continue;
+                }
+            }
+            sym_in_place(dx);
+            return dy;
         }
     }
 }

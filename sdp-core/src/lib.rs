@@ -39,11 +39,12 @@ pub mod sdpa;
 pub mod settings;
 pub mod solution;
 mod stdform;
+mod work;
 
 pub use error::{ProblemError, SettingsError, SolveError};
 pub use problem::{Block, Entry, Problem, ProblemBuilder};
 pub use settings::{Settings, SettingsBuilder, Verbosity};
-pub use solution::{BlockMatrix, BlockValue, Certificate, Info, Solution, Status};
+pub use solution::{BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, Solution, Status};
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {

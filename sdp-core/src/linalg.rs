@@ -52,6 +52,17 @@ pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
 /// The smallest eigenvalue of the symmetric tridiagonal matrix with diagonal `d` and
 /// off-diagonal `e`, by bisection on the Sturm count inside the Gershgorin interval.
 fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
+    tridiagonal_min_eigenvalue_below(d, e, f64::INFINITY).unwrap_or(f64::NAN)
+}
+
+/// As `tridiagonal_min_eigenvalue`, but `None` when the smallest eigenvalue is not below
+/// `threshold` (found with one Sturm count, so a block that cannot limit a step costs
+/// `O(n)` instead of a bisection).
+pub(crate) fn tridiagonal_min_eigenvalue_below(
+    d: &[f64],
+    e: &[f64],
+    threshold: f64,
+) -> Option<f64> {
     let n = d.len();
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -59,6 +70,9 @@ fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
         let r = if i > 0 { e[i - 1].abs() } else { 0.0 } + if i < n - 1 { e[i].abs() } else { 0.0 };
         lo = lo.min(d[i] - r);
         hi = hi.max(d[i] + r);
+    }
+    if lo >= threshold {
+        return None;
     }
     let scale = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
     // Number of eigenvalues below x (LDLᵀ pivots of T − xI that are negative).
@@ -77,6 +91,12 @@ fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
         }
         count
     };
+    if threshold < hi {
+        if count_below(threshold) == 0 {
+            return None;
+        }
+        hi = threshold;
+    }
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi || hi - lo <= 2.0 * f64::EPSILON * scale {
@@ -88,7 +108,7 @@ fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
             lo = mid;
         }
     }
-    0.5 * (lo + hi)
+    Some(0.5 * (lo + hi))
 }
 
 #[cfg(test)]

@@ -8,50 +8,62 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 use rayon::prelude::*;
 
-/// `M` (lower triangle filled, `m×m`) for the current `X` and `W = Z⁻¹`.
+/// `M` (both triangles, `m×m`, written over `mat`) for the current `X` and `W = Z⁻¹`.
 pub(crate) fn assemble(
     sf: &StdForm,
     x: &[BlockValue],
     w: &[BlockValue],
     parallel: bool,
-) -> Mat<f64> {
+    mat: &mut Mat<f64>,
+) {
     let m = sf.m;
-    let column = |j: usize| -> Vec<f64> {
-        let mut col = vec![0.0; j + 1];
+    let column = |j: usize, col: &mut [f64]| {
         for &(blk, idx) in &sf.var_blocks[j] {
             let bd = &sf.blocks[blk];
             match (&x[blk], &w[blk]) {
                 (BlockValue::Dense(xb), BlockValue::Dense(wb)) => {
-                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), &mut col)
+                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), col)
                 }
-                (BlockValue::Diag(xb), BlockValue::Diag(wb)) => {
-                    diag_column(bd, idx, xb, wb, &mut col)
-                }
+                (BlockValue::Diag(xb), BlockValue::Diag(wb)) => diag_column(bd, idx, xb, wb, col),
                 _ => unreachable!("block kinds agree"),
             }
         }
-        col
     };
-    let cols: Vec<Vec<f64>> = if parallel {
-        (0..m).into_par_iter().map(column).collect()
+    if parallel {
+        let cols: Vec<Vec<f64>> = (0..m)
+            .into_par_iter()
+            .map(|j| {
+                let mut col = vec![0.0; j + 1];
+                column(j, &mut col);
+                col
+            })
+            .collect();
+        for (j, col) in cols.iter().enumerate() {
+            for (i, &v) in col.iter().enumerate() {
+                mat[(j, i)] = v;
+                mat[(i, j)] = v;
+            }
+        }
     } else {
-        (0..m).map(column).collect()
-    };
-    let mut mat = Mat::zeros(m, m);
-    for (j, col) in cols.iter().enumerate() {
-        for (i, &v) in col.iter().enumerate() {
-            mat[(j, i)] = v;
-            mat[(i, j)] = v;
+        // Sequential: one column buffer for all columns.
+        let mut col = vec![0.0; m];
+        for j in 0..m {
+            let c = &mut col[..=j];
+            c.fill(0.0);
+            column(j, c);
+            for (i, &v) in c.iter().enumerate() {
+                mat[(j, i)] = v;
+                mat[(i, j)] = v;
+            }
         }
     }
     for (blk, bd) in sf.blocks.iter().enumerate() {
         if let (Some(sv), BlockValue::Dense(xb), BlockValue::Dense(wb)) =
             (&bd.svec, &x[blk], &w[blk])
         {
-            add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, &mut mat);
+            add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, mat);
         }
     }
-    mat
 }
 
 /// The F1 contributions of one block, batched as one product `Âᵀ [s_j …]` (see

@@ -285,6 +285,31 @@ pub struct Info {
     pub mu: f64,
     /// Times the Schur complement needed regularisation or an LDLᵀ fallback.
     pub schur_fallbacks: usize,
+    /// Where the time went, by phase of the iterations.
+    #[serde(default)]
+    pub phases: PhaseTimes,
+}
+
+/// Wall-clock seconds of a solve by phase ([`Info::phases`]); the four add up to
+/// [`Info::solve_seconds`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseTimes {
+    /// Assembling the Schur complement `Mᵢⱼ = tr(Aᵢ X Aⱼ Z⁻¹)` of the Newton systems.
+    pub schur_assembly_seconds: f64,
+    /// Factoring it (Cholesky, with its regularised retries and fallback).
+    pub schur_cholesky_seconds: f64,
+    /// Step lengths: the largest steps keeping `X` and `Z` positive semidefinite
+    /// (triangular solves and smallest eigenvalues of `L⁻¹ ΔX L⁻ᵀ`).
+    pub step_length_seconds: f64,
+    /// Everything else: set-up (scaling, standard form, dependent constraints), residuals
+    /// and measures, factoring `X` and `Z` and inverting `Z`, the right-hand sides and
+    /// back-substitutions, the primal projection of the end game (which assembles and
+    /// factors a second Schur-like matrix) and unscaling.
+    pub other_seconds: f64,
+    /// Estimated floating-point operations (a multiply-add counts two) of the Schur
+    /// assemblies and Cholesky factorisations timed above: per iteration the operation
+    /// count of the formula chosen for every (constraint, block) pair, plus `m³/3`.
+    pub schur_flops: f64,
 }
 
 /// The result of a solve, in the user's units.

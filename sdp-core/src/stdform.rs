@@ -222,6 +222,34 @@ impl StdForm {
         }
     }
 
+    /// Estimated floating-point operations of one Schur assembly (a multiply-add counts
+    /// two), from the operation counts the formulas were chosen by (without the weight of
+    /// faer's faster kernels): F1 `2n²r + n·nnz`, F2 `n·nnz + 4r·Σ nnz`, F3
+    /// `2 nnz·Σ nnz` per (constraint, block) pair, and `Σ nnz` products per diagonal entry.
+    pub fn assembly_flops(&self) -> f64 {
+        let mut total = 0.0;
+        for bd in &self.blocks {
+            let n = bd.block.dim() as f64;
+            let mut prefix = 0.0f64;
+            for cb in &bd.cons {
+                prefix += cb.upper.len() as f64;
+                let nnz = cb.full.len() as f64;
+                let r = cb.rows.len() as f64;
+                let madds = if bd.block.is_diag() {
+                    nnz * prefix / n.max(1.0) + nnz
+                } else {
+                    match cb.formula {
+                        Formula::Dense => 2.0 * n * n * r + n * nnz + prefix,
+                        Formula::RowSparse => n * nnz + 2.0 * r * 2.0 * prefix,
+                        Formula::Sparse => nnz * 2.0 * prefix,
+                    }
+                };
+                total += 2.0 * madds;
+            }
+        }
+        total
+    }
+
     /// Total order `n` of the cone (sum of block orders).
     pub fn cone_dim(&self) -> usize {
         self.blocks.iter().map(|b| b.block.dim()).sum()

@@ -1,0 +1,598 @@
+//! The interior-point method's arithmetic on block matrices, in place: every buffer is
+//! allocated once per solve (in [`Workspace`]) and reused by every iteration, and every dense
+//! kernel runs through faer with an explicit [`Par`] (never faer's global setting, which
+//! would wake the rayon pool for 5×5 blocks).
+
+use crate::solution::BlockValue;
+use crate::stdform::StdForm;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt;
+use faer::linalg::evd::tridiag;
+use faer::linalg::matmul::matmul;
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+
+/// Block orders from which the dense kernels of one block use both cores (when the solve
+/// runs in parallel at all): below this, waking the pool costs more than it saves.
+const PAR_BLOCK_ORDER: usize = 96;
+
+/// The parallelism of a dense kernel on a block of order `n`.
+pub(crate) fn block_par(n: usize, parallel: bool) -> Par {
+    if parallel && n >= PAR_BLOCK_ORDER {
+        Par::rayon(0)
+    } else {
+        Par::Seq
+    }
+}
+
+/// Zeros with the block structure of `a`.
+pub(crate) fn zeros_like(a: &[BlockValue]) -> Vec<BlockValue> {
+    a.iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => BlockValue::Dense(Mat::zeros(g.nrows(), g.ncols())),
+            BlockValue::Diag(d) => BlockValue::Diag(vec![0.0; d.len()]),
+        })
+        .collect()
+}
+
+/// `dst = src` (same structure).
+pub(crate) fn copy_blocks(dst: &mut [BlockValue], src: &[BlockValue]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        match (d, s) {
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => p.copy_from(q),
+            (BlockValue::Diag(p), BlockValue::Diag(q)) => p.copy_from_slice(q),
+            _ => unreachable!("same structure"),
+        }
+    }
+}
+
+/// `dst = s·src`.
+pub(crate) fn scale_into(dst: &mut [BlockValue], s: f64, src: &[BlockValue]) {
+    for (d, v) in dst.iter_mut().zip(src) {
+        match (d, v) {
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                zip_cols(p.as_mut(), q.as_ref(), |a, b| *a = s * b)
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q)) => {
+                p.iter_mut().zip(q).for_each(|(a, b)| *a = s * b)
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+}
+
+/// `a += alpha·b`.
+pub(crate) fn axpy_in_place(a: &mut [BlockValue], alpha: f64, b: &[BlockValue]) {
+    for (u, v) in a.iter_mut().zip(b) {
+        match (u, v) {
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                zip_cols(p.as_mut(), q.as_ref(), |x, y| *x += alpha * y)
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q)) => {
+                p.iter_mut().zip(q).for_each(|(x, y)| *x += alpha * y)
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+}
+
+/// `out = a + alpha·b`.
+pub(crate) fn axpy_into(out: &mut [BlockValue], a: &[BlockValue], alpha: f64, b: &[BlockValue]) {
+    copy_blocks(out, a);
+    axpy_in_place(out, alpha, b);
+}
+
+fn zip_cols(mut p: MatMut<'_, f64>, q: MatRef<'_, f64>, f: impl Fn(&mut f64, f64)) {
+    for j in 0..p.ncols() {
+        let pc = p
+            .rb_mut()
+            .col_mut(j)
+            .try_as_col_major_mut()
+            .expect("owned column");
+        let qc = q.col(j).try_as_col_major().expect("owned column");
+        pc.as_slice_mut()
+            .iter_mut()
+            .zip(qc.as_slice())
+            .for_each(|(a, &b)| f(a, b));
+    }
+}
+
+/// Replaces every dense block by its symmetric part `(G + Gᵀ)/2`.
+pub(crate) fn sym_in_place(a: &mut [BlockValue]) {
+    for b in a {
+        if let BlockValue::Dense(g) = b {
+            symmetrize_in_place(g.as_mut());
+        }
+    }
+}
+
+/// Zeros the strictly upper triangle (a Cholesky factor computed in place leaves the
+/// input there).
+fn zero_upper(mut g: MatMut<'_, f64>) {
+    for j in 1..g.ncols() {
+        for i in 0..j.min(g.nrows()) {
+            g[(i, j)] = 0.0;
+        }
+    }
+}
+
+fn symmetrize_in_place(mut g: MatMut<'_, f64>) {
+    for j in 0..g.ncols() {
+        for i in j + 1..g.nrows() {
+            let v = 0.5 * (g[(i, j)] + g[(j, i)]);
+            g[(i, j)] = v;
+            g[(j, i)] = v;
+        }
+    }
+}
+
+/// `out = P Q R` (dense: `P (Q R)` with `tmp` holding `Q R`; diagonal: elementwise).
+pub(crate) fn triple_into(
+    out: &mut BlockValue,
+    p: &BlockValue,
+    q: &BlockValue,
+    r: &BlockValue,
+    tmp: &mut BlockValue,
+    parallel: bool,
+) {
+    match (out, p, q, r, tmp) {
+        (
+            BlockValue::Dense(o),
+            BlockValue::Dense(p),
+            BlockValue::Dense(q),
+            BlockValue::Dense(r),
+            BlockValue::Dense(t),
+        ) => {
+            let par = block_par(o.nrows(), parallel);
+            matmul(t.as_mut(), Accum::Replace, q.as_ref(), r.as_ref(), 1.0, par);
+            matmul(o.as_mut(), Accum::Replace, p.as_ref(), t.as_ref(), 1.0, par);
+        }
+        (BlockValue::Diag(o), BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), _) => {
+            for (k, v) in o.iter_mut().enumerate() {
+                *v = p[k] * q[k] * r[k];
+            }
+        }
+        _ => unreachable!("same structure"),
+    }
+}
+
+/// `out[k] = P[k] Q[k] R[k]` for every block.
+pub(crate) fn triple_blocks(
+    out: &mut [BlockValue],
+    p: &[BlockValue],
+    q: &[BlockValue],
+    r: &[BlockValue],
+    tmp: &mut [BlockValue],
+    parallel: bool,
+) {
+    for ((((o, p), q), r), t) in out.iter_mut().zip(p).zip(q).zip(r).zip(tmp.iter_mut()) {
+        triple_into(o, p, q, r, t, parallel);
+    }
+}
+
+/// `out = 𝒜*(y) = Σ yᵢ Aᵢ`.
+pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
+    for (blk, bd) in sf.blocks.iter().enumerate() {
+        let target = &mut out[blk];
+        match target {
+            BlockValue::Dense(g) => g.fill(0.0),
+            BlockValue::Diag(d) => d.iter_mut().for_each(|v| *v = 0.0),
+        }
+        for cb in &bd.cons {
+            let yi = y[cb.var];
+            if yi == 0.0 {
+                continue;
+            }
+            match target {
+                BlockValue::Dense(g) => {
+                    for &(a, b, v) in &cb.upper {
+                        g[(a, b)] += yi * v;
+                        if a != b {
+                            g[(b, a)] += yi * v;
+                        }
+                    }
+                }
+                BlockValue::Diag(d) => {
+                    for &(a, _, v) in &cb.upper {
+                        d[a] += yi * v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `out = 𝒜(H)`, `out[i] = ⟨Aᵢ, H⟩` (for a dense `H`, its symmetric part).
+pub(crate) fn op_a_into(sf: &StdForm, h: &[BlockValue], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate().take(sf.m) {
+        *o = sf.var_blocks[i]
+            .iter()
+            .map(|&(blk, idx)| {
+                let cb = &sf.blocks[blk].cons[idx];
+                match &h[blk] {
+                    BlockValue::Dense(g) => cb
+                        .upper
+                        .iter()
+                        .map(|&(a, b, v)| {
+                            if a == b {
+                                v * g[(a, a)]
+                            } else {
+                                v * (g[(a, b)] + g[(b, a)])
+                            }
+                        })
+                        .sum::<f64>(),
+                    BlockValue::Diag(d) => cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>(),
+                }
+            })
+            .sum();
+    }
+}
+
+/// Scratch of one solve: the largest faer stack any block kernel needs, and two dense
+/// buffers per block for the step lengths.
+pub(crate) struct Workspace {
+    buf: MemBuffer,
+    /// Per dense block: two `n×n` buffers (empty for diagonal blocks).
+    sq: Vec<(Mat<f64>, Mat<f64>)>,
+    /// Householder factor buffer of the tridiagonal reduction per block.
+    householder: Vec<Mat<f64>>,
+    /// Diagonal and off-diagonal of the tridiagonal matrix.
+    d: Vec<f64>,
+    e: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers for blocks shaped like `like` and Schur complements of order `m`.
+    pub(crate) fn new(like: &[BlockValue], m: usize, parallel: bool) -> Self {
+        let mut req = StackReq::EMPTY;
+        let mut nmax = 0;
+        let mut sq = Vec::with_capacity(like.len());
+        let mut householder = Vec::with_capacity(like.len());
+        for b in like {
+            match b {
+                BlockValue::Dense(g) => {
+                    let n = g.nrows();
+                    let par = block_par(n, parallel);
+                    nmax = nmax.max(n);
+                    req = req.or(llt::factor::cholesky_in_place_scratch::<f64>(
+                        n,
+                        par,
+                        Default::default(),
+                    ));
+                    req = req.or(llt::inverse::inverse_scratch::<f64>(n, par));
+                    if n >= 2 {
+                        req = req.or(tridiag::tridiag_in_place_scratch::<f64>(
+                            n,
+                            Par::Seq,
+                            Default::default(),
+                        ));
+                        let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(
+                            n, n,
+                        );
+                        householder.push(Mat::zeros(bs, n - 1));
+                    } else {
+                        householder.push(Mat::zeros(0, 0));
+                    }
+                    sq.push((Mat::zeros(n, n), Mat::zeros(n, n)));
+                }
+                BlockValue::Diag(_) => {
+                    sq.push((Mat::zeros(0, 0), Mat::zeros(0, 0)));
+                    householder.push(Mat::zeros(0, 0));
+                }
+            }
+        }
+        let mpar = if parallel { Par::rayon(0) } else { Par::Seq };
+        req = req.or(llt::factor::cholesky_in_place_scratch::<f64>(
+            m,
+            mpar,
+            Default::default(),
+        ));
+        Workspace {
+            buf: MemBuffer::new(req),
+            sq,
+            householder,
+            d: Vec::with_capacity(nmax),
+            e: Vec::with_capacity(nmax),
+        }
+    }
+}
+
+/// Cholesky factors (lower triangle; the upper one is garbage) of a block matrix, and, for
+/// `Z`, the inverse `W = Z⁻¹`.
+pub(crate) struct Factor {
+    /// Per dense block the factor `L` (lower triangle), empty for diagonal blocks.
+    pub l: Vec<Mat<f64>>,
+}
+
+impl Factor {
+    /// Buffers for blocks shaped like `like`.
+    pub(crate) fn new(like: &[BlockValue]) -> Self {
+        Factor {
+            l: like
+                .iter()
+                .map(|b| match b {
+                    BlockValue::Dense(g) => Mat::zeros(g.nrows(), g.ncols()),
+                    BlockValue::Diag(_) => Mat::zeros(0, 0),
+                })
+                .collect(),
+        }
+    }
+
+    /// Factors `a` in place of the previous factor; fills `inv` with `a⁻¹` (symmetric) when
+    /// given. `false` if `a` is not numerically positive definite.
+    pub(crate) fn factor(
+        &mut self,
+        a: &[BlockValue],
+        mut inv: Option<&mut [BlockValue]>,
+        ws: &mut Workspace,
+        parallel: bool,
+    ) -> bool {
+        for (k, b) in a.iter().enumerate() {
+            match b {
+                BlockValue::Dense(g) => {
+                    let n = g.nrows();
+                    let par = block_par(n, parallel);
+                    let l = &mut self.l[k];
+                    l.copy_from(g);
+                    let stack = MemStack::new(&mut ws.buf);
+                    if llt::factor::cholesky_in_place(
+                        l.as_mut(),
+                        Default::default(),
+                        par,
+                        stack,
+                        Default::default(),
+                    )
+                    .is_err()
+                    {
+                        return false;
+                    }
+                    if (0..n).any(|i| !(l[(i, i)] > 0.0) || !l[(i, i)].is_finite()) {
+                        return false;
+                    }
+                    zero_upper(l.as_mut());
+                    if let Some(inv) = inv.as_deref_mut() {
+                        let BlockValue::Dense(out) = &mut inv[k] else {
+                            unreachable!("same structure")
+                        };
+                        let stack = MemStack::new(&mut ws.buf);
+                        llt::inverse::inverse(out.as_mut(), l.as_ref(), par, stack);
+                        for j in 0..n {
+                            for i in j + 1..n {
+                                out[(j, i)] = out[(i, j)];
+                            }
+                        }
+                    }
+                }
+                BlockValue::Diag(d) => {
+                    if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+                        return false;
+                    }
+                    if let Some(inv) = inv.as_deref_mut() {
+                        let BlockValue::Diag(out) = &mut inv[k] else {
+                            unreachable!("same structure")
+                        };
+                        out.iter_mut().zip(d).for_each(|(o, v)| *o = 1.0 / v);
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
+///
+/// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`; a block whose `λmin` is above `−1/α` for
+/// the best `α` so far cannot lower it and is dismissed with one Sturm count (exact: the
+/// result is the same as computing every eigenvalue).
+pub(crate) fn max_step(
+    a: &[BlockValue],
+    fac: &Factor,
+    da: &[BlockValue],
+    cap: f64,
+    ws: &mut Workspace,
+) -> f64 {
+    let mut alpha = cap;
+    for (k, (blk, d)) in a.iter().zip(da).enumerate() {
+        match (blk, d) {
+            (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
+                let l = fac.l[k].as_ref();
+                let n = l.nrows();
+                if n == 0 {
+                    continue;
+                }
+                let (w, wt) = &mut ws.sq[k];
+                // W = L⁻¹ ΔA L⁻ᵀ
+                w.copy_from(dm);
+                solve_lower_triangular_in_place(l, w.as_mut(), Par::Seq);
+                wt.copy_from(w.transpose());
+                solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
+                symmetrize_in_place(wt.as_mut());
+                // Only λ < −1/α matters.
+                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                let lam = min_eigenvalue_below(
+                    wt.as_mut(),
+                    &mut ws.householder[k],
+                    &mut ws.d,
+                    &mut ws.e,
+                    &mut ws.buf,
+                    threshold,
+                );
+                match lam {
+                    None => {}
+                    Some(l) if l.is_nan() => return 0.0,
+                    Some(l) if l < 0.0 => alpha = alpha.min(-1.0 / l),
+                    Some(_) => {}
+                }
+            }
+            (BlockValue::Diag(av), BlockValue::Diag(dv)) => {
+                for (x, dx) in av.iter().zip(dv) {
+                    if *dx < 0.0 {
+                        alpha = alpha.min(-x / dx);
+                    }
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+    alpha
+}
+
+/// The smallest eigenvalue of the symmetric `a` (lower triangle read, `a` destroyed) if it
+/// is below `threshold`, else `None`; NaN on non-finite input. Tridiagonal reduction by
+/// faer, then Sturm bisection (as [`crate::linalg::min_eigenvalue`]).
+fn min_eigenvalue_below(
+    mut a: MatMut<'_, f64>,
+    householder: &mut Mat<f64>,
+    d: &mut Vec<f64>,
+    e: &mut Vec<f64>,
+    buf: &mut MemBuffer,
+    threshold: f64,
+) -> Option<f64> {
+    let n = a.nrows();
+    if !a.rb().norm_max().is_finite() {
+        return Some(f64::NAN);
+    }
+    d.clear();
+    e.clear();
+    if n == 1 {
+        let v = a[(0, 0)];
+        return (v < threshold).then_some(v);
+    }
+    {
+        tridiag::tridiag_in_place(
+            a.rb_mut(),
+            householder.as_mut(),
+            Par::Seq,
+            MemStack::new(buf),
+            Default::default(),
+        );
+        d.extend((0..n).map(|i| a[(i, i)]));
+        e.extend((0..n - 1).map(|i| a[(i + 1, i)]));
+    }
+    crate::linalg::tridiagonal_min_eigenvalue_below(d, e, threshold)
+}
+
+/// The Schur complement (kept for iterative refinement) and its factorisation, in buffers
+/// reused by every iteration.
+pub(crate) struct SchurFactor {
+    /// The assembled matrix `M` (both triangles).
+    pub m: Mat<f64>,
+    /// The Cholesky factor of `M` (or of `M` plus a small multiple of the diagonal).
+    l: Mat<f64>,
+    /// The Bunch–Kaufman fallback when no Cholesky factorisation succeeded.
+    lblt: Option<faer::linalg::solvers::Lblt<f64>>,
+    par: Par,
+    buf: MemBuffer,
+}
+
+impl SchurFactor {
+    /// Buffers for an `m×m` Schur complement.
+    pub(crate) fn new(m: usize, parallel: bool) -> Self {
+        let par = if parallel { Par::rayon(0) } else { Par::Seq };
+        SchurFactor {
+            m: Mat::zeros(m, m),
+            l: Mat::zeros(m, m),
+            lblt: None,
+            par,
+            buf: MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(
+                m,
+                par,
+                Default::default(),
+            )),
+        }
+    }
+
+    fn try_llt(&mut self, shift: f64) -> bool {
+        self.l.copy_from(&self.m);
+        if shift != 0.0 {
+            for i in 0..self.l.nrows() {
+                self.l[(i, i)] += shift;
+            }
+        }
+        let ok = llt::factor::cholesky_in_place(
+            self.l.as_mut(),
+            Default::default(),
+            self.par,
+            MemStack::new(&mut self.buf),
+            Default::default(),
+        )
+        .is_ok();
+        if ok {
+            zero_upper(self.l.as_mut());
+        }
+        ok
+    }
+
+    /// Factors [`SchurFactor::m`]: Cholesky; on failure add a growing multiple of the
+    /// diagonal, then Bunch–Kaufman. `false` if `M` is not finite.
+    pub(crate) fn factor(&mut self, fallbacks: &mut usize) -> bool {
+        self.lblt = None;
+        if self.try_llt(0.0) {
+            return true;
+        }
+        *fallbacks += 1;
+        let dmax = (0..self.m.nrows())
+            .map(|i| self.m[(i, i)].abs())
+            .fold(0.0, f64::max);
+        for k in [1e-14, 1e-12, 1e-10] {
+            if self.try_llt(k * dmax.max(1e-300)) {
+                return true;
+            }
+        }
+        if self.m.as_ref().norm_max().is_finite() {
+            self.lblt = Some(self.m.lblt(faer::Side::Lower));
+            return true;
+        }
+        false
+    }
+
+    fn solve1(&self, v: &mut Mat<f64>) {
+        match &self.lblt {
+            None => {
+                solve_lower_triangular_in_place(self.l.as_ref(), v.as_mut(), self.par);
+                faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+                    self.l.transpose(),
+                    v.as_mut(),
+                    self.par,
+                );
+            }
+            Some(lb) => {
+                use faer::linalg::solvers::Solve;
+                lb.solve_in_place(v.as_mut());
+            }
+        }
+    }
+
+    /// Solves `M v = rhs` with two steps of iterative refinement.
+    pub(crate) fn solve(&self, rhs: &[f64]) -> Vec<f64> {
+        let n = rhs.len();
+        let b = Mat::from_fn(n, 1, |i, _| rhs[i]);
+        let mut v = b.clone();
+        self.solve1(&mut v);
+        let bn = b.norm_l2();
+        let mut r = Mat::<f64>::zeros(n, 1);
+        for _ in 0..2 {
+            // r = b − M v (the product first, as the residual of the unfactored matrix).
+            matmul(
+                r.as_mut(),
+                Accum::Replace,
+                self.m.as_ref(),
+                v.as_ref(),
+                1.0,
+                self.par,
+            );
+            for i in 0..n {
+                r[(i, 0)] = b[(i, 0)] - r[(i, 0)];
+            }
+            let rn = r.norm_l2();
+            if !(rn > 1e-15 * bn) {
+                break;
+            }
+            self.solve1(&mut r);
+            v += &r;
+        }
+        (0..n).map(|i| v[(i, 0)]).collect()
+    }
+}
