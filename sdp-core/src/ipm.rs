@@ -178,7 +178,9 @@ impl Context<'_> {
         let ax = op_a(sf, x);
         let rp: Vec<f64> = sf.b.iter().zip(&ax).map(|(b, a)| b - a).collect();
         let aty = op_at(sf, y);
-        let rd = axpy(&axpy(&self.c_blocks, -1.0, z), -1.0, &aty);
+        let mut rd = self.c_blocks.clone();
+        axpy_in_place(&mut rd, -1.0, z);
+        axpy_in_place(&mut rd, -1.0, &aty);
         let pobj = inner(&self.c_blocks, x);
         let dobj: f64 = sf.b.iter().zip(y).map(|(b, y)| b * y).sum();
         let xz = inner(x, z);
@@ -370,6 +372,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut dx = zeros_like(&x);
     let mut dz = zeros_like(&x);
     let mut rp_red = vec![0.0; red.m];
+    phases.setup_seconds = start.elapsed().as_secs_f64();
     loop {
         meas = ctx.measures(&x, &y, &z);
         if verbose {
@@ -549,7 +552,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             }
         }
     }
-    finish(
+    let sol = finish(
         &ctx,
         status,
         x,
@@ -561,7 +564,24 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         certificate,
         start,
         phases,
-    )
+    );
+    if verbose {
+        let p = &sol.info.phases;
+        let t = sol.info.solve_seconds.max(1e-300);
+        eprintln!(
+            "sdp-core: {} after {} iterations in {:.3} ms: Schur assembly {:.1} %, Schur Cholesky {:.1} %, step lengths {:.1} %, other {:.1} % (set-up {:.1} %); {:.2e} Schur flop/s",
+            sol.status,
+            sol.info.iterations,
+            1e3 * t,
+            100.0 * p.schur_assembly_seconds / t,
+            100.0 * p.schur_cholesky_seconds / t,
+            100.0 * p.step_length_seconds / t,
+            100.0 * p.other_seconds / t,
+            100.0 * p.setup_seconds / t,
+            p.schur_flops / (p.schur_assembly_seconds + p.schur_cholesky_seconds).max(1e-300)
+        );
+    }
+    sol
 }
 
 fn worst_measure(m: &Measures) -> f64 {
@@ -865,7 +885,10 @@ impl Direction<'_> {
             triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
             axpy_into(dx, &b.base, -1.0, &b.tmp);
             // Iterative refinement through the operators themselves: the residual
-            // 𝒜(ΔX) − R_p is what becomes primal infeasibility.
+            // 𝒜(ΔX) − R_p is what becomes primal infeasibility. (Stopping it when a step
+            // does not reduce the residual saves most of these passes, but measured on
+            // SDPLIB and the paper's file it changes which end-game iterate is reached, and
+            // the paper's raw file then ends in `reduced_accuracy`; so all six stay.)
             if refine < 6 {
                 op_a_into(red, dx, &mut b.ah);
                 let r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();

@@ -5,6 +5,7 @@
 use crate::solution::BlockValue;
 use crate::stdform::{BlockData, ConstraintBlock, Formula, StdForm, Svec};
 use faer::linalg::matmul::matmul;
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatRef, Par};
 use rayon::prelude::*;
 
@@ -77,26 +78,33 @@ fn add_f1_batched(
     mat: &mut Mat<f64>,
 ) {
     let npos = sv.positions.len();
-    let s_column = |&jidx: &usize| -> Vec<f64> {
-        let g = dense_g(&bd.cons[jidx], x, w);
-        sv.positions
-            .iter()
-            .map(|&(a, b)| {
-                if a == b {
-                    g[(a, a)]
-                } else {
-                    g[(a, b)] + g[(b, a)]
-                }
-            })
-            .collect()
+    let n = x.nrows();
+    let mut smat = Mat::<f64>::zeros(npos, sv.f1.len());
+    let s_column = |k: usize, mut col: faer::ColMut<'_, f64>, buf: &mut GBuffers| {
+        let g = dense_g(&bd.cons[sv.f1[k]], x, w, buf);
+        for (p, &(a, b)) in sv.positions.iter().enumerate() {
+            col[p] = if a == b {
+                g[(a, a)]
+            } else {
+                g[(a, b)] + g[(b, a)]
+            };
+        }
     };
-    let cols: Vec<Vec<f64>> = if parallel {
-        sv.f1.par_iter().map(s_column).collect()
+    if parallel {
+        smat.as_mut()
+            .par_col_chunks_mut(1)
+            .enumerate()
+            .for_each_init(
+                || GBuffers::new(n),
+                |buf, (k, c)| s_column(k, c.col_mut(0), buf),
+            );
     } else {
-        sv.f1.iter().map(s_column).collect()
-    };
-    let smat = Mat::<f64>::from_fn(npos, cols.len(), |p, k| cols[k][p]);
-    let mut prod = Mat::<f64>::zeros(bd.cons.len(), cols.len());
+        let mut buf = GBuffers::new(n);
+        for k in 0..sv.f1.len() {
+            s_column(k, smat.as_mut().col_mut(k), &mut buf);
+        }
+    }
+    let mut prod = Mat::<f64>::zeros(bd.cons.len(), sv.f1.len());
     let par = if parallel { Par::rayon(0) } else { Par::Seq };
     matmul(
         prod.as_mut(),
@@ -118,25 +126,46 @@ fn add_f1_batched(
     }
 }
 
-/// `G = X Aⱼ Z⁻¹ = X[:, R] (Aⱼ Z⁻¹)[R, :]` formed densely.
-fn dense_g(cj: &ConstraintBlock, x: MatRef<'_, f64>, w: MatRef<'_, f64>) -> Mat<f64> {
-    let n = x.nrows();
-    let tt = rows_times(cj, w);
-    let r = cj.rows.len();
-    let mut xr = Mat::<f64>::zeros(n, r);
-    for (kk, &k) in cj.rows.iter().enumerate() {
-        xr.col_mut(kk).copy_from(x.col(k));
+/// Scratch of [`dense_g`] for blocks of order `n`.
+struct GBuffers {
+    xr: Mat<f64>,
+    tt: Mat<f64>,
+    g: Mat<f64>,
+}
+
+impl GBuffers {
+    fn new(n: usize) -> Self {
+        GBuffers {
+            xr: Mat::zeros(n, n),
+            tt: Mat::zeros(n, n),
+            g: Mat::zeros(n, n),
+        }
     }
-    let mut g = Mat::<f64>::zeros(n, n);
+}
+
+/// `G = X Aⱼ Z⁻¹ = X[:, R] (Aⱼ Z⁻¹)[R, :]` formed densely (in `buf.g`).
+fn dense_g<'b>(
+    cj: &ConstraintBlock,
+    x: MatRef<'_, f64>,
+    w: MatRef<'_, f64>,
+    buf: &'b mut GBuffers,
+) -> &'b Mat<f64> {
+    let r = cj.rows.len();
+    let mut tt = buf.tt.as_mut().subcols_mut(0, r);
+    rows_times_into(cj, w, tt.rb_mut());
+    let mut xr = buf.xr.as_mut().subcols_mut(0, r);
+    for (kk, &k) in cj.rows.iter().enumerate() {
+        xr.rb_mut().col_mut(kk).copy_from(x.col(k));
+    }
     matmul(
-        g.as_mut(),
+        buf.g.as_mut(),
         Accum::Replace,
-        xr.as_ref(),
-        tt.transpose(),
+        xr.rb(),
+        tt.rb().transpose(),
         1.0,
         Par::Seq,
     );
-    g
+    &buf.g
 }
 
 /// Contributions of column `j = bd.cons[idx].var` in a dense block.
@@ -186,11 +215,18 @@ fn psd_column(bd: &BlockData, idx: usize, x: MatRef<'_, f64>, w: MatRef<'_, f64>
 
 /// `Tᵀ` (`n×r`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
 fn rows_times(cj: &ConstraintBlock, w: MatRef<'_, f64>) -> Mat<f64> {
+    let mut tt = Mat::<f64>::zeros(w.nrows(), cj.rows.len());
+    rows_times_into(cj, w, tt.as_mut());
+    tt
+}
+
+/// [`rows_times`] written over `tt` (`n×r`).
+fn rows_times_into(cj: &ConstraintBlock, w: MatRef<'_, f64>, mut tt: faer::MatMut<'_, f64>) {
     let n = w.nrows();
     let r = cj.rows.len();
-    let mut tt = Mat::<f64>::zeros(n, r);
+    tt.fill(0.0);
     for kk in 0..r {
-        let mut col = tt.col_mut(kk);
+        let mut col = tt.rb_mut().col_mut(kk);
         for &(_, c, v) in &cj.full[cj.row_start[kk]..cj.row_start[kk + 1]] {
             // column kk of Tᵀ += v · W[:, c]  (W symmetric)
             let wc = w.col(c);
@@ -199,7 +235,6 @@ fn rows_times(cj: &ConstraintBlock, w: MatRef<'_, f64>) -> Mat<f64> {
             }
         }
     }
-    tt
 }
 
 /// Contributions of column `j` in a diagonal block: `Σ_k Aᵢ[k] Aⱼ[k] x_k / z_k`.

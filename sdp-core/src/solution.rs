@@ -306,6 +306,10 @@ pub struct PhaseTimes {
     /// back-substitutions, the primal projection of the end game (which assembles and
     /// factors a second Schur-like matrix) and unscaling.
     pub other_seconds: f64,
+    /// The part of `other_seconds` spent before the first iteration: scaling, the standard
+    /// form with its classification of every (constraint, block) pair, the search for
+    /// linearly dependent constraints and the buffers of the iterations.
+    pub setup_seconds: f64,
     /// Estimated floating-point operations (a multiply-add counts two) of the Schur
     /// assemblies and Cholesky factorisations timed above: per iteration the operation
     /// count of the formula chosen for every (constraint, block) pair, plus `m³/3`.

@@ -411,6 +411,29 @@ pub(crate) fn max_step(
                 symmetrize_in_place(wt.as_mut());
                 // Only λ < −1/α matters.
                 let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
+                // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
+                // quarter of the tridiagonal reduction, and most blocks pass it.
+                if alpha.is_finite() && wt.norm_max().is_finite() {
+                    w.copy_from(&*wt);
+                    for j in 0..n {
+                        for i in j..n {
+                            w[(i, j)] *= alpha;
+                        }
+                        w[(j, j)] += 1.0;
+                    }
+                    if llt::factor::cholesky_in_place(
+                        w.as_mut(),
+                        Default::default(),
+                        Par::Seq,
+                        MemStack::new(&mut ws.buf),
+                        Default::default(),
+                    )
+                    .is_ok()
+                    {
+                        continue;
+                    }
+                }
                 let lam = min_eigenvalue_below(
                     wt.as_mut(),
                     &mut ws.householder[k],
