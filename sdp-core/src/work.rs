@@ -619,3 +619,75 @@ impl SchurFactor {
         (0..n).map(|i| v[(i, 0)]).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lam_min(a: &Mat<f64>) -> f64 {
+        a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0]
+    }
+
+    /// The step length against eigenvalues of `A + αΔA` from faer's full decomposition,
+    /// for a dense block, a diagonal block, with and without a binding cap.
+    #[test]
+    fn max_step_is_the_boundary_of_the_cone() {
+        for n in [1usize, 2, 3, 6, 11] {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5) % 9) as f64 - 4.0);
+            let a = &b * b.transpose() + Mat::<f64>::identity(n, n);
+            let d = Mat::<f64>::from_fn(n, n, |i, j| ((i + 2 * j) % 5) as f64 - 3.0);
+            let d = &d + d.transpose();
+            let blocks = vec![
+                BlockValue::Dense(a.clone()),
+                BlockValue::Diag(vec![2.0, 1.0]),
+            ];
+            let dirs = vec![
+                BlockValue::Dense(d.clone()),
+                BlockValue::Diag(vec![1.0, 0.5]),
+            ];
+            let mut ws = Workspace::new(&blocks, 3, false);
+            let mut fac = Factor::new(&blocks);
+            assert!(fac.factor(&blocks, None, &mut ws, false));
+            let alpha = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
+            assert!(alpha.is_finite() && alpha > 0.0, "n = {n}: {alpha}");
+            let at = |t: f64| lam_min(&(&a + &d * faer::Scale(t)));
+            assert!(at(0.999 * alpha) > 0.0, "n = {n}: inside");
+            assert!(at(1.001 * alpha) < 0.0, "n = {n}: outside");
+            // A cap below the boundary is returned as it is.
+            let capped = max_step(&blocks, &fac, &dirs, 0.5 * alpha, &mut ws);
+            assert_eq!(capped, 0.5 * alpha);
+            // The diagonal block limits when its ratio is smaller.
+            let dirs2 = vec![
+                BlockValue::Dense(d.clone()),
+                BlockValue::Diag(vec![-4.0 / (0.25 * alpha), 0.5]),
+            ];
+            let a2 = max_step(&blocks, &fac, &dirs2, f64::INFINITY, &mut ws);
+            assert!((a2 - 0.125 * alpha).abs() <= 1e-14 * alpha, "n = {n}: {a2}");
+        }
+    }
+
+    /// The in-place inverse against `Z Z⁻¹ = I`, and a factorisation that must fail.
+    #[test]
+    fn factor_inverts_and_rejects_indefinite_blocks() {
+        let z = Mat::<f64>::from_fn(5, 5, |i, j| {
+            if i == j {
+                4.0
+            } else {
+                1.0 / (1 + i + j) as f64
+            }
+        });
+        let blocks = vec![BlockValue::Dense(z.clone()), BlockValue::Diag(vec![4.0])];
+        let mut ws = Workspace::new(&blocks, 1, false);
+        let mut fac = Factor::new(&blocks);
+        let mut inv = zeros_like(&blocks);
+        assert!(fac.factor(&blocks, Some(&mut inv), &mut ws, false));
+        let BlockValue::Dense(w) = &inv[0] else {
+            unreachable!()
+        };
+        let err = (&z * w - Mat::<f64>::identity(5, 5)).norm_max();
+        assert!(err < 1e-14, "{err}");
+        assert_eq!(inv[1], BlockValue::Diag(vec![0.25]));
+        let bad = vec![BlockValue::Dense(-z), BlockValue::Diag(vec![4.0])];
+        assert!(!fac.factor(&bad, None, &mut ws, false));
+    }
+}

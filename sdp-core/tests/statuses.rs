@@ -451,3 +451,24 @@ fn sequential_solves_are_bit_identical() {
         assert_bit_identical(&a, &c);
     }
 }
+
+/// The phase times of `Info` add up to the solve time, and the Schur flop count is at least
+/// that of the Cholesky factorisations (`m³/3` per iteration).
+#[test]
+fn phase_times_add_up() {
+    let mut b = sdp_core::ProblemBuilder::new(vec![sdp_core::Block::Psd(2)], 1);
+    b.set_objective(0, 1.0).unwrap();
+    b.add_entry(1, 0, 0, 0, 1.0).unwrap();
+    b.add_entry(1, 0, 1, 1, 1.0).unwrap();
+    b.add_entry(0, 0, 0, 1, -1.0).unwrap();
+    let sol = sdp_core::solve(&b.build().unwrap(), &sdp_core::Settings::default()).unwrap();
+    let p = &sol.info.phases;
+    let sum = p.schur_assembly_seconds
+        + p.schur_cholesky_seconds
+        + p.step_length_seconds
+        + p.other_seconds;
+    assert!((sum - sol.info.solve_seconds).abs() <= 1e-9 * (1.0 + sol.info.solve_seconds));
+    assert!(p.setup_seconds <= p.other_seconds);
+    assert!(p.schur_flops >= sol.info.iterations as f64 / 3.0);
+    assert!(sol.info.iterations > 0);
+}

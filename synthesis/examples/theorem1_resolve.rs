@@ -12,6 +12,9 @@ use faer::Mat;
 use synthesis::mip;
 use synthesis::theorem1::{LmiOptions, Theorem1};
 
+/// `tr Γ`, status and iterations of one solve.
+type Outcome = (f64, sdp_core::Status, usize);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(1000);
@@ -27,39 +30,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let start = std::time::Instant::now();
     let chunk = n.div_ceil(threads.max(1)).max(1);
-    let results: Vec<Result<Vec<(f64, sdp_core::Status, usize)>, String>> =
-        std::thread::scope(|s| {
-            let handles: Vec<_> = rs
-                .chunks(chunk)
-                .map(|part| {
-                    let (poly, q, options) = (&poly, &q, &options);
-                    s.spawn(move || -> Result<Vec<_>, String> {
-                        let mut t1 = Theorem1::new(
-                            poly.vertices(),
-                            q.as_ref(),
-                            Mat::<f64>::identity(1, 1).as_ref(),
-                            options,
-                        )
-                        .map_err(|e| e.to_string())?;
-                        let mut out = Vec::with_capacity(part.len());
-                        for &r in part {
-                            t1.set_r(faer::mat![[r]].as_ref())
-                                .map_err(|e| e.to_string())?;
-                            let sol = t1.solve().map_err(|e| format!("R = {r}: {e}"))?;
-                            out.push((sol.trace_gamma, sol.status, sol.lmi.sdp.info.iterations));
-                        }
-                        if t1.model_mut().lowerings() != 1 {
-                            return Err(format!("lowered {} times", t1.model_mut().lowerings()));
-                        }
-                        Ok(out)
-                    })
+    let results: Vec<Result<Vec<Outcome>, String>> = std::thread::scope(|s| {
+        let handles: Vec<_> = rs
+            .chunks(chunk)
+            .map(|part| {
+                let (poly, q, options) = (&poly, &q, &options);
+                s.spawn(move || -> Result<Vec<_>, String> {
+                    let mut t1 = Theorem1::new(
+                        poly.vertices(),
+                        q.as_ref(),
+                        Mat::<f64>::identity(1, 1).as_ref(),
+                        options,
+                    )
+                    .map_err(|e| e.to_string())?;
+                    let mut out = Vec::with_capacity(part.len());
+                    for &r in part {
+                        t1.set_r(faer::mat![[r]].as_ref())
+                            .map_err(|e| e.to_string())?;
+                        let sol = t1.solve().map_err(|e| format!("R = {r}: {e}"))?;
+                        out.push((sol.trace_gamma, sol.status, sol.lmi.sdp.info.iterations));
+                    }
+                    if t1.model_mut().lowerings() != 1 {
+                        return Err(format!("lowered {} times", t1.model_mut().lowerings()));
+                    }
+                    Ok(out)
                 })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("worker panicked"))
-                .collect()
-        });
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("worker panicked"))
+            .collect()
+    });
     let wall = start.elapsed().as_secs_f64();
     let mut all = Vec::new();
     for r in results {
