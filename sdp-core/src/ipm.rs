@@ -559,10 +559,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     }
     // Double precision stalled above the tolerances: continue in double-double.
     if settings.extended_precision
-        && matches!(
-            status,
-            Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations
-        )
+        && matches!(status, Status::NumericalError | Status::ReducedAccuracy)
+        && iterations < settings.max_iterations
         && refine::iteration_cost(red) <= settings.extended_budget
     {
         let eg = refine::EndGame {
@@ -578,7 +576,9 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             Some((_, bx, by, bz)) => (bx, by, bz),
             None => (&x, &y, &z),
         };
-        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, EXTENDED_ITERATIONS, |x, y, z| {
+        // `max_iterations` counts both phases.
+        let budget = EXTENDED_ITERATIONS.min(settings.max_iterations - iterations);
+        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z| {
             let me = ctx.measures(x, y, z);
             if verbose {
                 eprintln!(
@@ -654,7 +654,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     sol
 }
 
-/// Iterations the double-double end game may take.
+/// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
 
 /// The stopping test, on DIMACS measures in the user's units.

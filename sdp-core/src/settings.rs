@@ -34,7 +34,7 @@ pub struct Settings {
     pub tol_reduced: f64,
     /// Tolerance on a normalised infeasibility certificate (default 1e-8).
     pub tol_infeasible: f64,
-    /// Iteration limit (default 100).
+    /// Iteration limit, double-double end game included (default 100).
     pub max_iterations: usize,
     /// Wall-clock limit in seconds (default: none).
     pub time_limit: Option<f64>,
