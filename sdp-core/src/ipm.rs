@@ -354,6 +354,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut stall = 0usize;
     let mut since_best = 0usize;
     let mut best_worst: Option<f64> = None;
+    let mut previous_tick = start.elapsed().as_secs_f64();
     let keep_best_below = if settings.extended_precision {
         settings.tol_reduced.max(1e-3)
     } else {
@@ -441,7 +442,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             break;
         }
         if let Some(t) = settings.time_limit {
-            if start.elapsed().as_secs_f64() >= t {
+            // Stop at the limit, or before it when one more iteration (as long as the last
+            // one) would end more than 5 % past it.
+            let now = start.elapsed().as_secs_f64();
+            let last_iteration = now - previous_tick;
+            previous_tick = now;
+            if now >= t || (iterations > 0 && now + last_iteration > 1.05 * t) {
                 status = Status::TimeLimit;
                 break;
             }
