@@ -355,6 +355,11 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut since_best = 0usize;
     let mut best_worst: Option<f64> = None;
     let mut previous_tick = start.elapsed().as_secs_f64();
+    let mut dependent_cert = if keep.len() < m {
+        dependent_certificate(problem, keep, settings)
+    } else {
+        None
+    };
     let keep_best_below = if settings.extended_precision {
         settings.tol_reduced.max(1e-3)
     } else {
@@ -428,7 +433,13 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             status = Status::NumericalError;
             break;
         }
-        // Infeasibility (SDPA primal infeasible ⇔ internal dual infeasible, and vice versa).
+        // Infeasibility: first an inconsistent dependent constraint (exact, from the data),
+        // then the iterates (SDPA primal infeasible ⇔ internal dual infeasible, and vice versa).
+        if let Some(cert) = dependent_cert.take() {
+            status = Status::DualInfeasible;
+            certificate = Some(cert);
+            break;
+        }
         if let Some(cert) = detect_infeasibility(&ctx, &x, &y, &z, &meas, settings) {
             status = match cert {
                 Certificate::PrimalInfeasible { .. } => Status::PrimalInfeasible,
@@ -991,6 +1002,68 @@ impl Direction<'_> {
             return dy;
         }
     }
+}
+
+/// A dual infeasibility certificate from the constraints left out as dependent: if
+/// `F_k = Σ_j λ_j F_j` over the kept `j` (checked in the user's units, by the Gram matrix of
+/// the unscaled data) but `c_k ≠ Σ_j λ_j c_j`, no `Y` satisfies `⟨Fᵢ,Y⟩ = cᵢ`, and
+/// `x = (e_k − Σ_j λ_j e_j) / −(c_k − Σ_j λ_j c_j)` has `Σ xᵢFᵢ = 0 ⪰ 0` and `cᵀx = −1`.
+/// This covers a variable that appears in no constraint (`F_k = 0`) but has a cost.
+fn dependent_certificate(
+    problem: &Problem,
+    keep: &[usize],
+    settings: &Settings,
+) -> Option<Certificate> {
+    let m = problem.num_vars();
+    let user = StdForm::new(problem, &Scaling::identity(problem));
+    let g = gram(&user);
+    let r = keep.len();
+    let gk = Mat::<f64>::from_fn(r, r, |a, b| g[(keep[a], keep[b])]);
+    let llt = if r > 0 {
+        Some(gk.llt(Side::Lower).ok()?)
+    } else {
+        None
+    };
+    let c = problem.c();
+    for k in (0..m).filter(|k| keep.binary_search(k).is_err()) {
+        let lambda: Vec<f64> = match &llt {
+            Some(l) => {
+                use faer::linalg::solvers::Solve;
+                let rhs = Mat::<f64>::from_fn(r, 1, |a, _| g[(keep[a], k)]);
+                let sol = l.solve(&rhs);
+                (0..r).map(|a| sol[(a, 0)]).collect()
+            }
+            None => Vec::new(),
+        };
+        let gkk = g[(k, k)];
+        let fit: f64 = lambda.iter().zip(keep).map(|(l, &j)| l * g[(j, k)]).sum();
+        if !(gkk - fit <= 1e-10 * gkk) {
+            continue; // not (numerically) dependent after all
+        }
+        let delta = c[k] - lambda.iter().zip(keep).map(|(l, &j)| l * c[j]).sum::<f64>();
+        let size = c[k].abs()
+            + lambda
+                .iter()
+                .zip(keep)
+                .map(|(l, &j)| (l * c[j]).abs())
+                .sum::<f64>();
+        if !(delta.abs() > 1e-8 * size.max(f64::MIN_POSITIVE)) {
+            continue; // consistent: the constraint is merely redundant
+        }
+        let mut x = vec![0.0; m];
+        x[k] = 1.0;
+        for (l, &j) in lambda.iter().zip(keep) {
+            x[j] -= l;
+        }
+        for v in &mut x {
+            *v /= -delta;
+        }
+        let cert = Certificate::DualInfeasible { x };
+        if cert.violation(problem) <= settings.tol_infeasible {
+            return Some(cert);
+        }
+    }
+    None
 }
 
 /// The constraints kept for the Newton systems: an independent subset found by a pivoted

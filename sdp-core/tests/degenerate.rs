@@ -231,12 +231,10 @@ fn rank_deficient_inconsistent_is_not_optimal() {
     check_honest_dual_infeasible(&p, &sol);
 }
 
-/// The same, asking for the certificate: today the solve ends `numerical_error` after 16
-/// iterations (the dependent F₃ is left out of the Newton systems by
-/// `independent_constraints` in ipm.rs, so its residual ⟨F₃,Y⟩ − c₃ = −1 can never shrink,
-/// and the ray x = (1, 1, −1) with Σ xᵢFᵢ = 0 is never looked for).
+/// The same, asking for the certificate: the dependent F₃ is left out of the Newton systems
+/// and its inconsistency gives the ray x = (1, 1, −1) with Σ xᵢFᵢ = 0 before the first
+/// iteration.
 #[test]
-#[ignore = "sdp-core reports numerical_error, not dual_infeasible, for an inconsistent dependent constraint (ipm.rs, see the robustness report)"]
 fn rank_deficient_inconsistent_is_dual_infeasible() {
     let p = rank_deficient(3.0);
     let sol = solve(&p, &Settings::default()).unwrap();
@@ -263,10 +261,9 @@ fn variable_in_no_constraint_with_a_cost_is_not_optimal() {
     }
 }
 
-/// The same, asking for the certificate x = −sign(c₂)·e₂: today `numerical_error` after 10
-/// iterations (F₂ = 0 is dropped as dependent and its residual −c₂ stays).
+/// The same, asking for the certificate x = −e₂/c₂ (found before the first iteration: F₂ = 0
+/// is dropped as dependent and its cost is inconsistent).
 #[test]
-#[ignore = "sdp-core reports numerical_error, not dual_infeasible, for Fᵢ = 0 with cᵢ ≠ 0 (ipm.rs, see the robustness report)"]
 fn variable_in_no_constraint_with_a_cost_is_dual_infeasible() {
     for c2 in [0.5, -0.5] {
         let p = unconstrained_with_cost(c2);
