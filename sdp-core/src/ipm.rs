@@ -588,6 +588,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             n: ctx.n,
         };
         let mut reached = None;
+        let double_phase = start.elapsed().as_secs_f64();
+        let deadline = double_phase * (1.0 + settings.extended_time_factor);
         // Start from the best iterate (the last ones may be the stalled, badly centred ones).
         let (sx, sy, sz) = match &best {
             Some((_, bx, by, bz)) => (bx, by, bz),
@@ -613,20 +615,23 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             }
             if is_optimal(&me, settings) {
                 reached = Some(Status::Optimal);
-                return None;
+                return refine::Verdict::Accept;
             }
             if settings
                 .time_limit
                 .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
             {
                 reached = Some(Status::TimeLimit);
-                return None;
+                return refine::Verdict::Stop;
             }
-            Some(worst_measure(&me))
+            if start.elapsed().as_secs_f64() > deadline {
+                return refine::Verdict::Stop;
+            }
+            refine::Verdict::Continue(worst_measure(&me))
         });
         // Keep whichever is better: the end game's answer or the point it replaces.
         let me = ctx.measures(&nx, &ny, &nz);
-        if reached.is_some() || worst_measure(&me) < worst_measure(&meas) {
+        if reached == Some(Status::Optimal) || worst_measure(&me) < worst_measure(&meas) {
             x = nx;
             y = ny;
             z = nz;

@@ -365,6 +365,16 @@ pub(crate) fn iteration_cost(sf: &StdForm) -> f64 {
     c
 }
 
+/// What the main loop says of a rounded iterate.
+pub(crate) enum Verdict {
+    /// Good enough: return it.
+    Accept,
+    /// Out of time: return the best iterate seen.
+    Stop,
+    /// Go on; the iterate's worst DIMACS measure.
+    Continue(f64),
+}
+
 /// An iterate rounded to `f64`: `(X, y, Z)`.
 type Rounded = (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>);
 
@@ -381,19 +391,19 @@ pub(crate) struct EndGame<'a> {
     pub n: f64,
 }
 
-/// One double-double iterate, with a callback deciding from its `f64` rounding whether it is
-/// good enough (returns the worst DIMACS measure, or `None` to stop: optimal or out of time).
+/// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
+/// rounding ([`Verdict`]).
 ///
-/// Runs at most `max_iter` iterations from `(x, y, z)` and returns the rounded iterate with
-/// the smallest measure seen (the starting point if none is better), and how many iterations
-/// ran.
+/// Runs at most `max_iter` iterations and returns the accepted iterate, or else the rounded
+/// iterate with the smallest measure seen (the starting point if none is better), and how
+/// many iterations ran.
 pub(crate) fn run(
     eg: &EndGame<'_>,
     x0: &[BlockValue],
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
-    mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Option<f64>,
+    mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Verdict,
 ) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
     let _ftz = FlushDenormals::new();
     let (sf, red) = (eg.sf, eg.red);
@@ -411,8 +421,10 @@ pub(crate) fn run(
         let yr: Vec<f64> = y.iter().map(|v| v.0).collect();
         let dy: Vec<D> = y.iter().zip(&yr).map(|(a, b)| *a - d(*b)).collect();
         let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, D::ONE, &op_at(sf, &dy))));
-        let Some(worst) = judge(&xr, &yr, &zr) else {
-            return (xr, yr, zr, iterations);
+        let worst = match judge(&xr, &yr, &zr) {
+            Verdict::Accept => return (xr, yr, zr, iterations),
+            Verdict::Stop => break,
+            Verdict::Continue(worst) => worst,
         };
         if best.as_ref().is_none_or(|bst| worst < bst.0) {
             best = Some((worst, (xr, yr, zr)));

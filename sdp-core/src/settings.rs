@@ -52,6 +52,10 @@ pub struct Settings {
     /// Largest estimated cost of one double-double iteration, in multiply-adds, for which the
     /// extended-precision end game runs (default 1e8: a fraction of a second each here).
     pub extended_budget: f64,
+    /// The end game stops (keeping its best iterate) once it has taken this many times the
+    /// double-precision phase's time (default 10), so that it never turns a millisecond
+    /// solve into seconds.
+    pub extended_time_factor: f64,
 }
 
 impl Default for Settings {
@@ -69,6 +73,7 @@ impl Default for Settings {
             verbosity: Verbosity::Quiet,
             extended_precision: true,
             extended_budget: 1e8,
+            extended_time_factor: 10.0,
         }
     }
 }
@@ -147,6 +152,11 @@ impl SettingsBuilder {
         self.0.extended_budget = flops;
         self
     }
+    /// Time limit of the double-double end game, as a multiple of the double phase's time.
+    pub fn extended_time_factor(mut self, factor: f64) -> Self {
+        self.0.extended_time_factor = factor;
+        self
+    }
     /// Validates and returns the settings.
     pub fn build(self) -> Result<Settings, SettingsError> {
         let s = self.0;
@@ -165,6 +175,12 @@ impl SettingsBuilder {
             return Err(SettingsError::NotPositive {
                 name: "max_iterations",
                 value: 0.0,
+            });
+        }
+        if !(s.extended_time_factor >= 0.0) {
+            return Err(SettingsError::NotPositive {
+                name: "extended_time_factor",
+                value: s.extended_time_factor,
             });
         }
         if !(s.extended_budget >= 0.0) {
