@@ -579,6 +579,11 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         && matches!(status, Status::NumericalError | Status::ReducedAccuracy)
         && iterations < settings.max_iterations
         && refine::iteration_cost(red) <= settings.extended_budget
+        // Not when its first iteration (estimated) would end more than 5 % past the limit.
+        && settings.time_limit.is_none_or(|t| {
+            start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * refine::iteration_cost(red)
+                <= 1.05 * t
+        })
     {
         let eg = refine::EndGame {
             sf,
@@ -589,6 +594,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         };
         let mut reached = None;
         let double_phase = start.elapsed().as_secs_f64();
+        let mut previous_tick = double_phase;
         let deadline = double_phase * (1.0 + settings.extended_time_factor);
         // Start from the best iterate (the last ones may be the stalled, badly centred ones).
         let (sx, sy, sz) = match &best {
@@ -617,9 +623,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 reached = Some(Status::Optimal);
                 return refine::Verdict::Accept;
             }
+            let now = start.elapsed().as_secs_f64();
+            let last_iteration = now - previous_tick;
+            previous_tick = now;
             if settings
                 .time_limit
-                .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
+                .is_some_and(|t| now >= t || now + last_iteration > 1.05 * t)
             {
                 reached = Some(Status::TimeLimit);
                 return refine::Verdict::Stop;
@@ -675,6 +684,11 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     }
     sol
 }
+
+/// Estimated seconds per double-double multiply-add of [`refine::iteration_cost`] (measured
+/// about 1.3e-8 on control5 here; taken larger to be safe), to keep the end game from
+/// starting an iteration that would overrun the time limit.
+const DD_SECONDS_PER_MADD: f64 = 2e-8;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
