@@ -585,17 +585,23 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 <= 1.05 * t
         })
     {
+        let mut reached = None;
+        let double_phase = start.elapsed().as_secs_f64();
+        let mut previous_tick = double_phase;
+        let deadline = double_phase * (1.0 + settings.extended_time_factor);
+        // An iteration is abandoned (inside its Schur complement) at the end game's own
+        // deadline or 5 % past the time limit, whichever comes first.
+        let hard = settings
+            .time_limit
+            .map_or(deadline, |t| deadline.min(1.05 * t));
         let eg = refine::EndGame {
             sf,
             red,
             keep,
             c: &ctx.c_blocks,
             n: ctx.n,
+            deadline: Some(start + std::time::Duration::from_secs_f64(hard.max(0.0))),
         };
-        let mut reached = None;
-        let double_phase = start.elapsed().as_secs_f64();
-        let mut previous_tick = double_phase;
-        let deadline = double_phase * (1.0 + settings.extended_time_factor);
         // Start from the best iterate (the last ones may be the stalled, badly centred ones).
         let (sx, sy, sz) = match &best {
             Some((_, bx, by, bz)) => (bx, by, bz),

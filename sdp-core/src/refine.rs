@@ -281,7 +281,12 @@ fn max_step(a: &[DBlock], l: &[Option<Mat<D>>], da: &[DBlock]) -> f64 {
 /// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. Sequential: the same loop over columns with rayon ran
 /// forty times slower on control5 (measured; two threads each doing double-double work
 /// through `fma` calls), so the threads are left to the `f64` phase.
-fn schur(sf: &StdForm, x: &[DBlock], w: &[DBlock]) -> Mat<D> {
+fn schur(
+    sf: &StdForm,
+    x: &[DBlock],
+    w: &[DBlock],
+    deadline: Option<std::time::Instant>,
+) -> Option<Mat<D>> {
     let m = sf.m;
     let column = |j: usize| -> Vec<D> {
         let mut col = vec![D::ZERO; m];
@@ -337,8 +342,20 @@ fn schur(sf: &StdForm, x: &[DBlock], w: &[DBlock]) -> Mat<D> {
         }
         col
     };
-    let cols: Vec<Vec<D>> = (0..m).map(column).collect();
-    Mat::from_fn(m, m, |i, j| if i >= j { cols[j][i] } else { cols[i][j] })
+    let mut cols: Vec<Vec<D>> = Vec::with_capacity(m);
+    for j in 0..m {
+        if deadline.is_some_and(|t| std::time::Instant::now() > t) {
+            return None;
+        }
+        cols.push(column(j));
+    }
+    Some(Mat::from_fn(m, m, |i, j| {
+        if i >= j {
+            cols[j][i]
+        } else {
+            cols[i][j]
+        }
+    }))
 }
 
 /// Rough cost of one double-double iteration in double-double multiply-adds (Schur
@@ -389,6 +406,8 @@ pub(crate) struct EndGame<'a> {
     pub c: &'a [BlockValue],
     /// Total cone dimension (for `μ`).
     pub n: f64,
+    /// When to abandon an iteration (checked once per Schur column).
+    pub deadline: Option<std::time::Instant>,
 }
 
 /// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
@@ -464,7 +483,10 @@ fn iterate(
         debug("X or Z not positive definite");
         return None;
     };
-    let mmat = schur(red, x, &w);
+    let Some(mmat) = schur(red, x, &w, eg.deadline) else {
+        debug("out of time");
+        return None;
+    };
     // Cholesky; when even double-double loses definiteness (the hinf problems' Schur
     // complements reach cond(M) > 1e32), a growing multiple of the diagonal is added and
     // refinement against the unregularised `M` removes its effect.
