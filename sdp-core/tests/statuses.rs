@@ -5,96 +5,14 @@
 // NaN-safe comparisons `!(a <= b)` are used on purpose: a NaN must fail the assertion.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use faer::{Mat, Side};
 use sdp_core::sdpa::{read_str, write_string};
 use sdp_core::{
     solve, Block, BlockMatrix, BlockValue, Certificate, Problem, ProblemBuilder, ProblemError,
     Settings, SettingsError, Solution, Status,
 };
 
-/// Dense copy of the symmetric `F_matrix` (block by block).
-fn dense(p: &Problem, matrix: usize) -> Vec<Mat<f64>> {
-    let mut out: Vec<Mat<f64>> = p
-        .blocks()
-        .iter()
-        .map(|b| Mat::zeros(b.dim(), b.dim()))
-        .collect();
-    for e in p.entries(matrix) {
-        out[e.block][(e.row, e.col)] += e.value;
-        if e.row != e.col {
-            out[e.block][(e.col, e.row)] += e.value;
-        }
-    }
-    out
-}
-
-fn to_dense(m: &BlockMatrix) -> Vec<Mat<f64>> {
-    m.blocks
-        .iter()
-        .map(|b| match b {
-            BlockValue::Dense(a) => a.clone(),
-            BlockValue::Diag(d) => {
-                Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
-            }
-        })
-        .collect()
-}
-
-fn inner(a: &[Mat<f64>], b: &[Mat<f64>]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(p, q)| {
-            let n = p.nrows();
-            (0..n)
-                .flat_map(|j| (0..n).map(move |i| p[(i, j)] * q[(i, j)]))
-                .sum::<f64>()
-        })
-        .sum()
-}
-
-/// Smallest eigenvalue over all blocks, computed here with faer (NaN if it fails).
-fn min_eig(a: &[Mat<f64>]) -> f64 {
-    a.iter()
-        .map(|m| {
-            m.self_adjoint_eigenvalues(Side::Lower)
-                .map(|ev| ev[0])
-                .unwrap_or(f64::NAN)
-        })
-        .fold(
-            f64::INFINITY,
-            |acc, v| if v.is_nan() { v } else { acc.min(v) },
-        )
-}
-
-/// `Σ xᵢFᵢ − t·F₀`, computed here.
-fn combination(p: &Problem, x: &[f64], t: f64) -> Vec<Mat<f64>> {
-    let mut out: Vec<Mat<f64>> = dense(p, 0)
-        .into_iter()
-        .map(|a| a * faer::Scale(-t))
-        .collect();
-    for (i, xi) in x.iter().enumerate() {
-        for (a, f) in out.iter_mut().zip(dense(p, i + 1)) {
-            *a += f * faer::Scale(*xi);
-        }
-    }
-    out
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(u, v)| u * v).sum()
-}
-
-fn describe(sol: &Solution) -> String {
-    format!(
-        "status {:?}, iterations {}, x = {:?}, pobj {:e}, dobj {:e}, dimacs {:?}",
-        sol.status,
-        sol.info.iterations,
-        sol.x,
-        sol.primal_objective,
-        sol.dual_objective,
-        sol.info.dimacs
-    )
-}
+mod common;
+use common::*;
 
 /// minimise x subject to [x 1; 1 x] ⪰ 0: optimum x = 1.
 fn two_by_two() -> Problem {
