@@ -575,16 +575,20 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         }
     }
     // Double precision stalled above the tolerances: continue in double-double.
-    if settings.extended_precision
+    let wants_end_game = settings.extended_precision
         && matches!(status, Status::NumericalError | Status::ReducedAccuracy)
         && iterations < settings.max_iterations
-        && refine::iteration_cost(red) <= settings.extended_budget
-        // Not when its first iteration (estimated) would end more than 5 % past the limit.
-        && settings.time_limit.is_none_or(|t| {
-            start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * refine::iteration_cost(red)
-                <= 1.05 * t
-        })
-    {
+        && refine::iteration_cost(red) <= settings.extended_budget;
+    // Not when its first iteration (estimated) would end more than 5 % past the limit: the
+    // time limit then is what stopped the solve, and the status says so.
+    let fits_in_time = settings.time_limit.is_none_or(|t| {
+        start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * refine::iteration_cost(red)
+            <= 1.05 * t
+    });
+    if wants_end_game && !fits_in_time {
+        status = Status::TimeLimit;
+    }
+    if wants_end_game && fits_in_time {
         let mut reached = None;
         let double_phase = start.elapsed().as_secs_f64();
         let mut previous_tick = double_phase;
@@ -655,6 +659,13 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         iterations += k;
         status = match reached {
             Some(s) => s,
+            // An iteration abandoned at the time limit (inside its Schur complement).
+            None if settings
+                .time_limit
+                .is_some_and(|t| start.elapsed().as_secs_f64() >= t) =>
+            {
+                Status::TimeLimit
+            }
             None if worst_measure(&meas) <= settings.tol_reduced => Status::ReducedAccuracy,
             None => status,
         };

@@ -300,20 +300,14 @@ fn schur(
                     let mut t = vec![D::ZERO; cj.rows.len() * n];
                     for (k, tk) in t.chunks_mut(n).enumerate() {
                         for &(_, c, v) in &cj.full[cj.row_start[k]..cj.row_start[k + 1]] {
-                            let v = d(v);
-                            for (a, b) in tk.iter_mut().zip(wb.col_as_slice(c)) {
-                                *a += v * *b;
-                            }
+                            kernel::axpy(tk, d(v), wb.col_as_slice(c));
                         }
                     }
                     // G[:, c] = Σ_k T[k, c] X[:, rows[k]].
                     let mut g = vec![D::ZERO; n * n];
                     for (c, gc) in g.chunks_mut(n).enumerate() {
                         for (k, &r) in cj.rows.iter().enumerate() {
-                            let tkc = t[k * n + c];
-                            for (a, b) in gc.iter_mut().zip(xb.col_as_slice(r)) {
-                                *a += tkc * *b;
-                            }
+                            kernel::axpy(gc, t[k * n + c], xb.col_as_slice(r));
                         }
                     }
                     for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
@@ -630,6 +624,55 @@ impl Drop for FlushDenormals {
         unsafe {
             core::arch::x86_64::_mm_setcsr(self.saved)
         };
+    }
+}
+
+/// The inner loop of the double-double Schur complement, `y ← y + a x`, written out so that
+/// the error-free product `fma(a, x, −a·x)` is an inline `vfmadd` where the CPU has FMA
+/// (checked at run time) instead of a call per operation.
+mod kernel {
+    use super::D;
+
+    /// The double-double `hi + lo` (already normalised).
+    #[inline(always)]
+    fn qd_pair(hi: f64, lo: f64) -> D {
+        let mut v = D::from_f64(hi);
+        v.1 = lo;
+        v
+    }
+
+    #[inline(always)]
+    fn body(y: &mut [D], a: D, x: &[D]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            // p + e = a·x exactly in the high parts, plus the cross terms.
+            let p = a.0 * xi.0;
+            let e = a.0.mul_add(xi.0, -p);
+            let e = a.0.mul_add(xi.1, a.1.mul_add(xi.0, e));
+            // (s, t) = y.hi + p exactly, then the low parts, then renormalise.
+            let s = yi.0 + p;
+            let bb = s - yi.0;
+            let t = (yi.0 - (s - bb)) + (p - bb);
+            let t = t + yi.1 + e;
+            let h = s + t;
+            *yi = qd_pair(h, t - (h - s));
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "fma")]
+    fn body_fma(y: &mut [D], a: D, x: &[D]) {
+        body(y, a, x)
+    }
+
+    /// `y ← y + a x` in double-double.
+    pub fn axpy(y: &mut [D], a: D, x: &[D]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has FMA (checked just above).
+            unsafe { body_fma(y, a, x) };
+            return;
+        }
+        body(y, a, x)
     }
 }
 

@@ -23,7 +23,9 @@ pub enum Status {
     ReducedAccuracy,
     /// The iteration limit was reached first.
     MaxIterations,
-    /// The time limit was reached first.
+    /// The time limit was reached first, or would have been by the next iteration (one
+    /// expected to end more than 5 % past it is not started). The best iterate is returned;
+    /// its DIMACS errors say how accurate it is (it may meet `tol_reduced`).
     TimeLimit,
     /// The method broke down (Schur complement not factorable, no progress possible)
     /// before any of the above could be claimed.
