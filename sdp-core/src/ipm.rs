@@ -360,6 +360,9 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     } else {
         None
     };
+    // Whether the double-double end game can take over from a stalled double phase.
+    let end_game_available =
+        settings.extended_precision && refine::iteration_cost(red) <= settings.extended_budget;
     let keep_best_below = if settings.extended_precision {
         settings.tol_reduced.max(1e-3)
     } else {
@@ -429,7 +432,14 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         }
         // Stalled in the end game: the best point is within `tol_reduced` and there has been
         // no 10 % progress on the worst measure for five iterations.
-        if since_best >= 5 && best_worst.is_some_and(|b| b <= settings.tol_reduced) {
+        // With the end game available, the same holds within 1e-3, where the end game starts
+        // (qap6: stuck at a relative gap of 2e-5 from iteration 13, for 47 iterations).
+        let stalled_below = if end_game_available {
+            keep_best_below
+        } else {
+            settings.tol_reduced
+        };
+        if since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below) {
             status = Status::NumericalError;
             break;
         }

@@ -296,31 +296,40 @@ fn schur(
             match (&x[blk], &w[blk]) {
                 (DBlock::Dense(xb), DBlock::Dense(wb)) => {
                     let n = xb.nrows();
-                    // Row k of T = (Aⱼ W)[rows, :] is Σ v W[:, c] over row k's nonzeros.
-                    let mut t = vec![D::ZERO; cj.rows.len() * n];
+                    // With a cover R (stdform::Cover): G = X[:, R] (Aⱼ W)[R, :] + (X B) W[R, :];
+                    // else R = the nonzero rows and the second term vanishes.
+                    let (rows, row_start, part, rest): (&[usize], &[usize], &[_], &[_]) =
+                        match &cj.cover {
+                            Some(cv) => (&cv.rows, &cv.row_start, &cv.part, &cv.rest),
+                            None => (&cj.rows, &cj.row_start, &cj.full, &[]),
+                        };
+                    // Row k of T = (Aⱼ W)[R, :] is Σ v W[:, c] over row R[k]'s nonzeros.
+                    let mut t = vec![D::ZERO; rows.len() * n];
                     for (k, tk) in t.chunks_mut(n).enumerate() {
-                        for &(_, c, v) in &cj.full[cj.row_start[k]..cj.row_start[k + 1]] {
+                        for &(_, c, v) in &part[row_start[k]..row_start[k + 1]] {
                             kernel::axpy(tk, d(v), wb.col_as_slice(c));
                         }
                     }
-                    // G[:, c] = Σ_k T[k, c] X[:, rows[k]].
+                    // Column k of X B is Σ v X[:, a] over B's entries (a, k, v).
+                    let mut xbm = vec![D::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
+                    for &(a, k, v) in rest {
+                        kernel::axpy(&mut xbm[k * n..(k + 1) * n], d(v), xb.col_as_slice(a));
+                    }
+                    // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
                     let mut g = vec![D::ZERO; n * n];
                     for (c, gc) in g.chunks_mut(n).enumerate() {
-                        for (k, &r) in cj.rows.iter().enumerate() {
+                        for (k, &r) in rows.iter().enumerate() {
                             kernel::axpy(gc, t[k * n + c], xb.col_as_slice(r));
+                        }
+                        if !xbm.is_empty() {
+                            let wc = wb.col_as_slice(c);
+                            for (k, &r) in rows.iter().enumerate() {
+                                kernel::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
+                            }
                         }
                     }
                     for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
-                        let mut acc = D::ZERO;
-                        for &(a, b, v) in &ci.upper {
-                            let e = if a == b {
-                                g[a * n + a]
-                            } else {
-                                g[b * n + a] + g[a * n + b]
-                            };
-                            acc += d(v) * e;
-                        }
-                        col[ci.var] += acc;
+                        col[ci.var] += kernel::gather(&ci.upper, &g, n);
                     }
                 }
                 (DBlock::Diag(xb), DBlock::Diag(wb)) => {
@@ -368,7 +377,7 @@ pub(crate) fn iteration_cost(sf: &StdForm) -> f64 {
         } else {
             let nnz: f64 = bd.cons.iter().map(|cb| cb.upper.len() as f64).sum();
             for cb in &bd.cons {
-                c += n * n * cb.rows.len() as f64 + n * cb.full.len() as f64 + 0.5 * nnz;
+                c += n * n * cb.dense_rank() as f64 + n * cb.full.len() as f64 + 0.5 * nnz;
             }
             c += 12.0 * n * n * n;
         }
@@ -508,14 +517,9 @@ fn iterate(
         let norm = rhs.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
         let mut last = f64::INFINITY;
         for _ in 0..4 {
+            // r = rhs − M v, by columns of the symmetric M.
             let r: Vec<D> = (0..rhs.len())
-                .map(|i| {
-                    let mut s = rhs[i];
-                    for (j, vj) in v.iter().enumerate() {
-                        s -= mmat[(i, j)] * *vj;
-                    }
-                    s
-                })
+                .map(|i| rhs[i] - kernel::dot(D::ZERO, mmat.col_as_slice(i), &v))
                 .collect();
             let rn = r.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
             if !(rn > 1e-30 * norm && rn < 0.5 * last) {
@@ -572,6 +576,12 @@ fn iterate(
     let gamma = 0.9 + 0.09 * ap.min(ad);
     let ap = (gamma * max_step(x, &lx, &dx)).min(1.0);
     let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
+    if std::env::var_os("SDP_CORE_DEBUG").is_some() {
+        eprintln!(
+            "sdp-core: double-double step: σ = {sigma:.3e}, α_p = {ap:.3}, α_d = {ad:.3}, μ = {:.3e}",
+            mu.0
+        );
+    }
     if !(ap.is_finite() && ad.is_finite()) || ap.max(ad) < 1e-12 {
         debug("step vanished");
         return None;
@@ -641,38 +651,124 @@ mod kernel {
         v
     }
 
+    /// `y + a·x` in double-double: the error-free product of the high parts by `fma`, the
+    /// cross terms, an error-free sum of the high parts, then one renormalisation.
     #[inline(always)]
-    fn body(y: &mut [D], a: D, x: &[D]) {
+    fn madd(y: D, a: D, x: D) -> D {
+        let p = a.0 * x.0;
+        let e = a.0.mul_add(x.0, -p);
+        let e = a.0.mul_add(x.1, a.1.mul_add(x.0, e));
+        let s = y.0 + p;
+        let bb = s - y.0;
+        let t = (y.0 - (s - bb)) + (p - bb);
+        let t = t + y.1 + e;
+        let h = s + t;
+        qd_pair(h, t - (h - s))
+    }
+
+    /// `y + v·x` for an `f64` coefficient `v`.
+    #[inline(always)]
+    fn madd_f64(y: D, v: f64, x: D) -> D {
+        let p = v * x.0;
+        let e = v.mul_add(x.0, -p);
+        let e = v.mul_add(x.1, e);
+        let s = y.0 + p;
+        let bb = s - y.0;
+        let t = (y.0 - (s - bb)) + (p - bb);
+        let t = t + y.1 + e;
+        let h = s + t;
+        qd_pair(h, t - (h - s))
+    }
+
+    #[inline(always)]
+    fn axpy_body(y: &mut [D], a: D, x: &[D]) {
         for (yi, xi) in y.iter_mut().zip(x) {
-            // p + e = a·x exactly in the high parts, plus the cross terms.
-            let p = a.0 * xi.0;
-            let e = a.0.mul_add(xi.0, -p);
-            let e = a.0.mul_add(xi.1, a.1.mul_add(xi.0, e));
-            // (s, t) = y.hi + p exactly, then the low parts, then renormalise.
-            let s = yi.0 + p;
-            let bb = s - yi.0;
-            let t = (yi.0 - (s - bb)) + (p - bb);
-            let t = t + yi.1 + e;
-            let h = s + t;
-            *yi = qd_pair(h, t - (h - s));
+            *yi = madd(*yi, a, *xi);
         }
+    }
+
+    #[inline(always)]
+    fn dot_body(s: D, a: &[D], b: &[D]) -> D {
+        let mut acc = s;
+        for (ai, bi) in a.iter().zip(b) {
+            acc = madd(acc, *ai, *bi);
+        }
+        acc
+    }
+
+    #[inline(always)]
+    fn gather_body(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+        let mut acc = D::ZERO;
+        for &(a, b, v) in upper {
+            acc = madd_f64(acc, v, g[b * n + a]);
+            if a != b {
+                acc = madd_f64(acc, v, g[a * n + b]);
+            }
+        }
+        acc
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "fma")]
-    fn body_fma(y: &mut [D], a: D, x: &[D]) {
-        body(y, a, x)
+    fn axpy_fma(y: &mut [D], a: D, x: &[D]) {
+        axpy_body(y, a, x)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "fma")]
+    fn dot_fma(s: D, a: &[D], b: &[D]) -> D {
+        dot_body(s, a, b)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "fma")]
+    fn gather_fma(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+        gather_body(upper, g, n)
+    }
+
+    /// Whether the CPU has FMA (`fma` is otherwise a library call per operation).
+    #[inline(always)]
+    fn has_fma() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
     }
 
     /// `y ← y + a x` in double-double.
     pub fn axpy(y: &mut [D], a: D, x: &[D]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("fma") {
+        if has_fma() {
             // SAFETY: the CPU has FMA (checked just above).
-            unsafe { body_fma(y, a, x) };
+            unsafe { axpy_fma(y, a, x) };
             return;
         }
-        body(y, a, x)
+        axpy_body(y, a, x)
+    }
+
+    /// `s + Σ aᵢ bᵢ` in double-double (pass `−a` for `s − Σ aᵢ bᵢ`).
+    pub fn dot(s: D, a: &[D], b: &[D]) -> D {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            // SAFETY: the CPU has FMA (checked just above).
+            return unsafe { dot_fma(s, a, b) };
+        }
+        dot_body(s, a, b)
+    }
+
+    /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
+    /// nonzeros `(a, b, v)`, `G` column-major of order `n`.
+    pub fn gather(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            // SAFETY: the CPU has FMA (checked just above).
+            return unsafe { gather_fma(upper, g, n) };
+        }
+        gather_body(upper, g, n)
     }
 }
 
@@ -683,21 +779,19 @@ mod kernel {
 /// panic"), and so does its Cholesky factorisation from order 130 on, where it turns
 /// blocked (both checked here). They are the textbook loops, in column order.
 mod dd {
-    use super::D;
+    use super::{kernel, D};
     use faer::Mat;
 
-    /// `A B`.
+    /// `A B`, column by column (`C[:, j] += B[l, j] A[:, l]`).
     pub fn matmul(a: &Mat<D>, b: &Mat<D>) -> Mat<D> {
         let (n, k, p) = (a.nrows(), a.ncols(), b.ncols());
         let mut c = Mat::from_fn(n, p, |_, _| D::ZERO);
         for j in 0..p {
+            let cj = c.col_as_slice_mut(j);
             for l in 0..k {
                 let blj = b[(l, j)];
-                if blj.0 == 0.0 {
-                    continue;
-                }
-                for i in 0..n {
-                    c[(i, j)] += a[(i, l)] * blj;
+                if blj.0 != 0.0 {
+                    kernel::axpy(cj, blj, a.col_as_slice(l));
                 }
             }
         }
@@ -705,43 +799,56 @@ mod dd {
     }
 
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
-    /// unless every pivot is positive and finite.
+    /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
     pub fn cholesky(a: &Mat<D>) -> Option<Mat<D>> {
         let n = a.nrows();
-        let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { D::ZERO });
+        let mut buf: Vec<D> = Vec::with_capacity(n * n);
         for j in 0..n {
-            let mut djj = l[(j, j)];
+            let col = a.col_as_slice(j);
+            buf.extend((0..n).map(|i| if i >= j { col[i] } else { D::ZERO }));
+        }
+        for j in 0..n {
+            let (done, rest) = buf.split_at_mut(j * n);
+            let cj = &mut rest[j..n];
+            // L[j.., j] = A[j.., j] − Σ_{k<j} L[j, k] L[j.., k].
             for k in 0..j {
-                djj -= l[(j, k)] * l[(j, k)];
+                let ck = &done[k * n..(k + 1) * n];
+                let ljk = ck[j];
+                if ljk.0 != 0.0 {
+                    kernel::axpy(cj, -ljk, &ck[j..n]);
+                }
             }
+            let djj = cj[0];
             if !(djj.0 > 0.0 && djj.0.is_finite()) {
                 return None;
             }
             let ljj = djj.sqrt();
-            l[(j, j)] = ljj;
             let inv = D::ONE / ljj;
-            for i in j + 1..n {
-                let mut s = l[(i, j)];
-                for k in 0..j {
-                    s -= l[(i, k)] * l[(j, k)];
-                }
-                l[(i, j)] = s * inv;
+            cj[0] = ljj;
+            for v in &mut cj[1..] {
+                *v *= inv;
             }
         }
-        Some(l)
+        Some(Mat::from_fn(n, n, |i, j| buf[j * n + i]))
+    }
+
+    /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
+    fn forward(l: &Mat<D>, v: &mut [D]) {
+        let n = l.nrows();
+        for k in 0..n {
+            let lk = l.col_as_slice(k);
+            v[k] /= lk[k];
+            let vk = v[k];
+            if vk.0 != 0.0 {
+                kernel::axpy(&mut v[k + 1..], -vk, &lk[k + 1..n]);
+            }
+        }
     }
 
     /// `B ← L⁻¹ B` for lower-triangular `L`.
     pub fn solve_lower_in_place(l: &Mat<D>, b: &mut Mat<D>) {
-        let n = l.nrows();
         for c in 0..b.ncols() {
-            for i in 0..n {
-                let mut s = b[(i, c)];
-                for k in 0..i {
-                    s -= l[(i, k)] * b[(k, c)];
-                }
-                b[(i, c)] = s / l[(i, i)];
-            }
+            forward(l, b.col_as_slice_mut(c));
         }
     }
 
@@ -749,19 +856,11 @@ mod dd {
     pub fn llt_solve(l: &Mat<D>, r: &[D]) -> Vec<D> {
         let n = l.nrows();
         let mut v = r.to_vec();
-        for i in 0..n {
-            let mut s = v[i];
-            for k in 0..i {
-                s -= l[(i, k)] * v[k];
-            }
-            v[i] = s / l[(i, i)];
-        }
+        forward(l, &mut v);
         for i in (0..n).rev() {
-            let mut s = v[i];
-            for k in i + 1..n {
-                s -= l[(k, i)] * v[k];
-            }
-            v[i] = s / l[(i, i)];
+            let li = l.col_as_slice(i);
+            let s = kernel::dot(D::ZERO, &li[i + 1..n], &v[i + 1..]);
+            v[i] = (v[i] - s) / li[i];
         }
         v
     }

@@ -143,13 +143,52 @@ impl GBuffers {
     }
 }
 
-/// `G = X Aⱼ Z⁻¹ = X[:, R] (Aⱼ Z⁻¹)[R, :]` formed densely (in `buf.g`).
+/// `G = X Aⱼ Z⁻¹ = X[:, R] (Aⱼ Z⁻¹)[R, :]` formed densely (in `buf.g`), `R` the nonzero
+/// rows; with a [`Cover`](crate::stdform::Cover) `R` of `Aⱼ`,
+/// `G = [X[:, R] | X B] [(Aⱼ W)[R, :]ᵀ | W[:, R]]ᵀ`, one product of inner dimension `2|R|`.
 fn dense_g<'b>(
     cj: &ConstraintBlock,
     x: MatRef<'_, f64>,
     w: MatRef<'_, f64>,
     buf: &'b mut GBuffers,
 ) -> &'b Mat<f64> {
+    if let Some(cv) = &cj.cover {
+        let r = cv.rows.len();
+        let n = x.nrows();
+        let mut left = buf.xr.as_mut().subcols_mut(0, 2 * r);
+        let mut right = buf.tt.as_mut().subcols_mut(0, 2 * r);
+        left.fill(0.0);
+        right.fill(0.0);
+        for (kk, &k) in cv.rows.iter().enumerate() {
+            left.rb_mut().col_mut(kk).copy_from(x.col(k));
+            right.rb_mut().col_mut(r + kk).copy_from(w.col(k));
+            // Column kk of (Aⱼ W)[R, :]ᵀ = Σ v W[:, c] over row R[kk]'s nonzeros.
+            let mut col = right.rb_mut().col_mut(kk);
+            for &(_, c, v) in &cv.part[cv.row_start[kk]..cv.row_start[kk + 1]] {
+                let wc = w.col(c);
+                for q in 0..n {
+                    col[q] += v * wc[q];
+                }
+            }
+        }
+        // (X B)[:, k] = Σ v X[:, a] over B's entries (a, k, v).
+        for &(a, kk, v) in &cv.rest {
+            let xa = x.col(a);
+            let mut col = left.rb_mut().col_mut(r + kk);
+            for q in 0..n {
+                col[q] += v * xa[q];
+            }
+        }
+        matmul(
+            buf.g.as_mut(),
+            Accum::Replace,
+            left.rb(),
+            right.rb().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        return &buf.g;
+    }
     let r = cj.rows.len();
     let mut tt = buf.tt.as_mut().subcols_mut(0, r);
     rows_times_into(cj, w, tt.rb_mut());

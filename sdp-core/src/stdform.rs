@@ -41,6 +41,99 @@ pub(crate) struct ConstraintBlock {
     pub row_start: Vec<usize>,
     /// The Schur formula chosen for this column and block.
     pub formula: Formula,
+    /// A cover of the nonzeros smaller than half the nonzero rows, if there is one (see
+    /// [`Cover`]); the dense formula `X Aⱼ W` then costs `2n²|R|` instead of `n²·rows`.
+    pub cover: Option<Cover>,
+}
+
+impl ConstraintBlock {
+    /// The inner dimension of the dense product `X Aⱼ W`: the nonzero rows, or twice the
+    /// cover.
+    pub fn dense_rank(&self) -> usize {
+        self.cover
+            .as_ref()
+            .map_or(self.rows.len(), |c| 2 * c.rows.len())
+    }
+}
+
+/// A set `R` of rows covering every nonzero `(a, b)` of `Aⱼ` (`a ∈ R` or `b ∈ R`). Then
+/// `(I − P_R) Aⱼ (I − P_R) = 0`, so `Aⱼ = P_R Aⱼ + (I − P_R) Aⱼ P_R` and, exactly,
+///
+/// `X Aⱼ W = X[:, R] (Aⱼ W)[R, :] + (X B) W[R, :]`,  `B = ((I − P_R) Aⱼ)[:, R]`,
+///
+/// two products of inner dimension `|R|`. The Lyapunov constraints `A Eᵢⱼ + Eᵢⱼ Aᵀ` of the
+/// control problems have nonzeros in every row but a cover `{i, j}` (SDPLIB control5: the
+/// `n²·rows` term falls 8×). Found greedily (the row covering most uncovered nonzeros first).
+#[derive(Clone, Debug)]
+pub(crate) struct Cover {
+    /// `R`, sorted.
+    pub rows: Vec<usize>,
+    /// Start in `part` of each row of `R` (length `|R| + 1`).
+    pub row_start: Vec<usize>,
+    /// The nonzeros `(r, c, v)` of both triangles with `r ∈ R`, grouped by row.
+    pub part: Vec<(usize, usize, f64)>,
+    /// The other nonzeros as `(a, k, v)`: `Aⱼ[a, R[k]] = v` with `a ∉ R` (the entries of `B`).
+    pub rest: Vec<(usize, usize, f64)>,
+}
+
+impl Cover {
+    /// The greedy cover of the nonzeros `full` (both triangles, grouped by the sorted
+    /// `rows`), if it has fewer than half as many rows.
+    fn of(full: &[(usize, usize, f64)], rows: &[usize], row_start: &[usize]) -> Option<Cover> {
+        let nr = rows.len();
+        if nr < 4 {
+            return None;
+        }
+        let local = |r: usize| rows.binary_search(&r).expect("a nonzero row");
+        // count[k]: uncovered nonzero pairs {rows[k], c} (the diagonal once).
+        let mut count: Vec<usize> = (0..nr).map(|k| row_start[k + 1] - row_start[k]).collect();
+        let mut chosen = vec![false; nr];
+        let mut picked = Vec::new();
+        loop {
+            let (k, &most) = count
+                .iter()
+                .enumerate()
+                .max_by_key(|&(k, c)| (*c, nr - k))?;
+            if most == 0 {
+                break;
+            }
+            if 2 * (picked.len() + 1) >= nr {
+                return None;
+            }
+            chosen[k] = true;
+            picked.push(k);
+            count[k] = 0;
+            for &(_, c, _) in &full[row_start[k]..row_start[k + 1]] {
+                let kc = local(c);
+                if kc != k && !chosen[kc] {
+                    count[kc] -= 1;
+                }
+            }
+        }
+        picked.sort_unstable();
+        let cover_rows: Vec<usize> = picked.iter().map(|&k| rows[k]).collect();
+        let mut part = Vec::new();
+        let mut start = Vec::with_capacity(picked.len() + 1);
+        for &k in &picked {
+            start.push(part.len());
+            part.extend_from_slice(&full[row_start[k]..row_start[k + 1]]);
+        }
+        start.push(part.len());
+        let rest = full
+            .iter()
+            .filter(|(a, _, _)| !chosen[local(*a)])
+            .map(|&(a, c, v)| {
+                let k = cover_rows.binary_search(&c).expect("covered by its column");
+                (a, k, v)
+            })
+            .collect();
+        Some(Cover {
+            rows: cover_rows,
+            row_start: start,
+            part,
+            rest,
+        })
+    }
 }
 
 /// One block of the standard form.
@@ -137,6 +230,11 @@ impl StdForm {
                 }
                 row_start.push(full.len());
                 let bd = &mut blocks[blk];
+                let cover = if bd.block.is_diag() {
+                    None
+                } else {
+                    Cover::of(&full, &rows, &row_start)
+                };
                 if bd.block.is_diag() {
                     for &(r, _, v) in &upper {
                         bd.diag_at[r].push((i, v));
@@ -150,6 +248,7 @@ impl StdForm {
                     rows,
                     row_start,
                     formula: Formula::Sparse,
+                    cover,
                 });
             }
         }
@@ -224,7 +323,7 @@ impl StdForm {
 
     /// Estimated floating-point operations of one Schur assembly (a multiply-add counts
     /// two), from the operation counts the formulas were chosen by (without the weight of
-    /// faer's faster kernels): F1 `2n²r + n·nnz`, F2 `n·nnz + 4r·Σ nnz`, F3
+    /// faer's faster kernels): F1 `2n²r + n·nnz` (`r` the nonzero rows, or twice the [`Cover`]), F2 `n·nnz + 4r·Σ nnz`, F3
     /// `2 nnz·Σ nnz` per (constraint, block) pair, and `Σ nnz` products per diagonal entry.
     pub fn assembly_flops(&self) -> f64 {
         let mut total = 0.0;
@@ -235,11 +334,12 @@ impl StdForm {
                 prefix += cb.upper.len() as f64;
                 let nnz = cb.full.len() as f64;
                 let r = cb.rows.len() as f64;
+                let rank = cb.dense_rank() as f64;
                 let madds = if bd.block.is_diag() {
                     nnz * prefix / n.max(1.0) + nnz
                 } else {
                     match cb.formula {
-                        Formula::Dense => 2.0 * n * n * r + n * nnz + prefix,
+                        Formula::Dense => 2.0 * n * n * rank + n * nnz + prefix,
                         Formula::RowSparse => n * nnz + 2.0 * r * 2.0 * prefix,
                         Formula::Sparse => nnz * 2.0 * prefix,
                     }
@@ -260,6 +360,10 @@ impl StdForm {
 /// formulas' gathers (used to weigh F1 against F2 and F3).
 const DENSE_SPEEDUP: f64 = 8.0;
 
+/// The same for the batched product `Âᵀ [s_j …]` of F1: one large matrix product runs
+/// faer's kernels at full speed (and `Â`'s structural zeros cost nothing extra to skip).
+const BATCHED_SPEEDUP: f64 = 32.0;
+
 /// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
 /// operation count (Fujisawa, Kojima and Nakata 1997).
 fn classify(bd: &mut BlockData) {
@@ -267,6 +371,18 @@ fn classify(bd: &mut BlockData) {
         return;
     }
     let n = bd.block.dim() as f64;
+    // F1 columns are batched (`add_f1_batched`): each costs one column of the product
+    // `Âᵀ s_j`, (distinct positions) × (constraints) multiply-adds at matmul speed, not
+    // the `Σ_{i ≤ j} nnz(Aᵢ)` of an unbatched inner product. One dense constraint makes
+    // every position distinct (gpp100: 5,050 × 101 per column, against the 10⁴ of F3).
+    let npos = {
+        let mut seen = std::collections::HashSet::new();
+        for cb in &bd.cons {
+            seen.extend(cb.upper.iter().map(|&(a, b, _)| (a, b)));
+        }
+        seen.len() as f64
+    };
+    let batched = npos * bd.cons.len() as f64 / BATCHED_SPEEDUP;
     let mut prefix = 0.0f64; // Σ_{i ≤ j} nnz(upper_i)
     for cb in &mut bd.cons {
         prefix += cb.upper.len() as f64;
@@ -275,7 +391,8 @@ fn classify(bd: &mut BlockData) {
         // The dense products run through faer's matmul kernels, several times faster per
         // multiply-add than the scalar gathers of F2 and F3 (measured on control5: a factor
         // of about eight), hence the weight.
-        let dense = n * nnz + 2.0 * n * n * r / DENSE_SPEEDUP + prefix;
+        let rank = cb.dense_rank() as f64;
+        let dense = n * nnz + 2.0 * n * n * rank / DENSE_SPEEDUP + batched;
         let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
         let sparse = nnz * 2.0 * prefix;
         cb.formula = if sparse <= dense.min(row_sparse) {
