@@ -214,7 +214,7 @@ fn sym(a: DBlocks) -> DBlocks {
 }
 
 /// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
-fn cholesky(a: &[DBlock]) -> Option<Vec<Option<Mat<D>>>> {
+fn cholesky(a: &[DBlock]) -> Option<Vec<Option<dd::Llt>>> {
     a.iter()
         .map(|b| match b {
             DBlock::Dense(g) => Some(Some(dd::cholesky(g)?)),
@@ -243,7 +243,7 @@ fn inverse(a: &[DBlock]) -> Option<DBlocks> {
 
 /// Largest `α` with `A + α ΔA ⪰ 0`: `λmin(L⁻¹ ΔA L⁻ᵀ)` formed in double-double, its
 /// eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them).
-fn max_step(a: &[DBlock], l: &[Option<Mat<D>>], da: &[DBlock]) -> f64 {
+fn max_step(a: &[DBlock], l: &[Option<dd::Llt>], da: &[DBlock]) -> f64 {
     let mut alpha = f64::INFINITY;
     for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
         match (blk, dblk) {
@@ -726,6 +726,120 @@ mod kernel {
         gather_body(upper, g, n)
     }
 
+    /// Four lanes of [`madd`] on deinterleaved high and low parts (AVX2).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn madd4(
+        yh: std::arch::x86_64::__m256d,
+        yl: std::arch::x86_64::__m256d,
+        ah: std::arch::x86_64::__m256d,
+        al: std::arch::x86_64::__m256d,
+        xh: std::arch::x86_64::__m256d,
+        xl: std::arch::x86_64::__m256d,
+    ) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+        use std::arch::x86_64::*;
+        // The operations of `madd`, in the same order (so lanes and scalars agree bit for bit).
+        let p = _mm256_mul_pd(ah, xh);
+        let e = _mm256_fmsub_pd(ah, xh, p);
+        let e = _mm256_fmadd_pd(ah, xl, _mm256_fmadd_pd(al, xh, e));
+        let s = _mm256_add_pd(yh, p);
+        let bb = _mm256_sub_pd(s, yh);
+        let t = _mm256_add_pd(
+            _mm256_sub_pd(yh, _mm256_sub_pd(s, bb)),
+            _mm256_sub_pd(p, bb),
+        );
+        let t = _mm256_add_pd(_mm256_add_pd(t, yl), e);
+        let h = _mm256_add_pd(s, t);
+        (h, _mm256_sub_pd(t, _mm256_sub_pd(h, s)))
+    }
+
+    /// [`axpy_body`] four elements at a time: two loads of `[h₀ l₀ h₁ l₁]`, `[h₂ l₂ h₃ l₃]`
+    /// deinterleave into high and low lanes (`unpacklo`/`unpackhi`) and back.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn axpy_avx2(y: &mut [D], a: D, x: &[D]) {
+        use std::arch::x86_64::*;
+        let n = y.len().min(x.len());
+        let full = n / 4 * 4;
+        // SAFETY: `D` is `#[repr(C)]` (hi, lo) of `f64`, so `k` elements are `2k` contiguous
+        // `f64`; every access is below `2·full ≤ 2n` of either slice.
+        unsafe {
+            let (ah, al) = (_mm256_set1_pd(a.0), _mm256_set1_pd(a.1));
+            let yp = y.as_mut_ptr() as *mut f64;
+            let xp = x.as_ptr() as *const f64;
+            for o in (0..2 * full).step_by(8) {
+                let y0 = _mm256_loadu_pd(yp.add(o));
+                let y1 = _mm256_loadu_pd(yp.add(o + 4));
+                let x0 = _mm256_loadu_pd(xp.add(o));
+                let x1 = _mm256_loadu_pd(xp.add(o + 4));
+                let (h, l) = madd4(
+                    _mm256_unpacklo_pd(y0, y1),
+                    _mm256_unpackhi_pd(y0, y1),
+                    ah,
+                    al,
+                    _mm256_unpacklo_pd(x0, x1),
+                    _mm256_unpackhi_pd(x0, x1),
+                );
+                _mm256_storeu_pd(yp.add(o), _mm256_unpacklo_pd(h, l));
+                _mm256_storeu_pd(yp.add(o + 4), _mm256_unpackhi_pd(h, l));
+            }
+        }
+        axpy_body(&mut y[full..n], a, &x[full..n]);
+    }
+
+    /// [`dot_body`] in four lanes (each lane sums every fourth product), the lanes then
+    /// added in order.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn dot_avx2(s: D, a: &[D], b: &[D]) -> D {
+        use std::arch::x86_64::*;
+        let n = a.len().min(b.len());
+        let full = n / 4 * 4;
+        let mut lanes = [D::ZERO; 4];
+        // SAFETY: as in `axpy_avx2`; `lanes` holds exactly 8 `f64`.
+        unsafe {
+            let (mut h, mut l) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            let ap = a.as_ptr() as *const f64;
+            let bp = b.as_ptr() as *const f64;
+            for o in (0..2 * full).step_by(8) {
+                let a0 = _mm256_loadu_pd(ap.add(o));
+                let a1 = _mm256_loadu_pd(ap.add(o + 4));
+                let b0 = _mm256_loadu_pd(bp.add(o));
+                let b1 = _mm256_loadu_pd(bp.add(o + 4));
+                (h, l) = madd4(
+                    h,
+                    l,
+                    _mm256_unpacklo_pd(a0, a1),
+                    _mm256_unpackhi_pd(a0, a1),
+                    _mm256_unpacklo_pd(b0, b1),
+                    _mm256_unpackhi_pd(b0, b1),
+                );
+            }
+            let lp = lanes.as_mut_ptr() as *mut f64;
+            _mm256_storeu_pd(lp, _mm256_unpacklo_pd(h, l));
+            _mm256_storeu_pd(lp.add(4), _mm256_unpackhi_pd(h, l));
+        }
+        let mut acc = s;
+        for v in lanes {
+            acc += v;
+        }
+        dot_body(acc, &a[full..n], &b[full..n])
+    }
+
+    /// Whether the CPU has AVX2 and FMA.
+    #[inline(always)]
+    fn has_avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     /// Whether the CPU has FMA (`fma` is otherwise a library call per operation).
     #[inline(always)]
     fn has_fma() -> bool {
@@ -742,6 +856,12 @@ mod kernel {
     /// `y ← y + a x` in double-double.
     pub fn axpy(y: &mut [D], a: D, x: &[D]) {
         #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { axpy_avx2(y, a, x) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if has_fma() {
             // SAFETY: the CPU has FMA (checked just above).
             unsafe { axpy_fma(y, a, x) };
@@ -752,6 +872,11 @@ mod kernel {
 
     /// `s + Σ aᵢ bᵢ` in double-double (pass `−a` for `s − Σ aᵢ bᵢ`).
     pub fn dot(s: D, a: &[D], b: &[D]) -> D {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { dot_avx2(s, a, b) };
+        }
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
             // SAFETY: the CPU has FMA (checked just above).
@@ -798,11 +923,19 @@ mod dd {
         c
     }
 
+    /// A lower Cholesky factor `L` and the reciprocals of its diagonal (the solves multiply:
+    /// a double-double division costs several multiplications).
+    pub struct Llt {
+        pub l: Mat<D>,
+        inv: Vec<D>,
+    }
+
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
     /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
-    pub fn cholesky(a: &Mat<D>) -> Option<Mat<D>> {
+    pub fn cholesky(a: &Mat<D>) -> Option<Llt> {
         let n = a.nrows();
         let mut buf: Vec<D> = Vec::with_capacity(n * n);
+        let mut recip = Vec::with_capacity(n);
         for j in 0..n {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { D::ZERO }));
@@ -828,16 +961,20 @@ mod dd {
             for v in &mut cj[1..] {
                 *v *= inv;
             }
+            recip.push(inv);
         }
-        Some(Mat::from_fn(n, n, |i, j| buf[j * n + i]))
+        Some(Llt {
+            l: Mat::from_fn(n, n, |i, j| buf[j * n + i]),
+            inv: recip,
+        })
     }
 
     /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
-    fn forward(l: &Mat<D>, v: &mut [D]) {
-        let n = l.nrows();
+    fn forward(f: &Llt, v: &mut [D]) {
+        let (l, n) = (&f.l, f.l.nrows());
         for k in 0..n {
             let lk = l.col_as_slice(k);
-            v[k] /= lk[k];
+            v[k] *= f.inv[k];
             let vk = v[k];
             if vk.0 != 0.0 {
                 kernel::axpy(&mut v[k + 1..], -vk, &lk[k + 1..n]);
@@ -846,28 +983,28 @@ mod dd {
     }
 
     /// `B ← L⁻¹ B` for lower-triangular `L`.
-    pub fn solve_lower_in_place(l: &Mat<D>, b: &mut Mat<D>) {
+    pub fn solve_lower_in_place(f: &Llt, b: &mut Mat<D>) {
         for c in 0..b.ncols() {
-            forward(l, b.col_as_slice_mut(c));
+            forward(f, b.col_as_slice_mut(c));
         }
     }
 
     /// `(L Lᵀ)⁻¹ r`.
-    pub fn llt_solve(l: &Mat<D>, r: &[D]) -> Vec<D> {
-        let n = l.nrows();
+    pub fn llt_solve(f: &Llt, r: &[D]) -> Vec<D> {
+        let n = f.l.nrows();
         let mut v = r.to_vec();
-        forward(l, &mut v);
+        forward(f, &mut v);
         for i in (0..n).rev() {
-            let li = l.col_as_slice(i);
+            let li = f.l.col_as_slice(i);
             let s = kernel::dot(D::ZERO, &li[i + 1..n], &v[i + 1..]);
-            v[i] = (v[i] - s) / li[i];
+            v[i] = (v[i] - s) * f.inv[i];
         }
         v
     }
 
     /// `(L Lᵀ)⁻¹` from the factor.
-    pub fn spd_inverse(l: &Mat<D>) -> Mat<D> {
-        let n = l.nrows();
+    pub fn spd_inverse(l: &Llt) -> Mat<D> {
+        let n = l.l.nrows();
         let mut inv = Mat::from_fn(n, n, |_, _| D::ZERO);
         for c in 0..n {
             let mut e = vec![D::ZERO; n];
