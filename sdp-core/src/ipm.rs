@@ -351,6 +351,9 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut certificate = None;
     let mut last_steps = (0.0, 0.0);
     let mut best: Option<(f64, Blocks, Vec<f64>, Blocks)> = None;
+    // The last iterate within the infeasibility tolerances with a gap below
+    // `FEASIBLE_START_GAP`: the end game's start when there is one (see below).
+    let mut feasible: Option<(Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
     let mut since_best = 0usize;
     let mut best_worst: Option<f64> = None;
@@ -429,6 +432,23 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             since_best = 0;
         } else {
             since_best += 1;
+        }
+        if end_game_available
+            && meas.dimacs[0] <= settings.tol_primal
+            && meas.dimacs[2] <= settings.tol_dual
+            && meas.dimacs[4].abs().max(meas.dimacs[5]) <= FEASIBLE_START_GAP
+            // and centred enough that complementarity, not infeasibility, makes the gap
+            // (qap6 is within tolerance at iteration 15 with ⟨X, Z⟩ a millionth of it).
+            && meas.dimacs[4].abs() <= 100.0 * meas.dimacs[5]
+        {
+            match &mut feasible {
+                Some((fx_, fy, fz_)) => {
+                    copy_blocks(fx_, &x);
+                    fy.copy_from_slice(&y);
+                    copy_blocks(fz_, &z);
+                }
+                None => feasible = Some((x.clone(), y.clone(), z.clone())),
+            }
         }
         // Stalled in the end game: the best point is within `tol_reduced` and there has been
         // no 10 % progress on the worst measure for five iterations.
@@ -616,10 +636,16 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             n: ctx.n,
             deadline: Some(start + std::time::Duration::from_secs_f64(hard.max(0.0))),
         };
-        // Start from the best iterate (the last ones may be the stalled, badly centred ones).
-        let (sx, sy, sz) = match &best {
-            Some((_, bx, by, bz)) => (bx, by, bz),
-            None => (&x, &y, &z),
+        // Start from the last feasible iterate with a small gap, else from the best one (the
+        // last ones may be the stalled, badly centred ones). Where double precision loses
+        // primal feasibility near the end (control5: 7.7e-13 at iteration 14, 1.2e-7 two
+        // iterations later, with the smaller gap), the best iterate is off-centre and the
+        // end game's first steps are short (α ≈ 0.1); from the feasible one its
+        // predictor-corrector steps are long from the start.
+        let (sx, sy, sz) = match (&feasible, &best) {
+            (Some((fx_, fy, fz_)), _) => (fx_, fy, fz_),
+            (None, Some((_, bx, by, bz))) => (bx, by, bz),
+            (None, None) => (&x, &y, &z),
         };
         // `max_iterations` counts both phases.
         let budget = EXTENDED_ITERATIONS.min(settings.max_iterations - iterations);
@@ -719,6 +745,9 @@ const DD_SECONDS_PER_MADD: f64 = 2e-8;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
+
+/// The largest relative gap of an iterate kept as the end game's feasible start.
+const FEASIBLE_START_GAP: f64 = 1e-4;
 
 /// The stopping test, on DIMACS measures in the user's units.
 fn is_optimal(meas: &Measures, settings: &Settings) -> bool {

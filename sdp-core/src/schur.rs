@@ -10,6 +10,11 @@ use faer::{Accum, Mat, MatRef, Par};
 use rayon::prelude::*;
 
 /// `M` (both triangles, `m×m`, written over `mat`) for the current `X` and `W = Z⁻¹`.
+///
+/// Each pair `(i, j)` of a block is computed once, in column `j` of `mat` when `j` is the
+/// later of the two in the block's constraint order (`stdform::order_for_assembly`; by
+/// variable in diagonal blocks), and lands at `mat[(i, j)]`; the two triangles are then
+/// added (`M = L + Lᵀ` off the diagonal).
 pub(crate) fn assemble(
     sf: &StdForm,
     x: &[BlockValue],
@@ -19,6 +24,7 @@ pub(crate) fn assemble(
 ) {
     let m = sf.m;
     let column = |j: usize, col: &mut [f64]| {
+        col.fill(0.0);
         for &(blk, idx) in &sf.var_blocks[j] {
             let bd = &sf.blocks[blk];
             match (&x[blk], &w[blk]) {
@@ -31,31 +37,20 @@ pub(crate) fn assemble(
         }
     };
     if parallel {
-        let cols: Vec<Vec<f64>> = (0..m)
-            .into_par_iter()
-            .map(|j| {
-                let mut col = vec![0.0; j + 1];
-                column(j, &mut col);
-                col
-            })
-            .collect();
-        for (j, col) in cols.iter().enumerate() {
-            for (i, &v) in col.iter().enumerate() {
-                mat[(j, i)] = v;
-                mat[(i, j)] = v;
-            }
-        }
+        mat.as_mut()
+            .par_col_chunks_mut(1)
+            .enumerate()
+            .for_each(|(j, mut c)| {
+                let col = c
+                    .rb_mut()
+                    .col_mut(0)
+                    .try_as_col_major_mut()
+                    .expect("contiguous");
+                column(j, col.as_slice_mut());
+            });
     } else {
-        // Sequential: one column buffer for all columns.
-        let mut col = vec![0.0; m];
         for j in 0..m {
-            let c = &mut col[..=j];
-            c.fill(0.0);
-            column(j, c);
-            for (i, &v) in c.iter().enumerate() {
-                mat[(j, i)] = v;
-                mat[(i, j)] = v;
-            }
+            column(j, mat.col_as_slice_mut(j));
         }
     }
     for (blk, bd) in sf.blocks.iter().enumerate() {
@@ -63,6 +58,13 @@ pub(crate) fn assemble(
             (&bd.svec, &x[blk], &w[blk])
         {
             add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, mat);
+        }
+    }
+    for j in 0..m {
+        for i in 0..j {
+            let v = mat[(i, j)] + mat[(j, i)];
+            mat[(i, j)] = v;
+            mat[(j, i)] = v;
         }
     }
 }
@@ -117,11 +119,7 @@ fn add_f1_batched(
     for (k, &jidx) in sv.f1.iter().enumerate() {
         let j = bd.cons[jidx].var;
         for (iidx, ci) in bd.cons[..=jidx].iter().enumerate() {
-            let v = prod[(iidx, k)];
-            mat[(j, ci.var)] += v;
-            if ci.var != j {
-                mat[(ci.var, j)] += v;
-            }
+            mat[(ci.var, j)] += prod[(iidx, k)];
         }
     }
 }

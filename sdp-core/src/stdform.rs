@@ -142,7 +142,8 @@ pub(crate) struct BlockData {
     pub block: Block,
     /// Upper-triangle nonzeros of `C = −F̃₀` in this block.
     pub c: Vec<(usize, usize, f64)>,
-    /// The constraints touching this block, sorted by variable.
+    /// The constraints touching this block: diagonal blocks sorted by variable, dense blocks
+    /// in assembly order (`order_for_assembly`).
     pub cons: Vec<ConstraintBlock>,
     /// Diagonal blocks: for each diagonal index, the `(var, value)` touching it, by var.
     pub diag_at: Vec<Vec<(usize, f64)>>,
@@ -198,8 +199,7 @@ impl StdForm {
                 .c
                 .push((e.row, e.col, -d[e.row] * d[e.col] * e.value / sc.beta));
         }
-        let mut var_blocks = vec![Vec::new(); m];
-        for (i, vb) in var_blocks.iter_mut().enumerate() {
+        for i in 0..m {
             let si = sc.s[i];
             let entries = problem.entries(i + 1);
             let mut k = 0;
@@ -240,7 +240,6 @@ impl StdForm {
                         bd.diag_at[r].push((i, v));
                     }
                 }
-                vb.push((blk, bd.cons.len()));
                 bd.cons.push(ConstraintBlock {
                     var: i,
                     upper,
@@ -252,10 +251,13 @@ impl StdForm {
                 });
             }
         }
-        // Classify every (constraint, block) once by the cheapest formula.
+        // Order the constraints of each block for the Schur assembly, then classify every
+        // (constraint, block) once by the cheapest formula.
         for bd in &mut blocks {
+            order_for_assembly(bd);
             classify(bd);
         }
+        let var_blocks = index_vars(&blocks, m);
         StdForm {
             blocks,
             b: problem
@@ -276,17 +278,14 @@ impl StdForm {
         for (k, &i) in keep.iter().enumerate() {
             new_index[i] = k;
         }
-        let mut var_blocks = vec![Vec::new(); keep.len()];
-        let blocks = self
+        let blocks: Vec<BlockData> = self
             .blocks
             .iter()
-            .enumerate()
-            .map(|(blk, bd)| {
+            .map(|bd| {
                 let mut cons = Vec::new();
                 for cb in &bd.cons {
                     let k = new_index[cb.var];
                     if k != usize::MAX {
-                        var_blocks[k].push((blk, cons.len()));
                         let mut c = cb.clone();
                         c.var = k;
                         cons.push(c);
@@ -309,10 +308,12 @@ impl StdForm {
                     diag_at,
                     svec: None,
                 };
+                order_for_assembly(&mut out);
                 classify(&mut out);
                 out
             })
             .collect();
+        let var_blocks = index_vars(&blocks, keep.len());
         StdForm {
             blocks,
             b: keep.iter().map(|&i| self.b[i]).collect(),
@@ -354,6 +355,28 @@ impl StdForm {
     pub fn cone_dim(&self) -> usize {
         self.blocks.iter().map(|b| b.block.dim()).sum()
     }
+}
+
+/// Sorts a dense block's constraints by their number of nonzeros (then by variable). The
+/// Schur assembly computes each pair `(i, j)` once, in the column of the later of the two
+/// in this order (`schur::assemble`), so a dense constraint's column (`G = X Aⱼ W` formed
+/// once) meets every sparse one at the cost of the sparse one's nonzeros, instead of each
+/// sparse column paying for the dense one's (gpp100: one all-ones constraint, 100 `Eᵢᵢ`).
+fn order_for_assembly(bd: &mut BlockData) {
+    if !bd.block.is_diag() {
+        bd.cons.sort_by_key(|cb| (cb.full.len(), cb.var));
+    }
+}
+
+/// For every variable, the `(block, index into cons)` pairs, blocks ascending.
+fn index_vars(blocks: &[BlockData], m: usize) -> Vec<Vec<(usize, usize)>> {
+    let mut var_blocks = vec![Vec::new(); m];
+    for (blk, bd) in blocks.iter().enumerate() {
+        for (idx, cb) in bd.cons.iter().enumerate() {
+            var_blocks[cb.var].push((blk, idx));
+        }
+    }
+    var_blocks
 }
 
 /// How much faster a multiply-add in faer's matrix product is than one in the sparse

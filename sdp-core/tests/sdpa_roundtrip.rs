@@ -42,7 +42,9 @@ fn problem() -> impl Strategy<Value = Problem> {
             prop::collection::vec(value(), m),
             prop::collection::vec(entry, 0..30),
         )
-            .prop_map(|(blocks, c, entries)| {
+            // Duplicate entries are summed, and two huge ones can overflow: `build` rejects
+            // those (NonFiniteEntry), so they are not problems to round-trip.
+            .prop_filter_map("entries summing to ±inf", |(blocks, c, entries)| {
                 let m = c.len();
                 let mut b = ProblemBuilder::new(blocks.clone(), m);
                 for (k, v) in c.into_iter().enumerate() {
@@ -54,7 +56,7 @@ fn problem() -> impl Strategy<Value = Problem> {
                     let j = if blocks[blk].is_diag() { i } else { j };
                     b.add_entry(mat, blk, i, j, v).unwrap();
                 }
-                b.build().unwrap()
+                b.build().ok()
             })
     })
 }
