@@ -279,8 +279,11 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let red = &ctx.red;
     let keep = &ctx.keep;
     let m = sf.m;
-    // Threads pay only when the Schur complement is big enough to amortise waking them
-    // (measured: below about a million multiply-adds per assembly, sequential is faster).
+    // Threads pay only when the Schur complement is big enough to amortise waking them.
+    // Measured on the 2-core KVM machine (process wall time, 2026-12-15): sequential is
+    // faster on every SDPLIB problem here, up to theta2 (work 5e6: 0.128 s against 0.184 s)
+    // and arch0 (4.5e6: 0.30 against 0.37 s); the threads pay from Theorem 1 with n = 32
+    // and N = 4 on (1.9e7: 5.3 against 6.8 s).
     let schur_work: f64 = red
         .blocks
         .iter()
@@ -289,7 +292,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             bd.cons.len() as f64 * if bd.block.is_diag() { n } else { n * n }
         })
         .sum();
-    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1 && schur_work > 1e6;
+    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1 && schur_work > 1e7;
 
     // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block.
     let mut a_norm_per_block = vec![vec![0.0f64; m]; sf.blocks.len()];
