@@ -532,6 +532,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             xrdw: &xrdw,
             rp_red: &rp_red,
             norm_b: ctx.norm_b,
+            refine_floor: REFINEMENT_FLOOR * settings.tol_primal,
+            passes: if meas.dimacs[4].abs().max(meas.dimacs[5]) < LATE_GAP {
+                LATE_REFINEMENT_PASSES
+            } else {
+                REFINEMENT_PASSES
+            },
             schur: &schur,
             parallel,
         };
@@ -748,6 +754,26 @@ const DD_SECONDS_PER_MADD: f64 = 2e-8;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
+
+/// Iterative-refinement passes per Newton direction, at most, while the relative gap is
+/// at least [`LATE_GAP`]. Measured over the SDPLIB problems here and the paper's files
+/// (best of 3, 2026-12-15): 2 passes (6 late) with the floor below take 0.86–0.9 of the
+/// time of 6 passes throughout (gpp100 0.074 → 0.054–0.068 s, arch0 0.27 → 0.23–0.25 s,
+/// theta2 0.11 → 0.09 s), every status still `optimal`.
+const REFINEMENT_PASSES: usize = 2;
+
+/// Below this relative gap the directions get [`LATE_REFINEMENT_PASSES`]: there the
+/// accuracy of `𝒜(ΔX) = R_p` decides how far double precision gets before the end game
+/// (hinf5, the hardest problem here, ends 3.0e-7 from the tolerances with 2 passes
+/// throughout and 8e-8 with 6 late).
+const LATE_GAP: f64 = 1e-5;
+
+/// See [`LATE_GAP`].
+const LATE_REFINEMENT_PASSES: usize = 6;
+
+/// The refinement floor as a fraction of `tol_primal`: a residual of 1e-4 of the
+/// tolerance is not worth another pass.
+const REFINEMENT_FLOOR: f64 = 1e-4;
 
 /// The largest relative gap of an iterate kept as the end game's feasible start.
 const FEASIBLE_START_GAP: f64 = 1e-4;
@@ -1022,6 +1048,10 @@ struct Direction<'a> {
     xrdw: &'a [BlockValue],
     rp_red: &'a [f64],
     norm_b: f64,
+    /// The refinement stops once `‖𝒜(ΔX) − R_p‖ ≤ refine_floor (1 + ‖b‖)`.
+    refine_floor: f64,
+    /// Refinement passes at most.
+    passes: usize,
     schur: &'a SchurFactor,
     parallel: bool,
 }
@@ -1061,15 +1091,16 @@ impl Direction<'_> {
             triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
             axpy_into(dx, &b.base, -1.0, &b.tmp);
             // Iterative refinement through the operators themselves: the residual
-            // 𝒜(ΔX) − R_p is what becomes primal infeasibility. (Stopping it when a step
-            // does not reduce the residual saves most of these passes, but measured on
-            // SDPLIB and the paper's file it changes which end-game iterate is reached, and
-            // the paper's raw file then ends in `reduced_accuracy`; so all six stay.)
-            if refine < 6 {
+            // 𝒜(ΔX) − R_p is what becomes primal infeasibility. At most
+            // `REFINEMENT_PASSES`, and none once the residual is below `refine_floor`
+            // (relative to 1 + ‖b‖), where it no longer matters to the tolerances.
+            if refine < self.passes {
                 op_a_into(red, dx, &mut b.ah);
                 let r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
                 let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if rn > 1e-15 * (1.0 + self.norm_b + rp_norm) {
+                if rn > 1e-15 * (1.0 + self.norm_b + rp_norm)
+                    && rn > self.refine_floor * (1.0 + self.norm_b)
+                {
                     let delta = self.schur.solve(&r);
                     dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
                     refine += 1;
