@@ -77,12 +77,12 @@ impl Affine {
 
     /// `A · self` for a constant `A`.
     pub fn lmul(a: &Mat<f64>, x: &Affine) -> Affine {
-        x.map(|m| a * m)
+        x.map(|m| product(a, m))
     }
 
     /// `self · B` for a constant `B`.
     pub fn rmul(x: &Affine, b: &Mat<f64>) -> Affine {
-        x.map(|m| m * b)
+        x.map(|m| product(m, b))
     }
 
     /// `s(x) · self` for a 1×1 `s` where at most one of the two depends on the unknowns.
@@ -187,4 +187,20 @@ pub(crate) fn max_abs(m: faer::MatRef<'_, f64>) -> f64 {
         }
     }
     a
+}
+
+/// `A B`, sequential below 10⁶ multiply-adds: faer's `*` runs on its global parallelism
+/// (rayon), and waking the pool for the small products of a model costs more than the
+/// products (measured: 30 % of a Theorem 1 re-solve of the MIP robot went to thread
+/// switches).
+fn product(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    let work = a.nrows() * a.ncols() * b.ncols();
+    let par = if work < 1_000_000 {
+        faer::Par::Seq
+    } else {
+        faer::get_global_parallelism()
+    };
+    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    faer::linalg::matmul::matmul(out.as_mut(), faer::Accum::Replace, a, b, 1.0, par);
+    out
 }

@@ -504,7 +504,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             break;
         }
         let t_assembly = Instant::now();
-        schur::assemble(red, &x, &w, parallel, &mut schur.m);
+        schur::assemble(red, &x, &w, parallel, &mut schur.m, &mut schur.scratch);
         phases.schur_flops += assembly_flops;
         let t_chol = Instant::now();
         phases.schur_assembly_seconds += (t_chol - t_assembly).as_secs_f64();
@@ -981,7 +981,7 @@ fn project_primal(
     bufs: &mut DirBuffers,
     trial: &mut Blocks,
 ) {
-    schur::assemble(sf, x, x, parallel, &mut schur.m);
+    schur::assemble(sf, x, x, parallel, &mut schur.m, &mut schur.scratch);
     let mut fallbacks = 0;
     if !schur.factor(&mut fallbacks) {
         return;

@@ -2,7 +2,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::tridiag;
-use faer::{Mat, MatRef, Par, Side};
+use faer::{Mat, MatRef, Par};
 
 /// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure), read from
 /// its lower triangle.
@@ -21,12 +21,6 @@ pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
     }
     if !a.norm_max().is_finite() {
         return f64::NAN;
-    }
-    if n <= 4 {
-        return match a.self_adjoint_eigenvalues(Side::Lower) {
-            Ok(ev) => ev.first().copied().unwrap_or(f64::NAN),
-            Err(_) => f64::NAN,
-        };
     }
     let mut t = Mat::<f64>::zeros(n, n);
     t.copy_from_triangular_lower(a);
@@ -117,10 +111,10 @@ mod tests {
 
     #[test]
     fn min_eigenvalue_matches_full_decomposition() {
-        for n in [2usize, 5, 9, 30, 64] {
+        for n in [2usize, 3, 4, 5, 9, 30, 64] {
             let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 11) as f64 - 5.0);
             let a = &b + b.transpose();
-            let full = a.self_adjoint_eigenvalues(Side::Lower).unwrap()[0];
+            let full = a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0];
             let ours = min_eigenvalue(a.as_ref());
             assert!(
                 (ours - full).abs() <= 1e-12 * (1.0 + full.abs()),

@@ -21,6 +21,7 @@ pub(crate) fn assemble(
     w: &[BlockValue],
     parallel: bool,
     mat: &mut Mat<f64>,
+    scratch: &mut Scratch,
 ) {
     let m = sf.m;
     let column = |j: usize, col: &mut [f64]| {
@@ -53,11 +54,20 @@ pub(crate) fn assemble(
             column(j, mat.col_as_slice_mut(j));
         }
     }
+    if scratch.f1.len() != sf.blocks.len() {
+        scratch.f1 = (0..sf.blocks.len()).map(|_| None).collect();
+    }
     for (blk, bd) in sf.blocks.iter().enumerate() {
         if let (Some(sv), BlockValue::Dense(xb), BlockValue::Dense(wb)) =
             (&bd.svec, &x[blk], &w[blk])
         {
-            add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, mat);
+            let n = xb.nrows();
+            let shape = (sv.positions.len(), sv.f1.len(), bd.cons.len(), n);
+            let buf = match &mut scratch.f1[blk] {
+                Some(b) if b.shape == shape => b,
+                slot => slot.insert(F1Scratch::new(shape)),
+            };
+            add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, mat, buf);
         }
     }
     for j in 0..m {
@@ -78,10 +88,15 @@ fn add_f1_batched(
     w: MatRef<'_, f64>,
     parallel: bool,
     mat: &mut Mat<f64>,
+    scratch: &mut F1Scratch,
 ) {
-    let npos = sv.positions.len();
     let n = x.nrows();
-    let mut smat = Mat::<f64>::zeros(npos, sv.f1.len());
+    let F1Scratch {
+        smat,
+        prod,
+        g: gbuf,
+        ..
+    } = scratch;
     let s_column = |k: usize, mut col: faer::ColMut<'_, f64>, buf: &mut GBuffers| {
         let g = dense_g(&bd.cons[sv.f1[k]], x, w, buf);
         for (p, &(a, b)) in sv.positions.iter().enumerate() {
@@ -101,12 +116,10 @@ fn add_f1_batched(
                 |buf, (k, c)| s_column(k, c.col_mut(0), buf),
             );
     } else {
-        let mut buf = GBuffers::new(n);
         for k in 0..sv.f1.len() {
-            s_column(k, smat.as_mut().col_mut(k), &mut buf);
+            s_column(k, smat.as_mut().col_mut(k), gbuf);
         }
     }
-    let mut prod = Mat::<f64>::zeros(bd.cons.len(), sv.f1.len());
     let par = if parallel { Par::rayon(0) } else { Par::Seq };
     matmul(
         prod.as_mut(),
@@ -120,6 +133,35 @@ fn add_f1_batched(
         let j = bd.cons[jidx].var;
         for (iidx, ci) in bd.cons[..=jidx].iter().enumerate() {
             mat[(ci.var, j)] += prod[(iidx, k)];
+        }
+    }
+}
+
+/// Buffers of the assembly, kept from one iteration to the next (the iterations allocate
+/// nothing): per block with F1 columns, [`F1Scratch`].
+#[derive(Default)]
+pub(crate) struct Scratch {
+    f1: Vec<Option<F1Scratch>>,
+}
+
+/// The buffers of [`add_f1_batched`] for one block: `[s_j …]`, the product `Âᵀ [s_j …]`
+/// and those of [`dense_g`].
+pub(crate) struct F1Scratch {
+    /// (positions, F1 columns, constraints, block order).
+    shape: (usize, usize, usize, usize),
+    smat: Mat<f64>,
+    prod: Mat<f64>,
+    g: GBuffers,
+}
+
+impl F1Scratch {
+    fn new(shape: (usize, usize, usize, usize)) -> Self {
+        let (npos, nf1, ncons, n) = shape;
+        F1Scratch {
+            shape,
+            smat: Mat::zeros(npos, nf1),
+            prod: Mat::zeros(ncons, nf1),
+            g: GBuffers::new(n),
         }
     }
 }

@@ -508,6 +508,8 @@ pub(crate) struct SchurFactor {
     lblt: Option<faer::linalg::solvers::Lblt<f64>>,
     par: Par,
     buf: MemBuffer,
+    /// Scratch of the assembly (kept across iterations).
+    pub scratch: crate::schur::Scratch,
 }
 
 impl SchurFactor {
@@ -519,6 +521,7 @@ impl SchurFactor {
             l: Mat::zeros(m, m),
             lblt: None,
             par,
+            scratch: crate::schur::Scratch::default(),
             buf: MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(
                 m,
                 par,

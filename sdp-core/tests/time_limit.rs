@@ -56,9 +56,10 @@ fn check(name: &str, p: &Problem, limit: f64, threads: usize, late: &mut Vec<Str
                 sol.info.iterations,
                 1e3 * (elapsed - limit)
             );
-            if sol.status != Status::TimeLimit && elapsed < limit && limit > 0.05 {
-                // A faster machine solved it first: halve the limit (the margin an
-                // iteration needs shrinks with the machine's speed too) and try again.
+            if sol.status != Status::TimeLimit && elapsed <= 1.1 * limit + SLACK && limit > 0.05 {
+                // A faster machine solved it first (its last iteration may end just past
+                // the limit, within the bound): halve the limit (the margin an iteration
+                // needs shrinks with the machine's speed too) and try again.
                 return check(name, p, limit / 2.0, threads, late).max(worst);
             }
             assert_eq!(sol.status, Status::TimeLimit, "{name}: {elapsed} s");
@@ -87,11 +88,11 @@ fn limit(default: f64) -> f64 {
         .unwrap_or(default)
 }
 
-/// arch0 (m = 174, n = 335) needs 21 iterations, ~0.8 s, ~37 ms each with one thread (with
-/// two it solves in ~0.4 s, too close to its limit); control5 (m = 351, n = 75) 21
-/// iterations, ~1.2 s, ~56 ms each (release, this machine). The limits leave one iteration
-/// inside 10 % + SLACK; the solves need about twice the limit. On a machine fast enough to
-/// solve before the limit, the limit is halved (see `check`).
+/// arch0 (m = 174, n = 335) needs 21 iterations, ~0.27 s, ~13 ms each with one thread;
+/// control5 (m = 351, n = 75) 22–23 iterations, ~0.5 s (release, this machine, 2026-12-15).
+/// The default limits were set when both took twice as long; a solve that ends before its
+/// limit (within the bound) halves the limit and tries again (see `check`), so the limits
+/// that are checked cut the solves.
 #[test]
 fn time_limit_is_honoured_within_ten_percent() {
     let mut worst = f64::NEG_INFINITY;
