@@ -437,8 +437,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             since_best += 1;
         }
         if end_game_available
-            && meas.dimacs[0] <= settings.tol_primal
-            && meas.dimacs[2] <= settings.tol_dual
+            && meas.dimacs[0] <= settings.tol_primal.min(FEASIBLE_START_INFEASIBILITY)
+            && meas.dimacs[2] <= settings.tol_dual.min(FEASIBLE_START_INFEASIBILITY)
             && meas.dimacs[4].abs().max(meas.dimacs[5]) <= FEASIBLE_START_GAP
             // and centred enough that complementarity, not infeasibility, makes the gap
             // (qap6 is within tolerance at iteration 15 with ⟨X, Z⟩ a millionth of it).
@@ -532,7 +532,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             xrdw: &xrdw,
             rp_red: &rp_red,
             norm_b: ctx.norm_b,
-            refine_floor: REFINEMENT_FLOOR * settings.tol_primal,
+            refine_floor: REFINEMENT_FLOOR,
             passes: if meas.dimacs[4].abs().max(meas.dimacs[5]) < LATE_GAP {
                 LATE_REFINEMENT_PASSES
             } else {
@@ -771,9 +771,15 @@ const LATE_GAP: f64 = 1e-5;
 /// See [`LATE_GAP`].
 const LATE_REFINEMENT_PASSES: usize = 6;
 
-/// The refinement floor as a fraction of `tol_primal`: a residual of 1e-4 of the
-/// tolerance is not worth another pass.
-const REFINEMENT_FLOOR: f64 = 1e-4;
+/// The refinement floor, relative to `1 + ‖b‖`: a residual of 1e-4 of the default
+/// tolerance is not worth another pass. Fixed rather than tied to the tolerance, so that a
+/// looser tolerance follows the same iterates and stops at the first that meets it.
+const REFINEMENT_FLOOR: f64 = 1e-12;
+
+/// The largest primal and dual infeasibility of an iterate kept as the end game's feasible
+/// start (or the tolerances, if tighter): fixed, so that a looser tolerance starts the end
+/// game from the same iterate.
+const FEASIBLE_START_INFEASIBILITY: f64 = 1e-8;
 
 /// The largest relative gap of an iterate kept as the end game's feasible start.
 const FEASIBLE_START_GAP: f64 = 1e-4;

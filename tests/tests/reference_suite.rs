@@ -402,3 +402,85 @@ fn sdplib_all_problems() {
         rows.join("\n")
     );
 }
+
+/// `problem` with its variables renumbered by `perm` (`x_k` becomes `x_{perm[k]}`): the same
+/// SDP, summed in another order.
+fn permuted(problem: &sdp_core::Problem, perm: &[usize]) -> sdp_core::Problem {
+    let m = problem.num_vars();
+    let mut b = sdp_core::ProblemBuilder::new(problem.blocks().to_vec(), m);
+    for (k, &c) in problem.c().iter().enumerate() {
+        b.set_objective(perm[k], c).expect("valid index");
+    }
+    for e in problem.entries(0) {
+        b.add_entry(0, e.block, e.row, e.col, e.value)
+            .expect("valid entry");
+    }
+    for (k, &to) in perm.iter().enumerate() {
+        for e in problem.entries(k + 1) {
+            b.add_entry(to + 1, e.block, e.row, e.col, e.value)
+                .expect("valid entry");
+        }
+    }
+    b.build().expect("same data")
+}
+
+/// A reproducible permutation of `0..m` (Fisher–Yates on a 64-bit LCG).
+fn permutation(m: usize, seed: u64) -> Vec<usize> {
+    let mut p: Vec<usize> = (0..m).collect();
+    let mut s = seed;
+    for i in (1..m).rev() {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        p.swap(i, ((s >> 33) as usize) % (i + 1));
+    }
+    p
+}
+
+/// The answers do not hang on the order the data is summed in: every feasible problem with
+/// its variables renumbered (two permutations) still ends `optimal` — or, for a
+/// [`SHORTFALL`] problem, `optimal` or `reduced_accuracy` within [`SHORTFALL_DIMACS`] — with
+/// the objective (mapped back) by the README's rule. Iteration counts do change (gpp100:
+/// 13–32), which is why the speed figures are medians.
+#[test]
+fn sdplib_permuted_variables() {
+    let dir = shared_dir("sdplib");
+    let readme = std::fs::read_to_string(dir.join("README.md")).expect("sdplib/README.md");
+    let table = reference_table(&readme);
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for (name, reference) in &table {
+        let Reference::Optimal { value, text } = reference else {
+            continue;
+        };
+        let path = dir.join(format!("{name}.dat-s"));
+        let problem = sdpa::read_file(&path).expect("readable");
+        for seed in [1u64, 2] {
+            let perm = permutation(problem.num_vars(), seed);
+            let q = permuted(&problem, &perm);
+            let sol = solve(&q, &Settings::default()).expect("solves");
+            checked += 1;
+            let x: Vec<f64> = perm.iter().map(|&j| sol.x[j]).collect();
+            let objective = dot_c(&problem, &x);
+            let worst = sol.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+            let ok_status = sol.status == Status::Optimal
+                || (SHORTFALL.contains(&name.as_str())
+                    && sol.status == Status::ReducedAccuracy
+                    && worst <= SHORTFALL_DIMACS);
+            if !ok_status {
+                failures.push(format!(
+                    "{name}, permutation {seed}: status {} with worst DIMACS {worst:e}",
+                    sol.status
+                ));
+            }
+            let tol = objective_tolerance(*value, text);
+            if !((objective - value).abs() <= tol) {
+                failures.push(format!(
+                    "{name}, permutation {seed}: objective {objective:.10e} vs {text}"
+                ));
+            }
+        }
+    }
+    assert!(checked >= 40, "only {checked} solves");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
