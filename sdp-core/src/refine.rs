@@ -486,10 +486,12 @@ fn iterate(
         debug("X or Z not positive definite");
         return None;
     };
+    let t_iter = std::time::Instant::now();
     let Some(mmat) = schur(red, x, &w, eg.deadline) else {
         debug("out of time");
         return None;
     };
+    let t_schur = t_iter.elapsed();
     // Cholesky; when even double-double loses definiteness (the hinf problems' Schur
     // complements reach cond(M) > 1e32), a growing multiple of the diagonal is added and
     // refinement against the unregularised `M` removes its effect.
@@ -511,6 +513,7 @@ fn iterate(
         debug("Schur complement not positive definite");
         return None;
     };
+    let t_chol = t_iter.elapsed();
     let solve = |rhs: &[D]| -> Vec<D> {
         let mut v = dd::llt_solve(&llt, rhs);
         // Refinement on the Schur system (it also undoes a regularisation).
@@ -578,8 +581,8 @@ fn iterate(
     let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
-            "sdp-core: double-double step: σ = {sigma:.3e}, α_p = {ap:.3}, α_d = {ad:.3}, μ = {:.3e}",
-            mu.0
+            "sdp-core: double-double step: σ = {sigma:.3e}, α_p = {ap:.3}, α_d = {ad:.3}, μ = {:.3e}; {:.2} ms Schur, {:.2} ms to the Schur factor, {:.2} ms in all",
+            mu.0, 1e3 * t_schur.as_secs_f64(), 1e3 * t_chol.as_secs_f64(), 1e3 * t_iter.elapsed().as_secs_f64()
         );
     }
     if !(ap.is_finite() && ad.is_finite()) || ap.max(ad) < 1e-12 {
@@ -696,16 +699,28 @@ mod kernel {
         acc
     }
 
+    /// Four independent accumulators (entry `k` goes to `k mod 4`), added at the end: one
+    /// accumulator made every multiply-add wait for the previous one (a latency chain that
+    /// made this loop most of control5's end game).
     #[inline(always)]
     fn gather_body(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
-        let mut acc = D::ZERO;
-        for &(a, b, v) in upper {
-            acc = madd_f64(acc, v, g[b * n + a]);
+        let mut acc = [D::ZERO; 4];
+        let mut add = |l: usize, (a, b, v): (usize, usize, f64)| {
+            acc[l] = madd_f64(acc[l], v, g[b * n + a]);
             if a != b {
-                acc = madd_f64(acc, v, g[a * n + b]);
+                acc[l] = madd_f64(acc[l], v, g[a * n + b]);
+            }
+        };
+        let mut chunks = upper.chunks_exact(4);
+        for c in &mut chunks {
+            for (l, &e) in c.iter().enumerate() {
+                add(l, e);
             }
         }
-        acc
+        for (l, &e) in chunks.remainder().iter().enumerate() {
+            add(l, e);
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -121,14 +121,24 @@ fn add_f1_batched(
         }
     }
     let par = if parallel { Par::rayon(0) } else { Par::Seq };
-    matmul(
-        prod.as_mut(),
-        Accum::Replace,
-        sv.ahat.transpose(),
-        smat.as_ref(),
-        1.0,
-        par,
-    );
+    // Column k only needs the rows `..=f1[k]` (the earlier constraints), so the product is
+    // taken in chunks of F1 columns against the prefix of Â they need: about half the
+    // multiply-adds of the full `Âᵀ [s_j …]` (control5: 157 → ~80 million per iteration).
+    let nf1 = sv.f1.len();
+    let mut c0 = 0;
+    while c0 < nf1 {
+        let c1 = (c0 + F1_CHUNK).min(nf1);
+        let rows = sv.f1[c1 - 1] + 1;
+        matmul(
+            prod.as_mut().submatrix_mut(0, c0, rows, c1 - c0),
+            Accum::Replace,
+            sv.ahat.as_ref().subcols(0, rows).transpose(),
+            smat.as_ref().subcols(c0, c1 - c0),
+            1.0,
+            par,
+        );
+        c0 = c1;
+    }
     for (k, &jidx) in sv.f1.iter().enumerate() {
         let j = bd.cons[jidx].var;
         for (iidx, ci) in bd.cons[..=jidx].iter().enumerate() {
@@ -136,6 +146,9 @@ fn add_f1_batched(
         }
     }
 }
+
+/// F1 columns per product in [`add_f1_batched`].
+const F1_CHUNK: usize = 48;
 
 /// Buffers of the assembly, kept from one iteration to the next (the iterations allocate
 /// nothing): per block with F1 columns, [`F1Scratch`].
