@@ -567,6 +567,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             status = Status::NumericalError;
             break;
         }
+        // The step lengths are exact in exact arithmetic; near the optimum, with X or Z
+        // ill-conditioned, the computed `λmin` can let `γ α_max` overshoot by a rounding
+        // error (seen: an `optimal` Theorem 1 iterate with λmin(X) = −1.7e-5 in the user's
+        // units). So the new point must pass a Cholesky factorisation, else the step shrinks.
+        let ap = step_inside(&x, &dx, ap, &mut fx, &mut ws, &mut bufs.tmp, parallel);
+        let ad = step_inside(&z, &dz, ad, &mut fz, &mut ws, &mut bufs.tmp, parallel);
         axpy_in_place(&mut x, ap, &dx);
         axpy_in_place(&mut z, ad, &dz);
         // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
@@ -973,6 +979,27 @@ fn step_fraction(alpha_pred: f64) -> f64 {
     0.9 + 0.09 * alpha_pred
 }
 
+/// The largest of `α, 0.8 α, 0.8² α, …` (six tries, else 0) with `A + α ΔA` positive
+/// definite by Cholesky (`f`'s factor is overwritten; `tmp` holds the trial point).
+fn step_inside(
+    a: &[BlockValue],
+    da: &[BlockValue],
+    mut alpha: f64,
+    f: &mut Factor,
+    ws: &mut Workspace,
+    tmp: &mut Blocks,
+    parallel: bool,
+) -> f64 {
+    for _ in 0..6 {
+        axpy_into(tmp, a, alpha, da);
+        if f.factor(tmp, None, ws, parallel) {
+            return alpha;
+        }
+        alpha *= 0.8;
+    }
+    0.0
+}
+
 /// One or two steps of the projection of `X` onto `𝒜(X) = b` in the metric of `X`
 /// (see the call site). Uses the Schur buffers (the Newton system is solved by then), the
 /// factor buffer of `X` and `trial` as scratch.
@@ -1014,7 +1041,7 @@ fn project_primal(
                 .zip(&bufs.ah)
                 .map(|(b, a)| (b - a).powi(2))
                 .sum();
-        if !(after < before) {
+        if !(after < before) || !fx.factor(trial, None, ws, parallel) {
             return;
         }
         std::mem::swap(x, trial);

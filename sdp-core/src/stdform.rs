@@ -387,6 +387,12 @@ const DENSE_SPEEDUP: f64 = 8.0;
 /// faer's kernels at full speed (and `Â`'s structural zeros cost nothing extra to skip).
 const BATCHED_SPEEDUP: f64 = 32.0;
 
+/// The fixed cost of an F1 column in scalar multiply-adds: the call into faer's matrix product
+/// and the gather of `s_j`, whatever the block's size (about 1–2 µs). It sends the tiny blocks
+/// of Theorem 1 (order 4–9) to F3: 0.96 of the time over SDPLIB and the paper's files
+/// (Theorem 1 raw 4.4 → 3.8 ms, truss3 2.1 → 1.4 ms; best of 3, 2026-12-15).
+const F1_CALL_OVERHEAD: f64 = 2000.0;
+
 /// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
 /// operation count (Fujisawa, Kojima and Nakata 1997).
 fn classify(bd: &mut BlockData) {
@@ -415,7 +421,7 @@ fn classify(bd: &mut BlockData) {
         // multiply-add than the scalar gathers of F2 and F3 (measured on control5: a factor
         // of about eight), hence the weight.
         let rank = cb.dense_rank() as f64;
-        let dense = n * nnz + 2.0 * n * n * rank / DENSE_SPEEDUP + batched;
+        let dense = n * nnz + 2.0 * n * n * rank / DENSE_SPEEDUP + batched + F1_CALL_OVERHEAD;
         let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
         let sparse = nnz * 2.0 * prefix;
         cb.formula = if sparse <= dense.min(row_sparse) {

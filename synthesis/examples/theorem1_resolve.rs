@@ -49,6 +49,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             .map_err(|e| e.to_string())?;
                         let sol = t1.solve().map_err(|e| format!("R = {r}: {e}"))?;
                         out.push((sol.trace_gamma, sol.status, sol.lmi.sdp.info.iterations));
+                        if sol.status != sdp_core::Status::Optimal {
+                            let worst = sol.lmi.sdp.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+                            eprintln!(
+                                "R = {r:.6}: {} after {} iterations, worst DIMACS error {worst:.1e} {:?}",
+                                sol.status, sol.lmi.sdp.info.iterations, sol.lmi.sdp.info.dimacs
+                            );
+                        }
                     }
                     if t1.model_mut().lowerings() != 1 {
                         return Err(format!("lowered {} times", t1.model_mut().lowerings()));
