@@ -358,6 +358,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     // `FEASIBLE_START_GAP`: the end game's start when there is one (see below).
     let mut feasible: Option<(Blocks, Vec<f64>, Blocks)> = None;
     let mut stall = 0usize;
+    let (mut x_factored, mut z_factored) = (false, false);
     let mut since_best = 0usize;
     let mut best_worst: Option<f64> = None;
     let mut previous_tick = start.elapsed().as_secs_f64();
@@ -496,10 +497,14 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
                 break;
             }
         }
-        // Factor X and Z.
-        if !(fx.factor(&x, None, &mut ws, parallel)
-            && fz.factor(&z, Some(&mut w), &mut ws, parallel))
-        {
+        // Factor X and Z (unless the step's check left their factors in `fx`, `fz`).
+        if !(x_factored || fx.factor(&x, None, &mut ws, parallel)) {
+            status = Status::NumericalError;
+            break;
+        }
+        if z_factored {
+            fz.invert(&z, &mut w, &mut ws, parallel);
+        } else if !fz.factor(&z, Some(&mut w), &mut ws, parallel) {
             status = Status::NumericalError;
             break;
         }
@@ -575,12 +580,17 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         let ad = step_inside(&z, &dz, ad, &mut fz, &mut ws, &mut bufs.tmp, parallel);
         axpy_in_place(&mut x, ap, &dx);
         axpy_in_place(&mut z, ad, &dz);
+        // `fx`, `fz` now hold the factors of the new X and Z (the same sums as the trial
+        // points), unless a step shrank to 0.
+        x_factored = ap > 0.0;
+        z_factored = ad > 0.0;
         // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
         // project X back onto 𝒜(X) = b in the metric of X itself, δX = X 𝒜*(N⁻¹ R_p) X with
         // Nᵢⱼ = ⟨Aᵢ, X Aⱼ X⟩. The correction then lives where X is large and leaves its
         // near-null space (where the HKM direction's rounding is amplified) alone. It goes at
         // most half-way to the boundary of the cone.
         if meas.gap_s < 1e-4 {
+            x_factored = false;
             project_primal(
                 red, &mut x, parallel, &mut schur, &mut fx, &mut ws, &mut bufs, &mut dx,
             );

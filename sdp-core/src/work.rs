@@ -381,6 +381,42 @@ impl Factor {
     }
 }
 
+impl Factor {
+    /// `a⁻¹` (symmetric) into `inv` from the factor this holds, which must be `a`'s (the
+    /// last successful [`Factor::factor`] of `a`).
+    pub(crate) fn invert(
+        &self,
+        a: &[BlockValue],
+        inv: &mut [BlockValue],
+        ws: &mut Workspace,
+        parallel: bool,
+    ) {
+        for (k, b) in a.iter().enumerate() {
+            match (b, &mut inv[k]) {
+                (BlockValue::Dense(g), BlockValue::Dense(out)) => {
+                    let n = g.nrows();
+                    let stack = MemStack::new(&mut ws.buf);
+                    llt::inverse::inverse(
+                        out.as_mut(),
+                        self.l[k].as_ref(),
+                        block_par(n, parallel),
+                        stack,
+                    );
+                    for j in 0..n {
+                        for i in j + 1..n {
+                            out[(j, i)] = out[(i, j)];
+                        }
+                    }
+                }
+                (BlockValue::Diag(d), BlockValue::Diag(out)) => {
+                    out.iter_mut().zip(d).for_each(|(o, v)| *o = 1.0 / v);
+                }
+                _ => unreachable!("same structure"),
+            }
+        }
+    }
+}
+
 /// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
 ///
 /// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`; a block whose `λmin` is above `−1/α` for
