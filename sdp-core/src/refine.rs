@@ -654,13 +654,10 @@ mod kernel {
         v
     }
 
-    /// `y + a·x` in double-double: the error-free product of the high parts by `fma`, the
-    /// cross terms, an error-free sum of the high parts, then one renormalisation.
+    /// `y + (p + e)` for a product `p` and its error terms `e`: an error-free sum of the high
+    /// parts, the low parts, then one renormalisation.
     #[inline(always)]
-    fn madd(y: D, a: D, x: D) -> D {
-        let p = a.0 * x.0;
-        let e = a.0.mul_add(x.0, -p);
-        let e = a.0.mul_add(x.1, a.1.mul_add(x.0, e));
+    fn add_product(y: D, p: f64, e: f64) -> D {
         let s = y.0 + p;
         let bb = s - y.0;
         let t = (y.0 - (s - bb)) + (p - bb);
@@ -669,18 +666,21 @@ mod kernel {
         qd_pair(h, t - (h - s))
     }
 
+    /// `y + a·x` in double-double: the error-free product of the high parts by `fma` and the
+    /// cross terms, added by [`add_product`].
+    #[inline(always)]
+    fn madd(y: D, a: D, x: D) -> D {
+        let p = a.0 * x.0;
+        let e = a.0.mul_add(x.0, -p);
+        add_product(y, p, a.0.mul_add(x.1, a.1.mul_add(x.0, e)))
+    }
+
     /// `y + v·x` for an `f64` coefficient `v`.
     #[inline(always)]
     fn madd_f64(y: D, v: f64, x: D) -> D {
         let p = v * x.0;
         let e = v.mul_add(x.0, -p);
-        let e = v.mul_add(x.1, e);
-        let s = y.0 + p;
-        let bb = s - y.0;
-        let t = (y.0 - (s - bb)) + (p - bb);
-        let t = t + y.1 + e;
-        let h = s + t;
-        qd_pair(h, t - (h - s))
+        add_product(y, p, v.mul_add(x.1, e))
     }
 
     #[inline(always)]
