@@ -643,6 +643,12 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     if wants_end_game && !fits_in_time {
         status = Status::TimeLimit;
     }
+    if wants_end_game && std::env::var_os("SDP_CORE_DEBUG").is_some() {
+        eprintln!(
+            "sdp-core: double-double end game: estimated {:.3e} multiply-adds per iteration",
+            refine::iteration_cost(red)
+        );
+    }
     if wants_end_game && fits_in_time {
         let mut reached = None;
         let double_phase = start.elapsed().as_secs_f64();
@@ -763,10 +769,13 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     sol
 }
 
-/// Estimated seconds per double-double multiply-add of [`refine::iteration_cost`] (measured
-/// about 1.3e-8 on control5 here; taken larger to be safe), to keep the end game from
-/// starting an iteration that would overrun the time limit.
-const DD_SECONDS_PER_MADD: f64 = 2e-8;
+/// Estimated seconds per double-double multiply-add of [`refine::iteration_cost`], to keep
+/// the end game from starting an iteration that would overrun the time limit. Measured
+/// 2026-12-15 with the FMA/AVX2 kernels: 1.8e-9 (control5, 3.2e7 per iteration, 58 ms),
+/// 2.0e-9 (control4), 2.2e-9 (control3), 0.95e-9 (qap6); taken twice as large to be safe
+/// (it was 2e-8, from kernels ten times slower, and made a 0.6 s limit stop control5 at
+/// 0.27 s rather than start an end game that ends at 0.45 s).
+const DD_SECONDS_PER_MADD: f64 = 4e-9;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
