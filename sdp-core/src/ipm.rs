@@ -367,9 +367,10 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     } else {
         None
     };
-    // Whether the double-double end game can take over from a stalled double phase.
-    let end_game_available =
-        settings.extended_precision && refine::iteration_cost(red) <= settings.extended_budget;
+    // Whether the double-double end game can take over from a stalled double phase, and
+    // the multiply-adds of one of its iterations.
+    let dd_cost = refine::iteration_cost(red);
+    let end_game_available = settings.extended_precision && dd_cost <= settings.extended_budget;
     let keep_best_below = if settings.extended_precision {
         settings.tol_reduced.max(1e-3)
     } else {
@@ -630,23 +631,20 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         }
     }
     // Double precision stalled above the tolerances: continue in double-double.
-    let wants_end_game = settings.extended_precision
+    let wants_end_game = end_game_available
         && matches!(status, Status::NumericalError | Status::ReducedAccuracy)
-        && iterations < settings.max_iterations
-        && refine::iteration_cost(red) <= settings.extended_budget;
+        && iterations < settings.max_iterations;
     // Not when its first iteration (estimated) would end more than 5 % past the limit: the
     // time limit then is what stopped the solve, and the status says so.
-    let fits_in_time = settings.time_limit.is_none_or(|t| {
-        start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * refine::iteration_cost(red)
-            <= 1.05 * t
-    });
+    let fits_in_time = settings
+        .time_limit
+        .is_none_or(|t| start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * dd_cost <= 1.05 * t);
     if wants_end_game && !fits_in_time {
         status = Status::TimeLimit;
     }
     if wants_end_game && std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
-            "sdp-core: double-double end game: estimated {:.3e} multiply-adds per iteration",
-            refine::iteration_cost(red)
+            "sdp-core: double-double end game: estimated {dd_cost:.3e} multiply-adds per iteration"
         );
     }
     if wants_end_game && fits_in_time {
@@ -1035,9 +1033,10 @@ fn project_primal(
 ) {
     schur::assemble(sf, x, x, parallel, &mut schur.m, &mut schur.scratch);
     let mut fallbacks = 0;
-    if !schur.factor(&mut fallbacks) {
+    if !schur.factor(&mut fallbacks) || !fx.factor(x, None, ws, parallel) {
         return;
     }
+    // `fx` holds the factor of `x` throughout (an accepted trial passed its own).
     for _ in 0..2 {
         op_a_into(sf, x, &mut bufs.ah);
         let rp: Vec<f64> = sf.b.iter().zip(&bufs.ah).map(|(b, a)| b - a).collect();
@@ -1045,9 +1044,6 @@ fn project_primal(
         op_at_into(sf, &u, &mut bufs.aty);
         triple_blocks(&mut bufs.base, x, &bufs.aty, x, &mut bufs.tmp2, parallel);
         sym_in_place(&mut bufs.base);
-        if !fx.factor(x, None, ws, parallel) {
-            return;
-        }
         let t = (0.5 * max_step(x, fx, &bufs.base, 2.0, ws)).min(1.0);
         if !(t > 0.0) {
             return;

@@ -226,17 +226,20 @@ fn cholesky(a: &[DBlock]) -> Option<Vec<Option<dd::Llt>>> {
         .collect()
 }
 
-fn inverse(a: &[DBlock]) -> Option<DBlocks> {
+/// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
+fn inverse(a: &[DBlock], l: &[Option<dd::Llt>]) -> DBlocks {
     a.iter()
-        .map(|b| match b {
-            DBlock::Dense(g) => {
-                let inv = dd::spd_inverse(&dd::cholesky(g)?);
+        .zip(l)
+        .map(|(b, l)| match (b, l) {
+            (DBlock::Dense(g), Some(l)) => {
+                let inv = dd::spd_inverse(l);
                 let half = d(0.5);
-                Some(DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
                     half * (inv[(i, j)] + inv[(j, i)])
-                })))
+                }))
             }
-            DBlock::Diag(v) => Some(DBlock::Diag(v.iter().map(|x| D::ONE / *x).collect())),
+            (DBlock::Diag(v), _) => DBlock::Diag(v.iter().map(|x| D::ONE / *x).collect()),
+            (DBlock::Dense(_), None) => unreachable!("dense block has a factor"),
         })
         .collect()
 }
@@ -482,10 +485,11 @@ fn iterate(
     let (sf, red, keep) = (eg.sf, eg.red, eg.keep);
     let mu = inner(x, z) / nn;
     let rd = axpy(&axpy(c, -D::ONE, z), -D::ONE, &op_at(sf, y));
-    let (Some(lx), Some(lz), Some(w)) = (cholesky(x), cholesky(z), inverse(z)) else {
+    let (Some(lx), Some(lz)) = (cholesky(x), cholesky(z)) else {
         debug("X or Z not positive definite");
         return None;
     };
+    let w = inverse(z, &lz);
     let t_iter = std::time::Instant::now();
     let Some(mmat) = schur(red, x, &w, eg.deadline) else {
         debug("out of time");
@@ -640,9 +644,10 @@ impl Drop for FlushDenormals {
     }
 }
 
-/// The inner loop of the double-double Schur complement, `y ← y + a x`, written out so that
-/// the error-free product `fma(a, x, −a·x)` is an inline `vfmadd` where the CPU has FMA
-/// (checked at run time) instead of a call per operation.
+/// The inner loops of the end game (`y ← y + a x`, dot products, the Schur gathers), written
+/// out so that the error-free product `fma(a, x, −a·x)` is an inline `vfmadd` where the CPU
+/// has FMA, four lanes at a time with AVX2 (both checked at run time), instead of a call per
+/// operation.
 mod kernel {
     use super::D;
 

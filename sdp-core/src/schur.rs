@@ -210,8 +210,9 @@ fn dense_g<'b>(
         let n = x.nrows();
         let mut left = buf.xr.as_mut().subcols_mut(0, 2 * r);
         let mut right = buf.tt.as_mut().subcols_mut(0, 2 * r);
-        left.fill(0.0);
-        right.fill(0.0);
+        // Only the accumulated halves need zeros: X[:, R] and W[:, R] are copied in.
+        left.rb_mut().subcols_mut(r, r).fill(0.0);
+        right.rb_mut().subcols_mut(0, r).fill(0.0);
         for (kk, &k) in cv.rows.iter().enumerate() {
             left.rb_mut().col_mut(kk).copy_from(x.col(k));
             right.rb_mut().col_mut(r + kk).copy_from(w.col(k));

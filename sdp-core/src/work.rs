@@ -324,7 +324,7 @@ impl Factor {
     pub(crate) fn factor(
         &mut self,
         a: &[BlockValue],
-        mut inv: Option<&mut [BlockValue]>,
+        inv: Option<&mut [BlockValue]>,
         ws: &mut Workspace,
         parallel: bool,
     ) -> bool {
@@ -351,37 +351,20 @@ impl Factor {
                         return false;
                     }
                     zero_upper(l.as_mut());
-                    if let Some(inv) = inv.as_deref_mut() {
-                        let BlockValue::Dense(out) = &mut inv[k] else {
-                            unreachable!("same structure")
-                        };
-                        let stack = MemStack::new(&mut ws.buf);
-                        llt::inverse::inverse(out.as_mut(), l.as_ref(), par, stack);
-                        for j in 0..n {
-                            for i in j + 1..n {
-                                out[(j, i)] = out[(i, j)];
-                            }
-                        }
-                    }
                 }
                 BlockValue::Diag(d) => {
                     if d.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
                         return false;
                     }
-                    if let Some(inv) = inv.as_deref_mut() {
-                        let BlockValue::Diag(out) = &mut inv[k] else {
-                            unreachable!("same structure")
-                        };
-                        out.iter_mut().zip(d).for_each(|(o, v)| *o = 1.0 / v);
-                    }
                 }
             }
         }
+        if let Some(inv) = inv {
+            self.invert(a, inv, ws, parallel);
+        }
         true
     }
-}
 
-impl Factor {
     /// `a⁻¹` (symmetric) into `inv` from the factor this holds, which must be `a`'s (the
     /// last successful [`Factor::factor`] of `a`).
     pub(crate) fn invert(

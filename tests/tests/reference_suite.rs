@@ -63,8 +63,10 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
 /// at 1e-8, every check applies and the test says so.
 const SHORTFALL: &[&str] = &["hinf5", "hinf7", "hinf8"];
 
-/// Largest DIMACS error accepted for a [`SHORTFALL`] problem.
-const SHORTFALL_DIMACS: f64 = 2e-7;
+/// Largest DIMACS error accepted for a [`SHORTFALL`] problem: hinf5's worst error spreads
+/// over 1.0–2.0e-7 with the order of summation (six random renumberings of its variables,
+/// 2026-12-15), so the bound leaves that spread room rather than pass by luck.
+const SHORTFALL_DIMACS: f64 = 3e-7;
 
 /// Problems of [`SHORTFALL`] that must be `optimal` when solved at tolerance 1e-7.
 const OPTIMAL_AT_1E7: &[&str] = &["hinf7", "hinf8"];
