@@ -1,10 +1,11 @@
-//! Criterion benchmark of many small re-solves: 100 Theorem 1 solves of the MIP robot (full
-//! 4-state descriptor model, 4 vertices, `Q = I`) for 100 input weights `R` log-uniform in
-//! `[0.1, 10]`, on 1 and on 2 threads. Each thread owns one [`Theorem1`] model, lowered once
-//! before the timing; an iteration of the benchmark is `set_r` + `solve` for its share of the
-//! 100 weights (the SDP solver runs sequentially, `threads(1)`). Multiply by 10 for the
-//! 1,000-solve figure of the issue; `cargo run --release -p synthesis --example
-//! theorem1_resolve` runs the full 1,000 once.
+//! Criterion benchmark of many small re-solves: 1,000 Theorem 1 solves of the MIP robot
+//! (full 4-state descriptor model, 4 vertices, `Q = I`) for 1,000 input weights `R`
+//! log-uniform in `[0.1, 10]`, on 1 and on 2 threads, each solve from the cold start or
+//! warm-started from the previous one ([`lmi_dsl::Model::set_warm_start`]). Each thread owns
+//! one [`Theorem1`] model, lowered once before the timing; an iteration of the benchmark is
+//! `set_r` + `solve` for its share of the weights, in order (the SDP solver runs
+//! sequentially, `threads(1)`), the first of them from the cold start. `cargo run --release
+//! -p synthesis --example theorem1_resolve` runs the same 1,000 once.
 //!
 //! ```text
 //! cargo bench -p benchmarks --bench theorem1_resolve
@@ -16,7 +17,7 @@ use std::time::Duration;
 use synthesis::mip;
 use synthesis::theorem1::{LmiOptions, Theorem1};
 
-const SOLVES: usize = 100;
+const SOLVES: usize = 1000;
 
 fn models(threads: usize) -> Vec<Theorem1> {
     let poly = mip::polytope_full().expect("built-in MIP data");
@@ -47,21 +48,25 @@ fn bench_resolve(c: &mut Criterion) {
     let rs: Vec<f64> = (0..SOLVES)
         .map(|k| 10f64.powf(-1.0 + 2.0 * k as f64 / (SOLVES - 1) as f64))
         .collect();
-    let mut group = c.benchmark_group("theorem1_resolve_100");
+    let mut group = c.benchmark_group("theorem1_resolve_1000");
     group
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(5));
-    for threads in [1usize, 2] {
+    for (threads, warm) in [(1usize, false), (2, false), (1, true), (2, true)] {
         let mut ms = models(threads);
         let chunk = SOLVES.div_ceil(threads);
+        let mode = if warm { "warm" } else { "cold" };
         group.bench_with_input(
-            BenchmarkId::from_parameter(format!("{threads}_threads")),
+            BenchmarkId::from_parameter(format!("{mode}_{threads}_threads")),
             &threads,
             |b, _| {
                 b.iter(|| {
                     std::thread::scope(|s| {
                         for (t1, part) in ms.iter_mut().zip(rs.chunks(chunk)) {
+                            // Off and on again: the chain starts cold in every iteration.
+                            t1.model_mut().set_warm_start(false);
+                            t1.model_mut().set_warm_start(warm);
                             s.spawn(move || {
                                 for &r in part {
                                     t1.set_r(faer::mat![[r]].as_ref()).expect("set_r");

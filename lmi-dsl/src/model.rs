@@ -264,6 +264,11 @@ pub struct Model {
     pub(crate) dirty_constraints: BTreeSet<usize>,
     pub(crate) dirty_objective: bool,
     pub(crate) lower_count: usize,
+    /// Whether re-solves start from the previous solve's iterate ([`Model::set_warm_start`]).
+    pub(crate) warm_start: bool,
+    /// The iterate kept by the last solve: its mode, the lowering it was solved on and the
+    /// point.
+    pub(crate) warm: Option<(crate::lower::Mode, usize, sdp_core::WarmStart)>,
 }
 
 impl Default for Model {
@@ -292,6 +297,8 @@ impl Model {
             dirty_constraints: BTreeSet::new(),
             dirty_objective: false,
             lower_count: 0,
+            warm_start: false,
+            warm: None,
         }
     }
 
@@ -824,6 +831,42 @@ impl Model {
     /// Sets the settings of the SDP solver.
     pub fn set_settings(&mut self, settings: Settings) {
         self.settings = settings;
+    }
+
+    /// Warm starts for parameter sweeps (default off): each solve keeps an interior iterate
+    /// (see [`sdp_core::WarmStart`]), and the next solve of the same lowering (after
+    /// [`Model::set_param`]) starts from it with [`sdp_core::solve_from`], which falls back
+    /// on a cold start when the warm run does not end `optimal` or infeasible. Results meet
+    /// the same tolerances either way; they depend on the order of the solves.
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use faer::mat;
+    /// // A weight sweep: minimise tr(P) s.t. AᵀP + PA + wI ⪯ 0; P (so tr P) is linear in w.
+    /// let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// let w = m.param_scalar("w", 1.0);
+    /// m.add("P >= 0", lmi!{ p >= 0 })?;
+    /// m.add("Lyapunov", lmi!{ sm(a.t() * p) + w * I <= 0 })?;
+    /// m.minimize(tr(p))?;
+    /// m.set_warm_start(true);
+    /// let t1 = m.solve()?.objective.unwrap();
+    /// for k in 1..=5 {
+    ///     let wk = 1.0 + 0.05 * k as f64;
+    ///     m.set_param_scalar(w, wk)?;
+    ///     let sol = m.solve()?;
+    ///     assert!(sol.sdp.info.warm_started);
+    ///     assert!((sol.objective.unwrap() - wk * t1).abs() < 1e-6 * wk * t1);
+    /// }
+    /// assert_eq!(m.lowerings(), 1);
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
+    pub fn set_warm_start(&mut self, on: bool) {
+        self.warm_start = on;
+        if !on {
+            self.warm = None;
+        }
     }
 
     /// The settings of the SDP solver.

@@ -260,7 +260,27 @@ impl Model {
     fn solve_mode(&mut self, mode: Mode) -> Result<LmiSolution, LmiError> {
         self.prepare(mode)?;
         let low = self.lowered.as_ref().expect("prepared");
-        let sol = sdp_core::solve(&low.problem, &self.settings)?;
+        let mut sol = if self.warm_start {
+            let settings = sdp_core::Settings {
+                keep_warm_start: true,
+                ..self.settings.clone()
+            };
+            let start = match &self.warm {
+                Some((m, lowering, w)) if *m == mode && *lowering == self.lower_count => Some(w),
+                _ => None,
+            };
+            match start {
+                Some(w) => sdp_core::solve_from(&low.problem, &settings, w)?,
+                None => sdp_core::solve(&low.problem, &settings)?,
+            }
+        } else {
+            sdp_core::solve(&low.problem, &self.settings)?
+        };
+        // An infeasible or failed solve's iterate is no start for the next one.
+        self.warm = match (sol.status, sol.warm_start.take()) {
+            (Status::Optimal, Some(w)) => Some((mode, self.lower_count, w)),
+            _ => None,
+        };
         let x = low.scalars(&sol.x);
         let values = self.vars.iter().map(|v| v.value(&x)).collect();
         let residuals = self

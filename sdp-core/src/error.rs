@@ -122,6 +122,12 @@ pub enum SolveError {
     /// The problem and the solver were set up for different structures.
     #[error("the new problem data has a different structure (blocks or sparsity) from the one the solver was set up for")]
     StructureChanged,
+    /// A warm start ([`crate::solve_from`]) that does not fit the problem.
+    #[error("warm start: {what}")]
+    WarmStart {
+        /// What does not fit, with the block and the sizes.
+        what: String,
+    },
 }
 
 /// An error reading or writing an SDPA sparse file (`.dat-s`); see [`crate::sdpa`].

@@ -7,7 +7,9 @@ use crate::refine;
 use crate::scaling::Scaling;
 use crate::schur;
 use crate::settings::{Settings, Verbosity};
-use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, Solution, Status};
+use crate::solution::{
+    BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, Solution, Status, WarmStart,
+};
 use crate::stdform::StdForm;
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_into,
@@ -239,7 +241,11 @@ impl Context<'_> {
 }
 
 /// Runs the method on `problem`.
-pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
+pub(crate) fn run(
+    problem: &Problem,
+    settings: &Settings,
+    start_from: Option<&WarmStart>,
+) -> Solution {
     let start = Instant::now();
     let sc = if settings.scaling {
         Scaling::equilibrate(problem)
@@ -323,6 +329,15 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
     let mut x = identity(sf, &xi);
     let mut z = identity(sf, &eta);
     let mut y = vec![0.0; m];
+    // A warm start replaces it when it maps to an interior point of this problem's scaling.
+    let mut warm_started = false;
+    if let Some((wx, wy, wz)) = start_from.and_then(|w| from_user(&ctx.sc, w)) {
+        x = wx;
+        y = wy;
+        z = wz;
+        warm_started = true;
+    }
+    let mut warm_record: Option<WarmStart> = None;
 
     let verbose = settings.verbosity == Verbosity::Iterations;
     if verbose {
@@ -413,6 +428,16 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             );
         }
         let worst = worst_measure(&meas);
+        // The iterate kept for the next solve: after a warm start, the centred point of the
+        // first step (see `centring` below); else the first with a small gap.
+        if settings.keep_warm_start
+            && warm_record.is_none()
+            && iterations > 0
+            && (warm_started || meas.dimacs[4].abs().max(meas.dimacs[5]) <= WARM_START_GAP)
+            && meas.dimacs[0].max(meas.dimacs[2]) <= WARM_START_INFEASIBILITY
+        {
+            warm_record = Some(to_user(&ctx.sc, &x, &y, &z));
+        }
         // The tolerances are the user's: DIMACS measures of the unscaled problem.
         if is_optimal(&meas, settings) {
             status = Status::Optimal;
@@ -464,7 +489,14 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         } else {
             settings.tol_reduced
         };
-        if since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below) {
+        // Or, with the end game available, an iterate 100 times worse than the best one
+        // when that was within 1e-6: double precision has lost the Newton direction's
+        // accuracy (Theorem 1: one step with α_p = 0.06 took the primal infeasibility from
+        // 5e-10 to 1e-6; the next four gained nothing).
+        if (since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below))
+            || (end_game_available
+                && best_worst.is_some_and(|b| b <= BLOWUP_BELOW && worst > BLOWUP_FACTOR * b))
+        {
             status = Status::NumericalError;
             break;
         }
@@ -547,21 +579,33 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             schur: &schur,
             parallel,
         };
-        // Predictor.
-        let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
-        let t_step = Instant::now();
-        let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws);
-        let ad = max_step(&z, &fz, &dza, 1.0, &mut ws);
-        phases.step_length_seconds += t_step.elapsed().as_secs_f64();
-        axpy_into(&mut bufs.tmp, &x, ap, &dxa);
-        axpy_into(&mut bufs.tmp2, &z, ad, &dza);
-        let mu_aff = inner(&bufs.tmp, &bufs.tmp2) / ctx.n;
-        let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
-        let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
-        // Corrector.
-        triple_blocks(&mut corr, &dxa, &dza, &w, &mut tmp2, parallel);
-        let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
-        let gamma = step_fraction(ap.min(ad));
+        // A warm start's first step is a pure centring (σ = 1) Newton step: it moves to this
+        // problem's central path at the start's μ, which removes the infeasibility the change
+        // of data left; that point is kept as the next solve's start, so a chain of warm
+        // starts stays at the first one's μ instead of creeping to the boundary (measured on
+        // 1,000 Theorem 1 re-solves: 7.5 iterations on average, 7.9 without the centring
+        // step, 25.8 cold).
+        let centring = warm_started && iterations == 0;
+        let (dy, gamma) = if centring {
+            let dy = dir.solve(meas.mu, None, &mut bufs, &mut dx, &mut dz);
+            (dy, step_fraction(1.0))
+        } else {
+            // Predictor.
+            let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
+            let t_step = Instant::now();
+            let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws);
+            let ad = max_step(&z, &fz, &dza, 1.0, &mut ws);
+            phases.step_length_seconds += t_step.elapsed().as_secs_f64();
+            axpy_into(&mut bufs.tmp, &x, ap, &dxa);
+            axpy_into(&mut bufs.tmp2, &z, ad, &dza);
+            let mu_aff = inner(&bufs.tmp, &bufs.tmp2) / ctx.n;
+            let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
+            let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
+            // Corrector.
+            triple_blocks(&mut corr, &dxa, &dza, &w, &mut tmp2, parallel);
+            let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
+            (dy, step_fraction(ap.min(ad)))
+        };
         // The step is min(γ α_max, 1), so α_max matters only up to 1/γ.
         let t_step = Instant::now();
         let apm = max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws);
@@ -735,7 +779,7 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
             None => status,
         };
     }
-    let sol = finish(
+    let mut sol = finish(
         &ctx,
         status,
         x,
@@ -748,6 +792,8 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
         start,
         phases,
     );
+    sol.info.warm_started = warm_started;
+    sol.warm_start = warm_record;
     if verbose {
         let p = &sol.info.phases;
         let t = sol.info.solve_seconds.max(1e-300);
@@ -774,6 +820,22 @@ pub(crate) fn run(problem: &Problem, settings: &Settings) -> Solution {
 /// (it was 2e-8, from kernels ten times slower, and made a 0.6 s limit stop control5 at
 /// 0.27 s rather than start an end game that ends at 0.45 s).
 const DD_SECONDS_PER_MADD: f64 = 4e-9;
+
+/// A solve keeps ([`Settings::keep_warm_start`]) its first iterate with a relative gap
+/// below this for the next solve to start from.
+const WARM_START_GAP: f64 = 1e-2;
+
+/// ... and primal and dual infeasibilities below this.
+const WARM_START_INFEASIBILITY: f64 = 1e-3;
+
+/// See the stall test in [`run`]: an iterate [`BLOWUP_FACTOR`] times worse than a best one
+/// within this hands over to the end game at once. No SDPLIB problem here changes
+/// (iterations and statuses identical); 1,000 Theorem 1 re-solves save 0.5 iterations
+/// on average.
+const BLOWUP_BELOW: f64 = 1e-6;
+
+/// See [`BLOWUP_BELOW`].
+const BLOWUP_FACTOR: f64 = 100.0;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
@@ -907,33 +969,11 @@ fn finish(
     start: Instant,
     mut phases: PhaseTimes,
 ) -> Solution {
-    let sc = &ctx.sc;
-    // Unscale: x = β s ∘ x̃ (x̃ = −y), X = β D⁻¹ Z D⁻¹, Y = γ D X D.
-    let xs: Vec<f64> = y
-        .iter()
-        .zip(&sc.s)
-        .map(|(yi, si)| -sc.beta * si * yi)
-        .collect();
-    let congruence = |blocks: &Blocks, f: &dyn Fn(f64, f64) -> f64| -> BlockMatrix {
-        BlockMatrix {
-            blocks: blocks
-                .iter()
-                .zip(&sc.d)
-                .map(|(b, d)| match b {
-                    BlockValue::Dense(g) => {
-                        BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
-                            g[(i, j)] * f(d[i], d[j])
-                        }))
-                    }
-                    BlockValue::Diag(v) => {
-                        BlockValue::Diag(v.iter().zip(d).map(|(a, di)| a * f(*di, *di)).collect())
-                    }
-                })
-                .collect(),
-        }
-    };
-    let primal_slack = congruence(&z, &|a, b| sc.beta / (a * b));
-    let dual = congruence(&x, &|a, b| sc.gamma * a * b);
+    let WarmStart {
+        x: xs,
+        primal_slack,
+        dual,
+    } = to_user(&ctx.sc, &x, &y, &z);
     let mut dimacs = meas.dimacs;
     dimacs[1] = psd_violation(&dual) / (1.0 + ctx.user_c_inf);
     dimacs[3] = psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max);
@@ -955,9 +995,10 @@ fn finish(
         rel_gap: dimacs[4].abs().max(dimacs[5]),
         rel_primal_infeasibility: dimacs[0],
         rel_dual_infeasibility: dimacs[2],
-        mu: meas.mu * sc.gamma * sc.beta,
+        mu: meas.mu * ctx.sc.gamma * ctx.sc.beta,
         schur_fallbacks: fallbacks,
         phases,
+        warm_started: false,
     };
     Solution {
         status,
@@ -968,6 +1009,64 @@ fn finish(
         dual_objective: meas.user_dobj,
         info,
         certificate,
+        warm_start: None,
+    }
+}
+
+/// The iterate `(X, y, Z)` of the standard form in the user's units:
+/// `x = β s ∘ x̃` (`x̃ = −y`), primal slack `β D⁻¹ Z D⁻¹`, dual `Y = γ D X D`.
+fn to_user(sc: &Scaling, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> WarmStart {
+    let xs: Vec<f64> = y
+        .iter()
+        .zip(&sc.s)
+        .map(|(yi, si)| -sc.beta * si * yi)
+        .collect();
+    let primal_slack = congruence(sc, z, &|a, b| sc.beta / (a * b));
+    let dual = congruence(sc, x, &|a, b| sc.gamma * a * b);
+    WarmStart {
+        x: xs,
+        primal_slack,
+        dual,
+    }
+}
+
+/// The inverse of [`to_user`] for a warm start, if it is an interior point after the
+/// mapping (every block passes a Cholesky factorisation); `None` otherwise.
+fn from_user(sc: &Scaling, w: &WarmStart) -> Option<(Blocks, Vec<f64>, Blocks)> {
+    let y: Vec<f64> =
+        w.x.iter()
+            .zip(&sc.s)
+            .map(|(xi, si)| -xi / (sc.beta * si))
+            .collect();
+    let z = congruence(sc, &w.primal_slack.blocks, &|a, b| a * b / sc.beta).blocks;
+    let x = congruence(sc, &w.dual.blocks, &|a, b| 1.0 / (sc.gamma * a * b)).blocks;
+    let interior = |blocks: &[BlockValue]| {
+        blocks.iter().all(|b| match b {
+            BlockValue::Dense(g) => g.llt(faer::Side::Lower).is_ok(),
+            BlockValue::Diag(d) => d.iter().all(|v| *v > 0.0),
+        })
+    };
+    let finite = y.iter().all(|v| v.is_finite());
+    (finite && interior(&x) && interior(&z)).then_some((x, y, z))
+}
+
+/// `(D M D)ᵢⱼ = Mᵢⱼ f(dᵢ, dⱼ)` for every block, with the scaling's diagonal `D`.
+fn congruence(sc: &Scaling, blocks: &[BlockValue], f: &dyn Fn(f64, f64) -> f64) -> BlockMatrix {
+    BlockMatrix {
+        blocks: blocks
+            .iter()
+            .zip(&sc.d)
+            .map(|(b, d)| match b {
+                BlockValue::Dense(g) => {
+                    BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                        g[(i, j)] * f(d[i], d[j])
+                    }))
+                }
+                BlockValue::Diag(v) => {
+                    BlockValue::Diag(v.iter().zip(d).map(|(a, di)| a * f(*di, *di)).collect())
+                }
+            })
+            .collect(),
     }
 }
 

@@ -56,6 +56,13 @@ pub struct Settings {
     /// double-precision phase's time (default 10), so that it never turns a millisecond
     /// solve into seconds.
     pub extended_time_factor: f64,
+    /// Keep an interior iterate of the solve in [`Solution::warm_start`] (default false), to
+    /// start the next solve of a problem with the same structure and nearby data from it
+    /// with [`crate::solve_from`]: a sweep over a parameter. It costs one copy of `X`, `Y`
+    /// and `x`.
+    ///
+    /// [`Solution::warm_start`]: crate::Solution::warm_start
+    pub keep_warm_start: bool,
 }
 
 impl Default for Settings {
@@ -74,6 +81,7 @@ impl Default for Settings {
             extended_precision: true,
             extended_budget: 1e8,
             extended_time_factor: 10.0,
+            keep_warm_start: false,
         }
     }
 }
@@ -155,6 +163,12 @@ impl SettingsBuilder {
     /// Time limit of the double-double end game, as a multiple of the double phase's time.
     pub fn extended_time_factor(mut self, factor: f64) -> Self {
         self.0.extended_time_factor = factor;
+        self
+    }
+    /// Whether the solution keeps an iterate to warm-start the next solve from
+    /// ([`Settings::keep_warm_start`]).
+    pub fn keep_warm_start(mut self, on: bool) -> Self {
+        self.0.keep_warm_start = on;
         self
     }
     /// Validates and returns the settings.

@@ -290,6 +290,12 @@ pub struct Info {
     /// Where the time went, by phase of the iterations.
     #[serde(default)]
     pub phases: PhaseTimes,
+    /// Whether the solve started from a warm start ([`crate::solve_from`]) and the answer
+    /// is from that run. False for a cold start, including the cold re-solve that
+    /// [`crate::solve_from`] falls back on (then `iterations` and `solve_seconds` count
+    /// both runs).
+    #[serde(default)]
+    pub warm_started: bool,
 }
 
 /// Wall-clock seconds of a solve by phase ([`Info::phases`]); the four add up to
@@ -337,4 +343,27 @@ pub struct Solution {
     pub info: Info,
     /// Present exactly when `status` is an infeasibility status.
     pub certificate: Option<Certificate>,
+    /// With [`Settings::keep_warm_start`](crate::Settings::keep_warm_start) on, an interior
+    /// iterate of this solve to start the next one from ([`crate::solve_from`]); `None`
+    /// otherwise, or when no iterate qualified.
+    pub warm_start: Option<WarmStart>,
+}
+
+/// An interior iterate `(x, X, Y)` of a solve, in the user's units, from which a solve of
+/// a problem with the same structure and nearby data can start ([`crate::solve_from`]).
+///
+/// It is the first iterate whose relative gap fell below a fixed threshold (about 1e-2,
+/// well before the end), not the optimum: an optimum lies on the boundary of the cone,
+/// where an interior-point method cannot start, while an iterate still near the central
+/// path is a good start for a slightly different problem (Gondzio and Grothey 2002; Yıldırım
+/// and Wright 2002). `X` and `Y` are positive definite; `X` need not equal `Σ xᵢ Fᵢ − F₀`
+/// (the method starts infeasible).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WarmStart {
+    /// The variables `x` (length m).
+    pub x: Vec<f64>,
+    /// The primal slack `X ≻ 0`.
+    pub primal_slack: BlockMatrix,
+    /// The dual matrix `Y ≻ 0`.
+    pub dual: BlockMatrix,
 }

@@ -21,7 +21,10 @@
 
 use faer::{Mat, Side};
 use proptest::prelude::*;
-use sdp_core::{solve, Block, BlockMatrix, BlockValue, Problem, ProblemBuilder, Settings, Status};
+use sdp_core::{
+    solve, solve_from, Block, BlockMatrix, BlockValue, Problem, ProblemBuilder, Settings, Solution,
+    Status,
+};
 
 /// SplitMix64: a small deterministic generator so a case is reproducible from its seed.
 struct Rng(u64);
@@ -333,6 +336,14 @@ fn to_dense(m: &BlockMatrix) -> Dense {
 /// Solves `k` with default settings and checks the answer; returns a description of the
 /// first failed check.
 fn check(k: &Known, what: &str) -> Result<(), String> {
+    let sol = solve(&k.problem(), &Settings::default())
+        .map_err(|e| format!("{what}: solve error {e}"))?;
+    check_solution(k, &sol, what)
+}
+
+/// Checks `sol` against the known optimum of `k` and against optimality conditions
+/// recomputed here; returns a description of the first failed check.
+fn check_solution(k: &Known, sol: &Solution, what: &str) -> Result<(), String> {
     let m = k.c.len();
     let opt = k.objective();
     // The construction itself: cᵀx* = ⟨F₀, Y*⟩ and X* = Σ x*ᵢFᵢ − F₀, X*Y* = 0.
@@ -343,8 +354,6 @@ fn check(k: &Known, what: &str) -> Result<(), String> {
             "{what}: construction: cᵀx* = {opt:e} but ⟨F₀,Y*⟩ = {dobj_star:e}"
         ));
     }
-    let p = k.problem();
-    let sol = solve(&p, &Settings::default()).map_err(|e| format!("{what}: solve error {e}"))?;
     let ctx = format!(
         "{what}: m = {m}, blocks {:?}, status {:?}, iterations {}, pobj {:e}, dobj {:e}, \
          known optimum {opt:e}, dimacs {:?}",
@@ -498,4 +507,145 @@ fn badly_scaled_known_optimum() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+impl Known {
+    /// A nearby problem of the same structure with its own known optimum: `x*` moved by up
+    /// to `eps` in each entry, `X*` and `Y*` scaled by `1 ± eps` (so complementarity still
+    /// holds), `F₀` and `c` rebuilt from them.
+    fn perturbed(&self, eps: f64, rng: &mut Rng) -> Known {
+        let x_star: Vec<f64> = self
+            .x_star
+            .iter()
+            .map(|x| x + rng.uniform(-eps, eps))
+            .collect();
+        let sx = 1.0 + rng.uniform(-eps, eps);
+        let sy = 1.0 + rng.uniform(-eps, eps);
+        let x_slack: Dense = self.x_slack.iter().map(|a| a * faer::Scale(sx)).collect();
+        let y_star: Dense = self.y_star.iter().map(|a| a * faer::Scale(sy)).collect();
+        let mut f = self.f.clone();
+        let mut f0: Dense = x_slack.iter().map(|x| -x).collect();
+        for (i, xi) in x_star.iter().enumerate() {
+            for (a, b) in f0.iter_mut().zip(&f[i + 1]) {
+                *a += b * faer::Scale(*xi);
+            }
+        }
+        f[0] = f0;
+        let c = (1..f.len()).map(|i| inner(&f[i], &y_star)).collect();
+        Known {
+            blocks: self.blocks.clone(),
+            f,
+            c,
+            x_star,
+            x_slack,
+            y_star,
+        }
+    }
+}
+
+/// Warm starts over random problems with known optima: solve one, then a nearby problem
+/// (data moved by 1 %) from the first solve's kept iterate. Every warm-started answer must
+/// pass the same checks as a cold one; the warm start must be taken (not fall back) in at
+/// least 90 % of the cases and save iterations on average.
+#[test]
+fn warm_start_on_nearby_problems() {
+    let settings = Settings::builder().keep_warm_start(true).build().unwrap();
+    let (mut cases, mut warm_used, mut warm_iterations, mut cold_iterations) = (0, 0, 0, 0);
+    let mut failures = Vec::new();
+    for seed in 0..200u64 {
+        let mut rng = Rng(0x3A53_7A27 + seed);
+        let psd: Vec<usize> = (0..rng.int(1, 3)).map(|_| rng.int(2, 8)).collect();
+        let diag = (rng.unit() < 0.5).then(|| rng.int(1, 5));
+        let k = generate(&psd, diag, &mut rng);
+        let first = solve(&k.problem(), &settings).unwrap();
+        if first.status != Status::Optimal {
+            continue; // the cold suite above holds this case to account
+        }
+        let start = first.warm_start.expect("an optimal solve keeps an iterate");
+        let k2 = k.perturbed(1e-2, &mut rng);
+        let what = format!("seed {seed}, perturbed");
+        let warm = solve_from(&k2.problem(), &settings, &start).unwrap();
+        let cold = solve(&k2.problem(), &Settings::default()).unwrap();
+        cases += 1;
+        if let Err(msg) = check_solution(&k2, &warm, &what) {
+            failures.push(msg);
+        }
+        if warm.info.warm_started {
+            warm_used += 1;
+            warm_iterations += warm.info.iterations;
+            cold_iterations += cold.info.iterations;
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(cases >= 190, "only {cases} first solves were optimal");
+    assert!(
+        warm_used * 10 >= cases * 9,
+        "the warm start was taken in {warm_used} of {cases} cases"
+    );
+    assert!(
+        warm_iterations * 10 < cold_iterations * 7,
+        "warm starts took {warm_iterations} iterations, cold starts {cold_iterations}"
+    );
+    eprintln!(
+        "warm starts: {warm_used} of {cases} taken, {warm_iterations} iterations against {cold_iterations} cold"
+    );
+}
+
+/// A warm start of the wrong shape is an error naming what does not fit; one that is not
+/// an interior point (or is far off) still gives the right answer, from a cold start.
+#[test]
+fn warm_start_errors_and_fallbacks() {
+    let mut rng = Rng(0x0BAD_57A2);
+    let k = generate(&[3, 4], Some(2), &mut rng);
+    let p = k.problem();
+    let settings = Settings::builder().keep_warm_start(true).build().unwrap();
+    let first = solve(&p, &settings).unwrap();
+    assert_eq!(first.status, Status::Optimal);
+    let start = first.warm_start.clone().expect("kept");
+    // Without the setting nothing is kept.
+    assert!(solve(&p, &Settings::default())
+        .unwrap()
+        .warm_start
+        .is_none());
+
+    let mut short = start.clone();
+    short.x.pop();
+    let e = solve_from(&p, &settings, &short).unwrap_err().to_string();
+    assert!(e.contains("entries") && e.contains("variables"), "{e}");
+
+    let mut wrong_block = start.clone();
+    wrong_block.dual.blocks[1] = BlockValue::Dense(Mat::identity(3, 3));
+    let e = solve_from(&p, &settings, &wrong_block)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("Y block 2") && e.contains("4×4") && e.contains("3×3"),
+        "{e}"
+    );
+
+    let mut nan = start.clone();
+    if let BlockValue::Diag(d) = &mut nan.primal_slack.blocks[2] {
+        d[0] = f64::NAN;
+    }
+    let e = solve_from(&p, &settings, &nan).unwrap_err().to_string();
+    assert!(e.contains("X block 3") && e.contains("non-finite"), "{e}");
+
+    // Not interior: X = −I everywhere. The solve starts cold and is still right.
+    let mut outside = start.clone();
+    for b in &mut outside.primal_slack.blocks {
+        match b {
+            BlockValue::Dense(g) => *g = -Mat::<f64>::identity(g.nrows(), g.ncols()),
+            BlockValue::Diag(d) => d.iter_mut().for_each(|v| *v = -1.0),
+        }
+    }
+    let sol = solve_from(&p, &settings, &outside).unwrap();
+    assert!(!sol.info.warm_started);
+    check_solution(&k, &sol, "non-interior warm start").unwrap();
+
+    // Interior but far from anything useful (x huge): either the warm run or the cold
+    // fall-back must give the right answer.
+    let mut far = start;
+    far.x.iter_mut().for_each(|v| *v = 1e6);
+    let sol = solve_from(&p, &settings, &far).unwrap();
+    check_solution(&k, &sol, "far warm start").unwrap();
 }

@@ -390,3 +390,61 @@ fn phase_times_add_up() {
     assert!(p.schur_flops >= sol.info.iterations as f64 / 3.0);
     assert!(sol.info.iterations > 0);
 }
+
+/// Warm starts into infeasible problems: from the kept iterate of a feasible problem of
+/// the same structure, the infeasible one still ends with its status and a certificate
+/// checked here. Primal: F₁ = diag(1, s), F₀ = I, feasible for s = 1 (optimum x = 1),
+/// infeasible for s = −1. Dual: minimise c·x subject to x ≥ 0, bounded for c = 1, unbounded
+/// for c = −1.
+#[test]
+fn warm_start_into_infeasible_problems() {
+    let settings = Settings::builder().keep_warm_start(true).build().unwrap();
+    for blocks in [vec![Block::Psd(2)], vec![Block::Diag(2)]] {
+        let problem = |s: f64| {
+            let mut b = ProblemBuilder::new(blocks.clone(), 1);
+            b.set_objective(0, 1.0).unwrap();
+            b.add_entry(1, 0, 0, 0, 1.0).unwrap();
+            b.add_entry(1, 0, 1, 1, s).unwrap();
+            b.add_entry(0, 0, 0, 0, 1.0).unwrap();
+            b.add_entry(0, 0, 1, 1, 1.0).unwrap();
+            b.build().unwrap()
+        };
+        let feasible = problem(1.0);
+        let first = solve(&feasible, &settings).unwrap();
+        assert_optimal(&feasible, &first, 1.0);
+        let start = first.warm_start.expect("kept");
+        let p = problem(-1.0);
+        let sol = sdp_core::solve_from(&p, &settings, &start).unwrap();
+        let what = format!("{blocks:?}: {}", describe(&sol));
+        assert_eq!(sol.status, Status::PrimalInfeasible, "{what}");
+        let Some(Certificate::PrimalInfeasible { y }) = &sol.certificate else {
+            panic!("no primal infeasibility certificate: {what}");
+        };
+        let y = to_dense(y);
+        let t = inner(&dense(&p, 0), &y);
+        assert!(t > 0.0, "⟨F₀,Y⟩ = {t:e} must be positive: {what}");
+        let f1y = inner(&dense(&p, 1), &y) / t;
+        assert!(f1y.abs() <= 1e-8, "⟨F₁,Y⟩/⟨F₀,Y⟩ = {f1y:e}: {what}");
+        assert!(min_eig(&y) / t >= -1e-8, "Y not PSD: {what}");
+    }
+    let problem = |c: f64| {
+        let mut b = ProblemBuilder::new(vec![Block::Diag(1)], 1);
+        b.set_objective(0, c).unwrap();
+        b.add_entry(1, 0, 0, 0, 1.0).unwrap();
+        b.build().unwrap()
+    };
+    let bounded = problem(1.0);
+    let first = solve(&bounded, &settings).unwrap();
+    assert_optimal(&bounded, &first, 0.0);
+    let p = problem(-1.0);
+    let sol = sdp_core::solve_from(&p, &settings, &first.warm_start.expect("kept")).unwrap();
+    let what = describe(&sol);
+    assert_eq!(sol.status, Status::DualInfeasible, "{what}");
+    let Some(Certificate::DualInfeasible { x }) = &sol.certificate else {
+        panic!("no dual infeasibility certificate: {what}");
+    };
+    let cx = dot(p.c(), x);
+    assert!(cx < 0.0, "cᵀx = {cx:e} must be negative: {what}");
+    let l = min_eig(&combination(&p, x, 0.0)) / -cx;
+    assert!(l >= -1e-8, "λmin(Σ xᵢFᵢ)/|cᵀx| = {l:e}: {what}");
+}

@@ -1,12 +1,14 @@
 //! Many small problems: `N` Theorem 1 solves of the MIP robot (full 4-state descriptor model,
 //! 4 vertices, `Q = I`) for `N` input weights `R` spread log-uniformly over `[0.1, 10]`,
 //! on `T` threads. Each thread lowers one [`Theorem1`] model once and re-solves it with
-//! [`Theorem1::set_r`] (the solver itself runs sequentially, `threads(1)`).
+//! [`Theorem1::set_r`] (the solver itself runs sequentially, `threads(1)`). Each re-solve
+//! starts from the previous one's kept iterate ([`lmi_dsl::Model::set_warm_start`]) unless
+//! the third argument is `cold`.
 //!
 //! ```text
-//! cargo run --release -p synthesis --example theorem1_resolve -- [N] [T]
+//! cargo run --release -p synthesis --example theorem1_resolve -- [N] [T] [warm|cold]
 //! ```
-//! (defaults `N = 1000`, `T = 2`). Prints the wall time of all solves (model building
+//! (defaults `N = 1000`, `T = 2`, `warm`). Prints the wall time of all solves (model building
 //! included), the mean per solve, the statuses and the range of `tr Γ`.
 use faer::Mat;
 use synthesis::mip;
@@ -19,6 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(1000);
     let threads: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(2);
+    let warm = args.next().as_deref() != Some("cold");
     let poly = mip::polytope_full()?;
     let q = Mat::<f64>::identity(poly.nominal().n(), poly.nominal().n());
     let rs: Vec<f64> = (0..n)
@@ -43,6 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         options,
                     )
                     .map_err(|e| e.to_string())?;
+                    t1.model_mut().set_warm_start(warm);
                     let mut out = Vec::with_capacity(part.len());
                     for &r in part {
                         t1.set_r(faer::mat![[r]].as_ref())
@@ -85,9 +89,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (a.min(s.0), b.max(s.0))
         });
     println!(
-        "{n} Theorem 1 solves on {threads} threads: {wall:.3} s wall, {:.3} ms per solve \
+        "{n} Theorem 1 solves ({}) on {threads} threads: {wall:.3} s wall, {:.3} ms per solve \
          ({:.3} ms per solve per thread); {optimal} optimal, {} other; {:.1} iterations on \
          average; tr Γ from {lo:.6} (R = 0.1) to {hi:.6} (R = 10)",
+        if warm { "warm-started" } else { "cold" },
         1e3 * wall / n as f64,
         1e3 * wall * threads as f64 / n as f64,
         all.len() - optimal,

@@ -231,3 +231,53 @@ fn mip_tables_against_article() {
     assert_eq!(js["table2"][0]["R"], 1);
     assert_eq!(js["lqe"]["L"][0].as_array().unwrap().len(), 2);
 }
+
+/// Warm-started re-solves of Theorem 1 on the MIP robot (4 vertices) over a sweep of `R`
+/// agree with cold solves of the same `R`: every status `optimal`, `tr Γ` to 1e-6 relative
+/// and `K = Y P⁻¹` to 3e-5 (two optimal solves at tolerance 1e-8 by different routes agree
+/// to ~5e-6 on `K`, which amplifies the solver's tolerance), with fewer than half the
+/// iterations.
+#[test]
+fn theorem1_warm_started_sweep_matches_cold_solves() {
+    let poly = mip::polytope_full().unwrap();
+    let n = poly.nominal().n();
+    let q = Mat::<f64>::identity(n, n);
+    let o = LmiOptions::default();
+    let new = || Theorem1::new(poly.vertices(), q.as_ref(), mat![[0.5]].as_ref(), &o).unwrap();
+    let (mut warm, mut cold) = (new(), new());
+    warm.model_mut().set_warm_start(true);
+    let (mut warm_iterations, mut cold_iterations, mut warm_used) = (0, 0, 0);
+    let steps = 40;
+    for k in 0..steps {
+        let r = 0.5 * 4f64.powf(k as f64 / (steps - 1) as f64);
+        warm.set_r(mat![[r]].as_ref()).unwrap();
+        cold.set_r(mat![[r]].as_ref()).unwrap();
+        let (w, c) = (warm.solve().unwrap(), cold.solve().unwrap());
+        assert_eq!(w.status, sdp_core::Status::Optimal, "R = {r}: warm");
+        assert_eq!(c.status, sdp_core::Status::Optimal, "R = {r}: cold");
+        let dt = (w.trace_gamma - c.trace_gamma).abs() / c.trace_gamma;
+        assert!(
+            dt < 1e-6,
+            "R = {r}: tr Γ {} warm, {} cold",
+            w.trace_gamma,
+            c.trace_gamma
+        );
+        assert!(
+            rel_err(&w.k, &c.k) < 3e-5,
+            "R = {r}: K differs by {:e}",
+            rel_err(&w.k, &c.k)
+        );
+        warm_iterations += w.lmi.sdp.info.iterations;
+        cold_iterations += c.lmi.sdp.info.iterations;
+        warm_used += usize::from(w.lmi.sdp.info.warm_started);
+    }
+    assert!(
+        warm_used >= steps - 2,
+        "warm start taken {warm_used} of {steps} times"
+    );
+    assert!(
+        2 * warm_iterations < cold_iterations,
+        "{warm_iterations} iterations warm, {cold_iterations} cold"
+    );
+    assert_eq!(warm.model_mut().lowerings(), 1);
+}
