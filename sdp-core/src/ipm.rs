@@ -722,6 +722,7 @@ pub(crate) fn run(
         };
         // `max_iterations` counts both phases.
         let budget = EXTENDED_ITERATIONS.min(settings.max_iterations - iterations);
+        let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
         let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z| {
             let me = ctx.measures(x, y, z);
             if verbose {
@@ -755,7 +756,21 @@ pub(crate) fn run(
             if start.elapsed().as_secs_f64() > deadline {
                 return refine::Verdict::Stop;
             }
-            refine::Verdict::Continue(worst_measure(&me))
+            // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
+            // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
+            // on to the iteration or time limit, so the iteration count depended on the
+            // machine's speed; the answer, the best iterate, does not change).
+            let w = worst_measure(&me);
+            if w < 0.9 * eg_best {
+                eg_best = w;
+                eg_since = 0;
+            } else {
+                eg_since += 1;
+                if eg_since >= END_GAME_STALL {
+                    return refine::Verdict::Stop;
+                }
+            }
+            refine::Verdict::Continue(w)
         });
         // Keep whichever is better: the end game's answer or the point it replaces.
         let me = ctx.measures(&nx, &ny, &nz);
@@ -836,6 +851,10 @@ const BLOWUP_BELOW: f64 = 1e-6;
 
 /// See [`BLOWUP_BELOW`].
 const BLOWUP_FACTOR: f64 = 100.0;
+
+/// The end game stops after this many iterations in a row without a 10 % gain on its best
+/// worst DIMACS measure.
+const END_GAME_STALL: usize = 15;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;

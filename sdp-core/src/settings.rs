@@ -54,7 +54,9 @@ pub struct Settings {
     pub extended_budget: f64,
     /// The end game stops (keeping its best iterate) once it has taken this many times the
     /// double-precision phase's time (default 10), so that it never turns a millisecond
-    /// solve into seconds.
+    /// solve into seconds. A wall-clock budget: when it binds, the iteration count (not the
+    /// answer's tolerances) depends on the machine's speed; normally the end game's stall rule
+    /// (15 iterations without a 10 % gain) ends it first.
     pub extended_time_factor: f64,
     /// Keep an interior iterate of the solve in [`Solution::warm_start`] (default false), to
     /// start the next solve of a problem with the same structure and nearby data from it

@@ -81,3 +81,42 @@ fn two_thread_solves_are_bit_identical() {
         }
     }
 }
+
+/// A solve that ends in the double-double end game without reaching the tolerances
+/// (hinf5: `reduced_accuracy`) stops by its stall rule, so even the iteration count
+/// repeats; and so does a warm-started solve. The end game's wall-clock budget
+/// (`extended_time_factor`) is lifted here: under the load of parallel tests it can bind
+/// first (seen once: 57 iterations instead of 59, the same answer), and then the count
+/// depends on the machine's speed.
+#[test]
+fn end_game_and_warm_start_solves_repeat_exactly() {
+    let s = Settings::builder()
+        .threads(1)
+        .keep_warm_start(true)
+        .extended_time_factor(1e4)
+        .build()
+        .unwrap();
+    let p = shared("hinf5.dat-s");
+    let a = solve(&p, &s).unwrap();
+    assert_eq!(a.status, sdp_core::Status::ReducedAccuracy);
+    assert!(
+        a.info.iterations < s.max_iterations,
+        "stopped by the iteration limit, not by the stall rule"
+    );
+    for _ in 0..3 {
+        assert_bit_identical("hinf5", &a, &solve(&p, &s).unwrap());
+    }
+    let start = a.warm_start.clone().expect("kept");
+    let q = shared("hinf1.dat-s");
+    // hinf1 has another structure (m = 13 as well, blocks 4 4 6 against 5 5 6 —
+    // hinf4 has hinf5's): the start is refused with an error.
+    assert!(sdp_core::solve_from(&q, &s, &start).is_err());
+    let w = sdp_core::solve_from(&p, &s, &start).unwrap();
+    for _ in 0..2 {
+        assert_bit_identical(
+            "hinf5 warm",
+            &w,
+            &sdp_core::solve_from(&p, &s, &start).unwrap(),
+        );
+    }
+}
