@@ -693,21 +693,16 @@ pub(crate) fn run(
     }
     if wants_end_game && fits_in_time {
         let mut reached = None;
-        let double_phase = start.elapsed().as_secs_f64();
-        let mut previous_tick = double_phase;
-        let deadline = double_phase * (1.0 + settings.extended_time_factor);
-        // An iteration is abandoned (inside its Schur complement) at the end game's own
-        // deadline or 5 % past the time limit, whichever comes first.
-        let hard = settings
-            .time_limit
-            .map_or(deadline, |t| deadline.min(1.05 * t));
+        let mut previous_tick = start.elapsed().as_secs_f64();
+        // An iteration is abandoned (inside its Schur complement) 5 % past the time limit.
+        let hard = settings.time_limit.map(|t| 1.05 * t);
         let eg = refine::EndGame {
             sf,
             red,
             keep,
             c: &ctx.c_blocks,
             n: ctx.n,
-            deadline: Some(start + std::time::Duration::from_secs_f64(hard.max(0.0))),
+            deadline: hard.map(|h| start + std::time::Duration::from_secs_f64(h)),
         };
         // Start from the last feasible iterate with a small gap, else from the best one (the
         // last ones may be the stalled, badly centred ones). Where double precision loses
@@ -721,7 +716,9 @@ pub(crate) fn run(
             (None, None) => (&x, &y, &z),
         };
         // `max_iterations` counts both phases.
-        let budget = EXTENDED_ITERATIONS.min(settings.max_iterations - iterations);
+        let budget = EXTENDED_ITERATIONS
+            .min(end_game_budget(dd_cost, phases.schur_flops, settings))
+            .min(settings.max_iterations - iterations);
         let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
         let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z| {
             let me = ctx.measures(x, y, z);
@@ -751,9 +748,6 @@ pub(crate) fn run(
                 .is_some_and(|t| now >= t || now + last_iteration > 1.05 * t)
             {
                 reached = Some(Status::TimeLimit);
-                return refine::Verdict::Stop;
-            }
-            if start.elapsed().as_secs_f64() > deadline {
                 return refine::Verdict::Stop;
             }
             // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
@@ -855,6 +849,36 @@ const BLOWUP_FACTOR: f64 = 100.0;
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
 /// worst DIMACS measure.
 const END_GAME_STALL: usize = 15;
+
+/// The end game's iteration budget from estimated costs, not from the clock, so that a
+/// solve repeats exactly on a loaded machine (with a wall-clock budget, hinf1–4 ended
+/// `reduced_accuracy` or `numerical_error` when the reference suite ran beside another
+/// job): all [`EXTENDED_ITERATIONS`] when they are estimated below
+/// [`EXTENDED_FREE_SECONDS`], else `extended_time_factor` times the double phase's
+/// estimated time ([`F64_SECONDS_PER_SCHUR_FLOP`] per Schur flop) in end-game iterations
+/// ([`DD_SECONDS_PER_MADD`] per estimated multiply-add), at least
+/// [`EXTENDED_MIN_ITERATIONS`].
+fn end_game_budget(dd_cost: f64, double_schur_flops: f64, settings: &Settings) -> usize {
+    let per_iteration = DD_SECONDS_PER_MADD * dd_cost;
+    if EXTENDED_ITERATIONS as f64 * per_iteration <= EXTENDED_FREE_SECONDS {
+        return EXTENDED_ITERATIONS;
+    }
+    let double_phase = F64_SECONDS_PER_SCHUR_FLOP * double_schur_flops;
+    let by_cost = settings.extended_time_factor * double_phase / per_iteration;
+    // `as` saturates (and maps NaN to 0).
+    (by_cost as usize).max(EXTENDED_MIN_ITERATIONS)
+}
+
+/// See [`end_game_budget`]: the double phase's time per flop of its Schur complements
+/// (assembly and Cholesky), estimated high. Measured 2026-12-15: the Schur complement is
+/// 20–35 % of a solve at 7e9–1.6e10 flop/s on control5, qap6, theta2 and gpp100.
+const F64_SECONDS_PER_SCHUR_FLOP: f64 = 5e-10;
+
+/// See [`end_game_budget`].
+const EXTENDED_FREE_SECONDS: f64 = 0.25;
+
+/// See [`end_game_budget`] (qap6, the longest end game here, takes 26 iterations).
+const EXTENDED_MIN_ITERATIONS: usize = 40;
 
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;

@@ -52,11 +52,12 @@ pub struct Settings {
     /// Largest estimated cost of one double-double iteration, in multiply-adds, for which the
     /// extended-precision end game runs (default 1e8: a fraction of a second each here).
     pub extended_budget: f64,
-    /// The end game stops (keeping its best iterate) once it has taken this many times the
-    /// double-precision phase's time (default 10), so that it never turns a millisecond
-    /// solve into seconds. A wall-clock budget: when it binds, the iteration count (not the
-    /// answer's tolerances) depends on the machine's speed; normally the end game's stall rule
-    /// (15 iterations without a 10 % gain) ends it first.
+    /// The end game (keeping its best iterate) may take this many times the double-precision
+    /// phase's estimated time (default 10), so that it never turns a millisecond solve into
+    /// seconds. Both times are estimated from operation counts, not read from the clock, so a
+    /// solve repeats exactly on a loaded machine: an end game whose 100 iterations are
+    /// estimated under 0.25 s is not limited by it, others get at least 40 iterations. It
+    /// also stops after 15 iterations without a 10 % gain, and at the time limit.
     pub extended_time_factor: f64,
     /// Keep an interior iterate of the solve in [`Solution::warm_start`] (default false), to
     /// start the next solve of a problem with the same structure and nearby data from it
@@ -162,7 +163,8 @@ impl SettingsBuilder {
         self.0.extended_budget = flops;
         self
     }
-    /// Time limit of the double-double end game, as a multiple of the double phase's time.
+    /// Budget of the double-double end game, as a multiple of the double phase's estimated
+    /// time ([`Settings::extended_time_factor`]).
     pub fn extended_time_factor(mut self, factor: f64) -> Self {
         self.0.extended_time_factor = factor;
         self

@@ -83,17 +83,15 @@ fn two_thread_solves_are_bit_identical() {
 }
 
 /// A solve that ends in the double-double end game without reaching the tolerances
-/// (hinf5: `reduced_accuracy`) stops by its stall rule, so even the iteration count
-/// repeats; and so does a warm-started solve. The end game's wall-clock budget
-/// (`extended_time_factor`) is lifted here: under the load of parallel tests it can bind
-/// first (seen once: 57 iterations instead of 59, the same answer), and then the count
-/// depends on the machine's speed.
+/// (hinf5: `reduced_accuracy`) stops by its stall rule and budgets from operation counts,
+/// not the clock, so even the iteration count repeats (with the former wall-clock budget it
+/// was 57 instead of 59 once under the load of parallel tests); and so does a warm-started
+/// solve.
 #[test]
 fn end_game_and_warm_start_solves_repeat_exactly() {
     let s = Settings::builder()
         .threads(1)
         .keep_warm_start(true)
-        .extended_time_factor(1e4)
         .build()
         .unwrap();
     let p = shared("hinf5.dat-s");
