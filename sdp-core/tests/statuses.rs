@@ -115,21 +115,43 @@ fn primal_infeasible_with_certificate() {
         b.add_entry(0, 0, 1, 1, 1.0).unwrap();
         let p = b.build().unwrap();
         let sol = solve(&p, &Settings::default()).unwrap();
-        let what = format!("{blocks:?}: {}", describe(&sol));
-        assert_eq!(sol.status, Status::PrimalInfeasible, "{what}");
-        let Some(Certificate::PrimalInfeasible { y }) = &sol.certificate else {
-            panic!("no primal infeasibility certificate: {what}");
-        };
-        let y = to_dense(y);
-        let t = inner(&dense(&p, 0), &y);
-        assert!(t > 0.0, "⟨F₀,Y⟩ = {t:e} must be positive: {what}");
-        let f1y = inner(&dense(&p, 1), &y) / t;
-        assert!(f1y.abs() <= 1e-8, "⟨F₁,Y⟩/⟨F₀,Y⟩ = {f1y:e}: {what}");
-        let ly = min_eig(&y) / t;
-        assert!(ly >= -1e-8, "λmin(Y)/⟨F₀,Y⟩ = {ly:e}: {what}");
-        let v = sol.certificate.as_ref().unwrap().violation(&p);
-        assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
+        assert_primal_certificate(&p, &sol, &format!("{blocks:?}"));
     }
+}
+
+/// The status is `primal_infeasible` and its certificate `Y ⪰ 0`, `⟨Fᵢ,Y⟩ = 0`,
+/// `⟨F₀,Y⟩ > 0` holds, recomputed here (for one-variable problems).
+fn assert_primal_certificate(p: &Problem, sol: &Solution, what: &str) {
+    let what = format!("{what}: {}", describe(sol));
+    assert_eq!(sol.status, Status::PrimalInfeasible, "{what}");
+    let Some(Certificate::PrimalInfeasible { y }) = &sol.certificate else {
+        panic!("no primal infeasibility certificate: {what}");
+    };
+    let y = to_dense(y);
+    let t = inner(&dense(p, 0), &y);
+    assert!(t > 0.0, "⟨F₀,Y⟩ = {t:e} must be positive: {what}");
+    let f1y = inner(&dense(p, 1), &y) / t;
+    assert!(f1y.abs() <= 1e-8, "⟨F₁,Y⟩/⟨F₀,Y⟩ = {f1y:e}: {what}");
+    let ly = min_eig(&y) / t;
+    assert!(ly >= -1e-8, "λmin(Y)/⟨F₀,Y⟩ = {ly:e}: {what}");
+    let v = sol.certificate.as_ref().unwrap().violation(p);
+    assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
+}
+
+/// The status is `dual_infeasible` and its certificate `Σ xᵢFᵢ ⪰ 0`, `cᵀx < 0` holds,
+/// recomputed here.
+fn assert_dual_certificate(p: &Problem, sol: &Solution) {
+    let what = describe(sol);
+    assert_eq!(sol.status, Status::DualInfeasible, "{what}");
+    let Some(Certificate::DualInfeasible { x }) = &sol.certificate else {
+        panic!("no dual infeasibility certificate: {what}");
+    };
+    let cx = dot(p.c(), x);
+    assert!(cx < 0.0, "cᵀx = {cx:e} must be negative: {what}");
+    let l = min_eig(&combination(p, x, 0.0)) / -cx;
+    assert!(l >= -1e-8, "λmin(Σ xᵢFᵢ)/|cᵀx| = {l:e}: {what}");
+    let v = sol.certificate.as_ref().unwrap().violation(p);
+    assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
 }
 
 /// minimise −x subject to x ≥ 0: unbounded. Any x > 0 is a certificate.
@@ -140,17 +162,7 @@ fn dual_infeasible_with_certificate() {
     b.add_entry(1, 0, 0, 0, 1.0).unwrap();
     let p = b.build().unwrap();
     let sol = solve(&p, &Settings::default()).unwrap();
-    let what = describe(&sol);
-    assert_eq!(sol.status, Status::DualInfeasible, "{what}");
-    let Some(Certificate::DualInfeasible { x }) = &sol.certificate else {
-        panic!("no dual infeasibility certificate: {what}");
-    };
-    let cx = dot(p.c(), x);
-    assert!(cx < 0.0, "cᵀx = {cx:e} must be negative: {what}");
-    let l = min_eig(&combination(&p, x, 0.0)) / -cx;
-    assert!(l >= -1e-8, "λmin(Σ xᵢFᵢ)/|cᵀx| = {l:e}: {what}");
-    let v = sol.certificate.as_ref().unwrap().violation(&p);
-    assert!(v <= 1e-8, "certificate violation {v:e}: {what}");
+    assert_dual_certificate(&p, &sol);
 }
 
 /// The same, in a PSD block with two variables: minimise −x₁ subject to
@@ -415,17 +427,7 @@ fn warm_start_into_infeasible_problems() {
         let start = first.warm_start.expect("kept");
         let p = problem(-1.0);
         let sol = sdp_core::solve_from(&p, &settings, &start).unwrap();
-        let what = format!("{blocks:?}: {}", describe(&sol));
-        assert_eq!(sol.status, Status::PrimalInfeasible, "{what}");
-        let Some(Certificate::PrimalInfeasible { y }) = &sol.certificate else {
-            panic!("no primal infeasibility certificate: {what}");
-        };
-        let y = to_dense(y);
-        let t = inner(&dense(&p, 0), &y);
-        assert!(t > 0.0, "⟨F₀,Y⟩ = {t:e} must be positive: {what}");
-        let f1y = inner(&dense(&p, 1), &y) / t;
-        assert!(f1y.abs() <= 1e-8, "⟨F₁,Y⟩/⟨F₀,Y⟩ = {f1y:e}: {what}");
-        assert!(min_eig(&y) / t >= -1e-8, "Y not PSD: {what}");
+        assert_primal_certificate(&p, &sol, &format!("{blocks:?} warm"));
     }
     let problem = |c: f64| {
         let mut b = ProblemBuilder::new(vec![Block::Diag(1)], 1);
@@ -438,13 +440,5 @@ fn warm_start_into_infeasible_problems() {
     assert_optimal(&bounded, &first, 0.0);
     let p = problem(-1.0);
     let sol = sdp_core::solve_from(&p, &settings, &first.warm_start.expect("kept")).unwrap();
-    let what = describe(&sol);
-    assert_eq!(sol.status, Status::DualInfeasible, "{what}");
-    let Some(Certificate::DualInfeasible { x }) = &sol.certificate else {
-        panic!("no dual infeasibility certificate: {what}");
-    };
-    let cx = dot(p.c(), x);
-    assert!(cx < 0.0, "cᵀx = {cx:e} must be negative: {what}");
-    let l = min_eig(&combination(&p, x, 0.0)) / -cx;
-    assert!(l >= -1e-8, "λmin(Σ xᵢFᵢ)/|cᵀx| = {l:e}: {what}");
+    assert_dual_certificate(&p, &sol);
 }
