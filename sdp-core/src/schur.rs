@@ -24,34 +24,53 @@ pub(crate) fn assemble(
     scratch: &mut Scratch,
 ) {
     let m = sf.m;
-    let column = |j: usize, col: &mut [f64]| {
+    let column = |j: usize, col: &mut [f64], tt: &mut Mat<f64>| {
         col.fill(0.0);
         for &(blk, idx) in &sf.var_blocks[j] {
             let bd = &sf.blocks[blk];
             match (&x[blk], &w[blk]) {
                 (BlockValue::Dense(xb), BlockValue::Dense(wb)) => {
-                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), col)
+                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), tt, col)
                 }
                 (BlockValue::Diag(xb), BlockValue::Diag(wb)) => diag_column(bd, idx, xb, wb, col),
                 _ => unreachable!("block kinds agree"),
             }
         }
     };
+    // The `Tᵀ` of F2 columns (`n×r` at most).
+    let (tt_rows, tt_cols) = sf
+        .blocks
+        .iter()
+        .flat_map(|bd| {
+            let n = bd.block.dim();
+            bd.cons
+                .iter()
+                .filter(|c| c.formula == Formula::RowSparse && !bd.block.is_diag())
+                .map(move |c| (n, c.rows.len()))
+        })
+        .fold((0, 0), |(a, b), (n, r)| (a.max(n), b.max(r)));
     if parallel {
         mat.as_mut()
             .par_col_chunks_mut(1)
             .enumerate()
-            .for_each(|(j, mut c)| {
-                let col = c
-                    .rb_mut()
-                    .col_mut(0)
-                    .try_as_col_major_mut()
-                    .expect("contiguous");
-                column(j, col.as_slice_mut());
-            });
+            .for_each_init(
+                || Mat::zeros(tt_rows, tt_cols),
+                |tt, (j, mut c)| {
+                    let col = c
+                        .rb_mut()
+                        .col_mut(0)
+                        .try_as_col_major_mut()
+                        .expect("contiguous");
+                    column(j, col.as_slice_mut(), tt);
+                },
+            );
     } else {
+        let tt = match &mut scratch.tt {
+            Some(t) if (t.nrows(), t.ncols()) == (tt_rows, tt_cols) => t,
+            slot => slot.insert(Mat::zeros(tt_rows, tt_cols)),
+        };
         for j in 0..m {
-            column(j, mat.col_as_slice_mut(j));
+            column(j, mat.col_as_slice_mut(j), tt);
         }
     }
     if scratch.f1.len() != sf.blocks.len() {
@@ -155,6 +174,8 @@ const F1_CHUNK: usize = 48;
 #[derive(Default)]
 pub(crate) struct Scratch {
     f1: Vec<Option<F1Scratch>>,
+    /// `Tᵀ` of an F2 column (sequential assembly).
+    tt: Option<Mat<f64>>,
 }
 
 /// The buffers of [`add_f1_batched`] for one block: `[s_j …]`, the product `Âᵀ [s_j …]`
@@ -262,7 +283,14 @@ fn dense_g<'b>(
 }
 
 /// Contributions of column `j = bd.cons[idx].var` in a dense block.
-fn psd_column(bd: &BlockData, idx: usize, x: MatRef<'_, f64>, w: MatRef<'_, f64>, col: &mut [f64]) {
+fn psd_column(
+    bd: &BlockData,
+    idx: usize,
+    x: MatRef<'_, f64>,
+    w: MatRef<'_, f64>,
+    tt_buf: &mut Mat<f64>,
+    col: &mut [f64],
+) {
     let cj = &bd.cons[idx];
     let earlier = &bd.cons[..=idx];
     match cj.formula {
@@ -281,7 +309,11 @@ fn psd_column(bd: &BlockData, idx: usize, x: MatRef<'_, f64>, w: MatRef<'_, f64>
         Formula::Dense => {}
         Formula::RowSparse => {
             // (X T)_ab = Σ_kk X[a, R_kk] T[kk, b], only where Aᵢ has a nonzero.
-            let tt = rows_times(cj, w);
+            let mut tt = tt_buf
+                .as_mut()
+                .submatrix_mut(0, 0, w.nrows(), cj.rows.len());
+            rows_times_into(cj, w, tt.rb_mut());
+            let tt = tt.rb();
             {
                 for ci in earlier {
                     let mut s = 0.0;
@@ -306,14 +338,7 @@ fn psd_column(bd: &BlockData, idx: usize, x: MatRef<'_, f64>, w: MatRef<'_, f64>
     }
 }
 
-/// `Tᵀ` (`n×r`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
-fn rows_times(cj: &ConstraintBlock, w: MatRef<'_, f64>) -> Mat<f64> {
-    let mut tt = Mat::<f64>::zeros(w.nrows(), cj.rows.len());
-    rows_times_into(cj, w, tt.as_mut());
-    tt
-}
-
-/// [`rows_times`] written over `tt` (`n×r`).
+/// `Tᵀ` (`n×r`, written over `tt`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
 fn rows_times_into(cj: &ConstraintBlock, w: MatRef<'_, f64>, mut tt: faer::MatMut<'_, f64>) {
     let n = w.nrows();
     let r = cj.rows.len();
