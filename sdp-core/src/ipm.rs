@@ -11,7 +11,7 @@ use crate::solution::{BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, So
 use crate::stdform::StdForm;
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_into,
-    sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, Workspace,
+    sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, Workspace,
 };
 use faer::{Mat, Side};
 use std::time::Instant;
@@ -1040,7 +1040,7 @@ fn project_primal(
     for _ in 0..2 {
         op_a_into(sf, x, &mut bufs.ah);
         let rp: Vec<f64> = sf.b.iter().zip(&bufs.ah).map(|(b, a)| b - a).collect();
-        let u = schur.solve(&rp);
+        let u = schur.solve(&rp, &mut bufs.sb);
         op_at_into(sf, &u, &mut bufs.aty);
         triple_blocks(&mut bufs.base, x, &bufs.aty, x, &mut bufs.tmp2, parallel);
         sym_in_place(&mut bufs.base);
@@ -1073,6 +1073,7 @@ struct DirBuffers {
     tmp2: Blocks,
     aty: Blocks,
     ah: Vec<f64>,
+    sb: SolveBufs,
 }
 
 impl DirBuffers {
@@ -1083,6 +1084,7 @@ impl DirBuffers {
             tmp2: zeros_like(like),
             aty: zeros_like(like),
             ah: vec![0.0; m],
+            sb: SolveBufs::new(m),
         }
     }
 }
@@ -1124,7 +1126,7 @@ impl Direction<'_> {
         }
         op_a_into(red, &b.base, &mut b.ah);
         let rhs: Vec<f64> = red.b.iter().zip(&b.ah).map(|(b, a)| b - a).collect();
-        let mut dy = self.schur.solve(&rhs);
+        let mut dy = self.schur.solve(&rhs, &mut b.sb);
         // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
         scale_into(&mut b.base, sigma_mu, self.w);
         axpy_in_place(&mut b.base, -1.0, self.x);
@@ -1149,7 +1151,7 @@ impl Direction<'_> {
                 if rn > 1e-15 * (1.0 + self.norm_b + rp_norm)
                     && rn > self.refine_floor * (1.0 + self.norm_b)
                 {
-                    let delta = self.schur.solve(&r);
+                    let delta = self.schur.solve(&r, &mut b.sb);
                     dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
                     refine += 1;
                     continue;

@@ -11,7 +11,7 @@ use faer::linalg::evd::tridiag;
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::reborrow::{Reborrow, ReborrowMut};
-use faer::{Accum, Mat, MatMut, MatRef, Par};
+use faer::{Accum, Mat, MatMut, Par};
 
 /// Block orders from which the dense kernels of one block use both cores (when the solve
 /// runs in parallel at all): below this, waking the pool costs more than it saves.
@@ -40,7 +40,7 @@ pub(crate) fn zeros_like(a: &[BlockValue]) -> Vec<BlockValue> {
 pub(crate) fn copy_blocks(dst: &mut [BlockValue], src: &[BlockValue]) {
     for (d, s) in dst.iter_mut().zip(src) {
         match (d, s) {
-            (BlockValue::Dense(p), BlockValue::Dense(q)) => p.copy_from(q),
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => copy_mat(p, q),
             (BlockValue::Diag(p), BlockValue::Diag(q)) => p.copy_from_slice(q),
             _ => unreachable!("same structure"),
         }
@@ -51,9 +51,7 @@ pub(crate) fn copy_blocks(dst: &mut [BlockValue], src: &[BlockValue]) {
 pub(crate) fn scale_into(dst: &mut [BlockValue], s: f64, src: &[BlockValue]) {
     for (d, v) in dst.iter_mut().zip(src) {
         match (d, v) {
-            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
-                zip_cols(p.as_mut(), q.as_ref(), |a, b| *a = s * b)
-            }
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => zip_cols(p, q, |a, b| *a = s * b),
             (BlockValue::Diag(p), BlockValue::Diag(q)) => {
                 p.iter_mut().zip(q).for_each(|(a, b)| *a = s * b)
             }
@@ -66,9 +64,7 @@ pub(crate) fn scale_into(dst: &mut [BlockValue], s: f64, src: &[BlockValue]) {
 pub(crate) fn axpy_in_place(a: &mut [BlockValue], alpha: f64, b: &[BlockValue]) {
     for (u, v) in a.iter_mut().zip(b) {
         match (u, v) {
-            (BlockValue::Dense(p), BlockValue::Dense(q)) => {
-                zip_cols(p.as_mut(), q.as_ref(), |x, y| *x += alpha * y)
-            }
+            (BlockValue::Dense(p), BlockValue::Dense(q)) => zip_cols(p, q, |x, y| *x += alpha * y),
             (BlockValue::Diag(p), BlockValue::Diag(q)) => {
                 p.iter_mut().zip(q).for_each(|(x, y)| *x += alpha * y)
             }
@@ -83,19 +79,37 @@ pub(crate) fn axpy_into(out: &mut [BlockValue], a: &[BlockValue], alpha: f64, b:
     axpy_in_place(out, alpha, b);
 }
 
-fn zip_cols(mut p: MatMut<'_, f64>, q: MatRef<'_, f64>, f: impl Fn(&mut f64, f64)) {
+fn zip_cols(p: &mut Mat<f64>, q: &Mat<f64>, f: impl Fn(&mut f64, f64)) {
     for j in 0..p.ncols() {
-        let pc = p
-            .rb_mut()
-            .col_mut(j)
-            .try_as_col_major_mut()
-            .expect("owned column");
-        let qc = q.col(j).try_as_col_major().expect("owned column");
-        pc.as_slice_mut()
+        p.col_as_slice_mut(j)
             .iter_mut()
-            .zip(qc.as_slice())
+            .zip(q.col_as_slice(j))
             .for_each(|(a, &b)| f(a, b));
     }
+}
+
+/// `dst = src` (same shape), column by column: faer's `copy_from` is generic over strides
+/// and costs several times the copy itself on the small blocks.
+pub(crate) fn copy_mat(dst: &mut Mat<f64>, src: &Mat<f64>) {
+    for j in 0..dst.ncols() {
+        dst.col_as_slice_mut(j).copy_from_slice(src.col_as_slice(j));
+    }
+}
+
+/// `dst = srcᵀ` (square, same order).
+fn copy_transposed(dst: &mut Mat<f64>, src: &Mat<f64>) {
+    let n = dst.nrows();
+    for j in 0..n {
+        let d = dst.col_as_slice_mut(j);
+        for (i, v) in d.iter_mut().enumerate() {
+            *v = src.col_as_slice(i)[j];
+        }
+    }
+}
+
+/// Whether every entry is finite.
+pub(crate) fn all_finite(a: &Mat<f64>) -> bool {
+    (0..a.ncols()).all(|j| a.col_as_slice(j).iter().all(|v| v.is_finite()))
 }
 
 /// Replaces every dense block by its symmetric part `(G + Gᵀ)/2`.
@@ -334,7 +348,7 @@ impl Factor {
                     let n = g.nrows();
                     let par = block_par(n, parallel);
                     let l = &mut self.l[k];
-                    l.copy_from(g);
+                    copy_mat(l, g);
                     let stack = MemStack::new(&mut ws.buf);
                     if llt::factor::cholesky_in_place(
                         l.as_mut(),
@@ -423,9 +437,9 @@ pub(crate) fn max_step(
                 }
                 let (w, wt) = &mut ws.sq[k];
                 // W = L⁻¹ ΔA L⁻ᵀ
-                w.copy_from(dm);
+                copy_mat(w, dm);
                 solve_lower_triangular_in_place(l, w.as_mut(), Par::Seq);
-                wt.copy_from(w.transpose());
+                copy_transposed(wt, w);
                 solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
                 symmetrize_in_place(wt.as_mut());
                 // Only λ < −1/α matters.
@@ -433,13 +447,13 @@ pub(crate) fn max_step(
                 // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
                 // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
                 // quarter of the tridiagonal reduction, and most blocks pass it.
-                if alpha.is_finite() && wt.norm_max().is_finite() {
-                    w.copy_from(&*wt);
+                if alpha.is_finite() && all_finite(wt) {
                     for j in 0..n {
+                        let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
                         for i in j..n {
-                            w[(i, j)] *= alpha;
+                            wc[i] = alpha * tc[i];
                         }
-                        w[(j, j)] += 1.0;
+                        wc[j] += 1.0;
                     }
                     if llt::factor::cholesky_in_place(
                         w.as_mut(),
@@ -550,7 +564,7 @@ impl SchurFactor {
     }
 
     fn try_llt(&mut self, shift: f64) -> bool {
-        self.l.copy_from(&self.m);
+        copy_mat(&mut self.l, &self.m);
         if shift != 0.0 {
             for i in 0..self.l.nrows() {
                 self.l[(i, i)] += shift;
@@ -586,7 +600,7 @@ impl SchurFactor {
                 return true;
             }
         }
-        if self.m.as_ref().norm_max().is_finite() {
+        if all_finite(&self.m) {
             self.lblt = Some(self.m.lblt(faer::Side::Lower));
             return true;
         }
@@ -610,14 +624,15 @@ impl SchurFactor {
         }
     }
 
-    /// Solves `M v = rhs` with two steps of iterative refinement.
-    pub(crate) fn solve(&self, rhs: &[f64]) -> Vec<f64> {
+    /// Solves `M v = rhs` with two steps of iterative refinement, into `out`, with the
+    /// buffers `bufs` (of order `m`).
+    pub(crate) fn solve_into(&self, rhs: &[f64], out: &mut [f64], bufs: &mut SolveBufs) {
         let n = rhs.len();
-        let b = Mat::from_fn(n, 1, |i, _| rhs[i]);
-        let mut v = b.clone();
-        self.solve1(&mut v);
+        let SolveBufs { b, v, r } = bufs;
+        b.col_as_slice_mut(0).copy_from_slice(rhs);
+        v.col_as_slice_mut(0).copy_from_slice(rhs);
+        self.solve1(v);
         let bn = b.norm_l2();
-        let mut r = Mat::<f64>::zeros(n, 1);
         for _ in 0..2 {
             // r = b − M v (the product first, as the residual of the unfactored matrix).
             matmul(
@@ -628,17 +643,46 @@ impl SchurFactor {
                 1.0,
                 self.par,
             );
-            for i in 0..n {
-                r[(i, 0)] = b[(i, 0)] - r[(i, 0)];
+            for (ri, bi) in r.col_as_slice_mut(0).iter_mut().zip(b.col_as_slice(0)) {
+                *ri = bi - *ri;
             }
             let rn = r.norm_l2();
             if !(rn > 1e-15 * bn) {
                 break;
             }
-            self.solve1(&mut r);
-            v += &r;
+            self.solve1(r);
+            for (vi, ri) in v.col_as_slice_mut(0).iter_mut().zip(r.col_as_slice(0)) {
+                *vi += ri;
+            }
         }
-        (0..n).map(|i| v[(i, 0)]).collect()
+        out[..n].copy_from_slice(v.col_as_slice(0));
+    }
+}
+
+impl SchurFactor {
+    /// [`SchurFactor::solve_into`] into a new vector.
+    pub(crate) fn solve(&self, rhs: &[f64], bufs: &mut SolveBufs) -> Vec<f64> {
+        let mut out = vec![0.0; rhs.len()];
+        self.solve_into(rhs, &mut out, bufs);
+        out
+    }
+}
+
+/// The vectors of [`SchurFactor::solve_into`].
+pub(crate) struct SolveBufs {
+    b: Mat<f64>,
+    v: Mat<f64>,
+    r: Mat<f64>,
+}
+
+impl SolveBufs {
+    /// Buffers for Schur complements of order `m`.
+    pub(crate) fn new(m: usize) -> Self {
+        SolveBufs {
+            b: Mat::zeros(m, 1),
+            v: Mat::zeros(m, 1),
+            r: Mat::zeros(m, 1),
+        }
     }
 }
 
