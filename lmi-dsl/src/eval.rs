@@ -117,13 +117,12 @@ fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
 /// tolerance.
 fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
     let mut worst: Option<(f64, Option<usize>)> = None;
+    let (r, c) = (a.nrows(), a.ncols());
     let mut check = |x: Option<&Mat<f64>>, y: Option<&Mat<f64>>, k: Option<usize>| {
-        let (r, c) = (a.nrows(), a.ncols());
-        let zero = Mat::<f64>::zeros(r, c);
-        let x = x.unwrap_or(&zero);
-        let y = y.unwrap_or(&zero);
-        let d = max_abs((x - y).as_ref());
-        let s = scale.max(max_abs(x.as_ref())).max(max_abs(y.as_ref()));
+        // A missing coefficient is zero.
+        let at = |m: Option<&Mat<f64>>, i: usize, j: usize| m.map_or(0.0, |m| m[(i, j)]);
+        let (d, mx, my) = max_difference(r, c, |i, j| (at(x, i, j), at(y, i, j)));
+        let s = scale.max(mx).max(my);
         if d > SYMMETRY_RTOL * s && worst.is_none_or(|w| d / s > w.0) {
             worst = Some((d / s, k));
         }
@@ -148,8 +147,41 @@ fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
     worst
 }
 
-fn sub_affine(a: &Affine, r0: usize, c0: usize, h: usize, w: usize) -> Affine {
-    a.map(|m| m.as_ref().submatrix(r0, c0, h, w).to_owned())
+/// `(max |x − y|, max |x|, max |y|)` over the `r×c` pairs `(x, y) = f(i, j)`, without
+/// forming `x − y` (the same maxima as `max_abs` of each).
+fn max_difference(r: usize, c: usize, f: impl Fn(usize, usize) -> (f64, f64)) -> (f64, f64, f64) {
+    let (mut d, mut mx, mut my) = (0.0f64, 0.0f64, 0.0f64);
+    for j in 0..c {
+        for i in 0..r {
+            let (x, y) = f(i, j);
+            d = d.max((x - y).abs());
+            mx = mx.max(x.abs());
+            my = my.max(y.abs());
+        }
+    }
+    (d, mx, my)
+}
+
+/// [`compare`] of the `h×w` block of `a` at `(r0, c0)` with the transpose of the block at
+/// `(c0, r0)`, read in place.
+fn compare_mirrored(
+    a: &Affine,
+    (r0, c0, h, w): (usize, usize, usize, usize),
+    scale: f64,
+) -> Option<(f64, Option<usize>)> {
+    let mut worst: Option<(f64, Option<usize>)> = None;
+    let mut check = |m: &Mat<f64>, k: Option<usize>| {
+        let (d, mx, my) = max_difference(h, w, |i, j| (m[(r0 + i, c0 + j)], m[(c0 + j, r0 + i)]));
+        let s = scale.max(mx).max(my);
+        if d > SYMMETRY_RTOL * s && worst.is_none_or(|w| d / s > w.0) {
+            worst = Some((d / s, k));
+        }
+    };
+    check(&a.constant, None);
+    for (k, m) in &a.terms {
+        check(m, Some(*k));
+    }
+    worst
 }
 
 /// The evaluated, normalised form of a constraint: `value ⪰ 0` (or `≻`, or `= 0`).
@@ -769,9 +801,7 @@ impl Model {
             .collect();
         for (bi, (&oi, &hi)) in offs.iter().zip(part).enumerate() {
             for (bj, (&oj, &hj)) in offs.iter().zip(part).enumerate().take(bi + 1) {
-                let lower = sub_affine(value, oi, oj, hi, hj);
-                let upper_t = sub_affine(value, oj, oi, hj, hi).transpose();
-                if let Some((d, k)) = compare(&lower, &upper_t, scale) {
+                if let Some((d, k)) = compare_mirrored(value, (oi, oj, hi, hj), scale) {
                     let err = if bi == bj {
                         LmiError::new(
                             ErrorKind::NotSymmetric,
