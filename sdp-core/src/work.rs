@@ -10,7 +10,7 @@ use faer::linalg::cholesky::llt;
 use faer::linalg::evd::tridiag;
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, MatMut, Par};
 
 /// Block orders from which the dense kernels of one block use both cores (when the solve
@@ -447,7 +447,8 @@ pub(crate) fn max_step(
                 // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
                 // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
                 // quarter of the tridiagonal reduction, and most blocks pass it.
-                if alpha.is_finite() && all_finite(wt) {
+                let finite = all_finite(wt);
+                if alpha.is_finite() && finite {
                     for j in 0..n {
                         let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
                         for i in j..n {
@@ -469,6 +470,7 @@ pub(crate) fn max_step(
                 }
                 let lam = min_eigenvalue_below(
                     wt.as_mut(),
+                    finite,
                     &mut ws.householder[k],
                     &mut ws.d,
                     &mut ws.e,
@@ -496,10 +498,12 @@ pub(crate) fn max_step(
 }
 
 /// The smallest eigenvalue of the symmetric `a` (lower triangle read, `a` destroyed) if it
-/// is below `threshold`, else `None`; NaN on non-finite input. Tridiagonal reduction by
+/// is below `threshold`, else `None`; NaN on non-finite input (`finite`: whether every
+/// entry of `a` is finite, known to the caller). Tridiagonal reduction by
 /// faer, then Sturm bisection (as [`crate::linalg::min_eigenvalue`]).
 fn min_eigenvalue_below(
     mut a: MatMut<'_, f64>,
+    finite: bool,
     householder: &mut Mat<f64>,
     d: &mut Vec<f64>,
     e: &mut Vec<f64>,
@@ -507,7 +511,7 @@ fn min_eigenvalue_below(
     threshold: f64,
 ) -> Option<f64> {
     let n = a.nrows();
-    if !a.rb().norm_max().is_finite() {
+    if !finite {
         return Some(f64::NAN);
     }
     d.clear();
