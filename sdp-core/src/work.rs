@@ -96,9 +96,14 @@ pub(crate) fn copy_mat(dst: &mut Mat<f64>, src: &Mat<f64>) {
     }
 }
 
-/// `dst = srcᵀ` (square, same order).
+/// `dst = srcᵀ` (square, same order): faer's strided copy from order 16 on, where its
+/// blocking pays for its set-up.
 fn copy_transposed(dst: &mut Mat<f64>, src: &Mat<f64>) {
     let n = dst.nrows();
+    if n >= 16 {
+        dst.copy_from(src.transpose());
+        return;
+    }
     for j in 0..n {
         let d = dst.col_as_slice_mut(j);
         for (i, v) in d.iter_mut().enumerate() {
@@ -109,7 +114,12 @@ fn copy_transposed(dst: &mut Mat<f64>, src: &Mat<f64>) {
 
 /// Whether every entry is finite.
 pub(crate) fn all_finite(a: &Mat<f64>) -> bool {
-    (0..a.ncols()).all(|j| a.col_as_slice(j).iter().all(|v| v.is_finite()))
+    // `&` rather than `&&` within a column, so that the loop vectorises.
+    (0..a.ncols()).all(|j| {
+        a.col_as_slice(j)
+            .iter()
+            .fold(true, |ok, v| ok & v.is_finite())
+    })
 }
 
 /// Replaces every dense block by its symmetric part `(G + Gᵀ)/2`.
