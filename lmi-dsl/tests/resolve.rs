@@ -141,3 +141,56 @@ fn maximise_and_structured_values() {
     let v = sol.value(x).unwrap();
     assert!((v[(0, 0)] - v[(1, 1)]).abs() < 1e-12 && (v[(0, 1)] - v[(1, 0)]).abs() < 1e-12);
 }
+
+/// Warm starts in the DSL: a feasibility bisection (`gevp`, whose infeasible steps must not
+/// seed the next one) gives the same λ with and without them, and a model whose structure
+/// changes between solves (a constraint added: lowered again) is solved from the cold start
+/// and still right.
+#[test]
+fn warm_starts_in_bisection_and_after_relowering() {
+    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    let decay = |warm: bool| {
+        let mut m = Model::new();
+        let p = m.sym("P", 2);
+        let lam = m.param_scalar("lambda", 0.0);
+        m.add("P > 0", lmi! { p > 0 }).unwrap();
+        m.add("decay", lmi! { sm(a.t() * p) < lam * (2.0 * p) })
+            .unwrap();
+        m.set_warm_start(warm);
+        m.gevp(lam, -10.0, 10.0, 1e-6).unwrap().lambda
+    };
+    let (cold, warm) = (decay(false), decay(true));
+    assert!((cold + 1.0).abs() < 1e-4, "λ = {cold} (α = 1 expected)");
+    assert!(
+        (warm - cold).abs() < 1e-6,
+        "warm λ = {warm}, cold λ = {cold}"
+    );
+
+    let (mut m, p, w) = lyapunov_model(&a, Mat::identity(2, 2));
+    m.set_warm_start(true);
+    let first = m.solve().unwrap();
+    assert!(!first.sdp.info.warm_started);
+    m.set_param(w, Mat::from_fn(2, 2, |i, j| if i == j { 1.1 } else { 0.0 }))
+        .unwrap();
+    assert!(m.solve().unwrap().sdp.info.warm_started);
+    // A new constraint P ⪰ 3I changes the lowering: no warm start, the new optimum.
+    m.add("P >= 3I", lmi! { p >= 3.0 * I }).unwrap();
+    let sol = m.solve().unwrap();
+    assert_eq!(sol.status, Status::Optimal);
+    assert!(
+        !sol.sdp.info.warm_started,
+        "a start from another lowering was used"
+    );
+    assert_eq!(m.lowerings(), 2);
+    let (mut fresh, pf, wf) = lyapunov_model(&a, Mat::identity(2, 2));
+    fresh
+        .set_param(
+            wf,
+            Mat::from_fn(2, 2, |i, j| if i == j { 1.1 } else { 0.0 }),
+        )
+        .unwrap();
+    fresh.add("P >= 3I", lmi! { pf >= 3.0 * I }).unwrap();
+    let direct = fresh.solve().unwrap();
+    let d = (sol.value(p).unwrap() - direct.value(pf).unwrap()).norm_max();
+    assert!(d < 1e-6, "difference {d:e}");
+}
