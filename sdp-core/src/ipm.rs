@@ -582,9 +582,9 @@ pub(crate) fn run(
         // A warm start's first step is a pure centring (σ = 1) Newton step: it moves to this
         // problem's central path at the start's μ, which removes the infeasibility the change
         // of data left; that point is kept as the next solve's start, so a chain of warm
-        // starts stays at the first one's μ instead of creeping to the boundary (measured on
-        // 1,000 Theorem 1 re-solves: 7.5 iterations on average, 7.9 without the centring
-        // step, 25.8 cold).
+        // starts stays at the first one's μ instead of creeping to the boundary (measured at
+        // 6d56fcd on 1,000 Theorem 1 re-solves: 7.5 iterations on average, 7.9 without the
+        // centring step, 25.8 cold).
         let centring = warm_started && iterations == 0;
         let (dy, gamma) = if centring {
             let dy = dir.solve(meas.mu, None, &mut bufs, &mut dx, &mut dz);
