@@ -65,8 +65,9 @@ pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveEr
 /// answer came from the warm run is [`Info::warm_started`]. Deterministic: the same problem,
 /// start and settings give the same result.
 ///
-/// Errors if `start` has the wrong number of variables, wrong block sizes or a non-finite
-/// entry.
+/// Errors if `start` has the wrong number of variables, wrong block sizes, a non-finite
+/// entry or a dense block that is not symmetric (beyond 1e-9 of its largest entry; smaller
+/// asymmetries are averaged away).
 ///
 /// ```
 /// use sdp_core::{solve, solve_from, Block, ProblemBuilder, Settings, Status};
@@ -122,7 +123,27 @@ fn run(problem: &Problem, settings: &Settings, start: Option<&WarmStart>) -> Sol
     ipm::run(problem, settings, start)
 }
 
-/// Checks that a warm start has the problem's shape and finite entries.
+/// The entry `(i, j)`, `i > j`, of a square matrix farthest from symmetry, if that is more
+/// than 1e-9 of its largest entry (smaller asymmetries, rounding errors of the caller's
+/// arithmetic, are averaged away by the solver).
+fn asymmetric_entry(g: faer::MatRef<'_, f64>) -> Option<(usize, usize)> {
+    let n = g.nrows();
+    let scale = (0..n)
+        .flat_map(|j| (0..n).map(move |i| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max(g[(i, j)].abs()));
+    let mut worst = (0.0f64, 0, 0);
+    for j in 0..n {
+        for i in j + 1..n {
+            let d = (g[(i, j)] - g[(j, i)]).abs();
+            if d > worst.0 {
+                worst = (d, i, j);
+            }
+        }
+    }
+    (worst.0 > 1e-9 * scale).then_some((worst.1, worst.2))
+}
+
+/// Checks that a warm start has the problem's shape, finite entries and symmetric blocks.
 fn check_warm_start(problem: &Problem, start: &WarmStart) -> Result<(), SolveError> {
     let err = |what: String| Err(SolveError::WarmStart { what });
     if start.x.len() != problem.num_vars() {
@@ -176,6 +197,23 @@ fn check_warm_start(problem: &Problem, start: &WarmStart) -> Result<(), SolveErr
             }
             if !finite {
                 return err(format!("{name} block {}: a non-finite entry", k + 1));
+            }
+            if let BlockValue::Dense(g) = value {
+                if let Some((i, j)) = asymmetric_entry(g.as_ref()) {
+                    return err(format!(
+                        "{name} block {} ({}×{}): entry ({}, {}) = {:e} but ({}, {}) = {:e}, not \
+                         symmetric (beyond 1e-9 of the block's largest entry)",
+                        k + 1,
+                        g.nrows(),
+                        g.ncols(),
+                        i + 1,
+                        j + 1,
+                        g[(i, j)],
+                        j + 1,
+                        i + 1,
+                        g[(j, i)]
+                    ));
+                }
             }
         }
     }

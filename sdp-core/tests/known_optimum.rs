@@ -630,6 +630,25 @@ fn warm_start_errors_and_fallbacks() {
     let e = solve_from(&p, &settings, &nan).unwrap_err().to_string();
     assert!(e.contains("X block 3") && e.contains("non-finite"), "{e}");
 
+    // A dense block that is not symmetric is refused, naming the entry; a rounding-sized
+    // asymmetry is averaged away and the warm start still taken.
+    let mut skew = start.clone();
+    if let BlockValue::Dense(g) = &mut skew.dual.blocks[0] {
+        g[(2, 0)] += 1e-3 * (1.0 + g[(2, 0)].abs());
+    }
+    let e = solve_from(&p, &settings, &skew).unwrap_err().to_string();
+    assert!(
+        e.contains("Y block 1 (3×3)") && e.contains("entry (3, 1)") && e.contains("not symmetric"),
+        "{e}"
+    );
+    let mut rounding = start.clone();
+    if let BlockValue::Dense(g) = &mut rounding.primal_slack.blocks[1] {
+        g[(3, 1)] *= 1.0 + 1e-13;
+    }
+    let sol = solve_from(&p, &settings, &rounding).unwrap();
+    assert!(sol.info.warm_started);
+    check_solution(&k, &sol, "warm start with a rounding-sized asymmetry").unwrap();
+
     // Not interior: X = −I everywhere. The solve starts cold and is still right.
     let mut outside = start.clone();
     for b in &mut outside.primal_slack.blocks {
