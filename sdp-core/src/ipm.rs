@@ -1085,19 +1085,8 @@ fn from_user(sc: &Scaling, w: &WarmStart) -> Option<(Blocks, Vec<f64>, Blocks)> 
     // larger ones).
     let mut z = congruence(sc, &w.primal_slack.blocks, &|a, b| a * b / sc.beta).blocks;
     let mut x = congruence(sc, &w.dual.blocks, &|a, b| 1.0 / (sc.gamma * a * b)).blocks;
-    for b in z.iter_mut().chain(x.iter_mut()) {
-        if let BlockValue::Dense(g) = b {
-            for j in 0..g.ncols() {
-                for i in j + 1..g.nrows() {
-                    if g[(i, j)] != g[(j, i)] {
-                        let v = 0.5 * g[(i, j)] + 0.5 * g[(j, i)];
-                        g[(i, j)] = v;
-                        g[(j, i)] = v;
-                    }
-                }
-            }
-        }
-    }
+    sym_in_place(&mut z);
+    sym_in_place(&mut x);
     let interior = |blocks: &[BlockValue]| {
         blocks.iter().all(|b| match b {
             BlockValue::Dense(g) => g.llt(faer::Side::Lower).is_ok(),

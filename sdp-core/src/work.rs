@@ -671,9 +671,7 @@ impl SchurFactor {
         }
         out[..n].copy_from_slice(v.col_as_slice(0));
     }
-}
 
-impl SchurFactor {
     /// [`SchurFactor::solve_into`] into a new vector.
     pub(crate) fn solve(&self, rhs: &[f64], bufs: &mut SolveBufs) -> Vec<f64> {
         let mut out = vec![0.0; rhs.len()];
