@@ -298,7 +298,8 @@ pub(crate) fn run(
             bd.cons.len() as f64 * if bd.block.is_diag() { n } else { n * n }
         })
         .sum();
-    let parallel = settings.threads != 1 && rayon::current_num_threads() > 1 && schur_work > 1e7;
+    // (`schur_work` first: asking rayon for its thread count starts its global pool.)
+    let parallel = settings.threads != 1 && schur_work > 1e7 && rayon::current_num_threads() > 1;
 
     // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block.
     let mut a_norm_per_block = vec![vec![0.0f64; m]; sf.blocks.len()];
@@ -1089,7 +1090,7 @@ fn from_user(sc: &Scaling, w: &WarmStart) -> Option<(Blocks, Vec<f64>, Blocks)> 
     sym_in_place(&mut x);
     let interior = |blocks: &[BlockValue]| {
         blocks.iter().all(|b| match b {
-            BlockValue::Dense(g) => g.llt(faer::Side::Lower).is_ok(),
+            BlockValue::Dense(g) => crate::linalg::is_positive_definite(g.as_ref()),
             BlockValue::Diag(d) => d.iter().all(|v| *v > 0.0),
         })
     };
@@ -1125,7 +1126,7 @@ fn psd_violation(a: &BlockMatrix) -> f64 {
         .iter()
         .map(|b| match b {
             BlockValue::Dense(g) => {
-                if g.llt(Side::Lower).is_ok() {
+                if crate::linalg::is_positive_definite(g.as_ref()) {
                     0.0
                 } else {
                     (-crate::linalg::min_eigenvalue(g.as_ref())).max(0.0)

@@ -1,8 +1,37 @@
 //! Small dense helpers on top of faer (no hand-written kernels that faer has).
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt;
 use faer::linalg::evd::tridiag;
 use faer::{Mat, MatRef, Par};
+
+/// Whether the symmetric `a` (lower triangle read) is numerically positive definite: its
+/// Cholesky factorisation succeeds.
+///
+/// Sequential, unlike faer's high-level `Mat::llt`, which takes faer's global parallelism
+/// and so starts rayon's global pool (two threads, about 1 ms, measured on the Theorem 1
+/// file: a quarter of the process's time outside the iterations).
+pub fn is_positive_definite(a: MatRef<'_, f64>) -> bool {
+    let n = a.nrows();
+    if n != a.ncols() {
+        return false;
+    }
+    let mut l = Mat::<f64>::zeros(n, n);
+    l.copy_from_triangular_lower(a);
+    let mut buf = MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(
+        n,
+        Par::Seq,
+        Default::default(),
+    ));
+    llt::factor::cholesky_in_place(
+        l.as_mut(),
+        Default::default(),
+        Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .is_ok()
+}
 
 /// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure), read from
 /// its lower triangle.
@@ -127,5 +156,17 @@ mod tests {
         );
         let diag = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { i as f64 - 2.5 } else { 0.0 });
         assert!((min_eigenvalue(diag.as_ref()) + 2.5).abs() < 1e-14);
+    }
+
+    #[test]
+    fn positive_definite_is_the_sign_of_the_smallest_eigenvalue() {
+        for (shift, expect) in [(-0.5, false), (0.5, true), (0.0, false)] {
+            // [[1, 1], [1, 1]] has eigenvalues 0 and 2.
+            let a = faer::mat![[1.0 + shift, 1.0], [1.0, 1.0 + shift]];
+            assert_eq!(is_positive_definite(a.as_ref()), expect, "shift {shift}");
+        }
+        assert!(is_positive_definite(Mat::<f64>::zeros(0, 0).as_ref()));
+        assert!(!is_positive_definite(Mat::<f64>::zeros(2, 3).as_ref()));
+        assert!(!is_positive_definite(faer::mat![[f64::NAN]].as_ref()));
     }
 }
