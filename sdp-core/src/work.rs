@@ -264,6 +264,8 @@ pub(crate) struct Workspace {
     /// Diagonal and off-diagonal of the tridiagonal matrix.
     d: Vec<f64>,
     e: Vec<f64>,
+    /// [`max_step`]'s visiting order: (estimate of `λmin`, block, all entries finite).
+    order: Vec<(f64, usize, bool)>,
 }
 
 impl Workspace {
@@ -318,6 +320,7 @@ impl Workspace {
             householder,
             d: Vec::with_capacity(nmax),
             e: Vec::with_capacity(nmax),
+            order: Vec::with_capacity(like.len()),
         }
     }
 }
@@ -427,8 +430,12 @@ impl Factor {
 /// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
 ///
 /// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`; a block whose `λmin` is above `−1/α` for
-/// the best `α` so far cannot lower it and is dismissed with one Sturm count (exact: the
-/// result is the same as computing every eigenvalue).
+/// the best `α` so far cannot lower it and is dismissed with one Cholesky factorisation of
+/// `I + α L⁻¹ ΔA L⁻ᵀ` (exact to rounding: the result is that of computing every eigenvalue).
+/// The blocks are visited in the order of their smallest diagonal entry of `L⁻¹ ΔA L⁻ᵀ` (an
+/// upper bound on `λmin`), so that the block likely to limit the step comes first and the
+/// others are dismissed at its `α` (Theorem 1: 2.0 eigenvalue computations per call in
+/// block order, 1.0 in this order).
 pub(crate) fn max_step(
     a: &[BlockValue],
     fac: &Factor,
@@ -437,6 +444,7 @@ pub(crate) fn max_step(
     ws: &mut Workspace,
 ) -> f64 {
     let mut alpha = cap;
+    ws.order.clear();
     for (k, (blk, d)) in a.iter().zip(da).enumerate() {
         match (blk, d) {
             (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
@@ -452,47 +460,13 @@ pub(crate) fn max_step(
                 copy_transposed(wt, w);
                 solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
                 symmetrize_in_place(wt.as_mut());
-                // Only λ < −1/α matters.
-                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
-                // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
-                // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
-                // quarter of the tridiagonal reduction, and most blocks pass it.
                 let finite = all_finite(wt);
-                if alpha.is_finite() && finite {
-                    for j in 0..n {
-                        let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
-                        for i in j..n {
-                            wc[i] = alpha * tc[i];
-                        }
-                        wc[j] += 1.0;
-                    }
-                    if llt::factor::cholesky_in_place(
-                        w.as_mut(),
-                        Default::default(),
-                        Par::Seq,
-                        MemStack::new(&mut ws.buf),
-                        Default::default(),
-                    )
-                    .is_ok()
-                    {
-                        continue;
-                    }
-                }
-                let lam = min_eigenvalue_below(
-                    wt.as_mut(),
-                    finite,
-                    &mut ws.householder[k],
-                    &mut ws.d,
-                    &mut ws.e,
-                    &mut ws.buf,
-                    threshold,
-                );
-                match lam {
-                    None => {}
-                    Some(l) if l.is_nan() => return 0.0,
-                    Some(l) if l < 0.0 => alpha = alpha.min(-1.0 / l),
-                    Some(_) => {}
-                }
+                let estimate = if finite {
+                    (0..n).fold(f64::INFINITY, |e, i| e.min(wt[(i, i)]))
+                } else {
+                    f64::NEG_INFINITY
+                };
+                ws.order.push((estimate, k, finite));
             }
             (BlockValue::Diag(av), BlockValue::Diag(dv)) => {
                 for (x, dx) in av.iter().zip(dv) {
@@ -502,6 +476,54 @@ pub(crate) fn max_step(
                 }
             }
             _ => unreachable!("same structure"),
+        }
+    }
+    // Stable: equal estimates keep the block order.
+    ws.order.sort_by(|p, q| p.0.total_cmp(&q.0));
+    for idx in 0..ws.order.len() {
+        let (estimate, k, finite) = ws.order[idx];
+        let (w, wt) = &mut ws.sq[k];
+        let n = wt.nrows();
+        // Only λ < −1/α matters.
+        let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+        // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
+        // factorisation has a backward error of order n·ε·‖αW‖). The test costs a quarter
+        // of the tridiagonal reduction, and most blocks pass it; a block with a diagonal
+        // entry below −1/α cannot.
+        if alpha.is_finite() && finite && estimate >= threshold {
+            for j in 0..n {
+                let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
+                for i in j..n {
+                    wc[i] = alpha * tc[i];
+                }
+                wc[j] += 1.0;
+            }
+            if llt::factor::cholesky_in_place(
+                w.as_mut(),
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut ws.buf),
+                Default::default(),
+            )
+            .is_ok()
+            {
+                continue;
+            }
+        }
+        let lam = min_eigenvalue_below(
+            wt.as_mut(),
+            finite,
+            &mut ws.householder[k],
+            &mut ws.d,
+            &mut ws.e,
+            &mut ws.buf,
+            threshold,
+        );
+        match lam {
+            None => {}
+            Some(l) if l.is_nan() => return 0.0,
+            Some(l) if l < 0.0 => alpha = alpha.min(-1.0 / l),
+            Some(_) => {}
         }
     }
     alpha
@@ -741,6 +763,67 @@ mod tests {
             ];
             let a2 = max_step(&blocks, &fac, &dirs2, f64::INFINITY, &mut ws);
             assert!((a2 - 0.125 * alpha).abs() <= 1e-14 * alpha, "n = {n}: {a2}");
+        }
+    }
+
+    /// Several dense blocks: the step is the smallest of the blocks' own steps whichever
+    /// block limits it, including one whose diagonal does not look limiting (the visiting
+    /// order only saves work).
+    #[test]
+    fn max_step_over_blocks_is_the_smallest_block_step() {
+        let spd = |n: usize, s: usize| {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5 + s) % 9) as f64 - 4.0);
+            &b * b.transpose() + Mat::<f64>::identity(n, n)
+        };
+        // Limiting through an off-diagonal pair: diagonal 0.1, eigenvalues 0.1 ± 3.
+        let off = |n: usize| {
+            Mat::<f64>::from_fn(n, n, |i, j| match (i, j) {
+                (0, 1) | (1, 0) => 3.0,
+                _ if i == j => 0.1,
+                _ => 0.0,
+            })
+        };
+        let neg_diag =
+            |n: usize, v: f64| Mat::<f64>::from_fn(n, n, |i, j| if i == j { v } else { 0.0 });
+        for (scale_off, scale_diag) in [(1.0, 1.0), (1.0, 100.0), (0.01, 1.0)] {
+            let a = vec![
+                BlockValue::Dense(spd(4, 1)),
+                BlockValue::Dense(spd(6, 2)),
+                BlockValue::Dense(spd(5, 3)),
+            ];
+            let d = vec![
+                BlockValue::Dense(neg_diag(4, -0.5 * scale_diag)),
+                BlockValue::Dense(off(6) * faer::Scale(scale_off)),
+                BlockValue::Dense(neg_diag(5, 0.2)),
+            ];
+            let mut ws = Workspace::new(&a, 3, false);
+            let mut fac = Factor::new(&a);
+            assert!(fac.factor(&a, None, &mut ws, false));
+            let together = max_step(&a, &fac, &d, 1e6, &mut ws);
+            let mut alone = f64::INFINITY;
+            for k in 0..3 {
+                let (ak, dk) = (vec![a[k].clone()], vec![d[k].clone()]);
+                let mut wk = Workspace::new(&ak, 3, false);
+                let mut fk = Factor::new(&ak);
+                assert!(fk.factor(&ak, None, &mut wk, false));
+                alone = alone.min(max_step(&ak, &fk, &dk, 1e6, &mut wk));
+            }
+            assert!(
+                (together - alone).abs() <= 1e-13 * alone,
+                "{together} vs {alone}"
+            );
+            let at = |t: f64| {
+                a.iter()
+                    .zip(&d)
+                    .map(|(p, q)| match (p, q) {
+                        (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                            lam_min(&(p + q * faer::Scale(t)))
+                        }
+                        _ => unreachable!(),
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            assert!(at(0.999 * together) > 0.0 && at(1.001 * together) < 0.0);
         }
     }
 
