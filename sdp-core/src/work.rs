@@ -434,8 +434,8 @@ impl Factor {
 /// `I + α L⁻¹ ΔA L⁻ᵀ` (exact to rounding: the result is that of computing every eigenvalue).
 /// The blocks are visited in the order of their smallest diagonal entry of `L⁻¹ ΔA L⁻ᵀ` (an
 /// upper bound on `λmin`), so that the block likely to limit the step comes first and the
-/// others are dismissed at its `α` (Theorem 1: 2.0 eigenvalue computations per call in
-/// block order, 1.0 in this order).
+/// others are dismissed at its `α` (the rescaled Theorem 1 file:
+/// 1.98 eigenvalue computations per call in block order, 1.47 in this order).
 pub(crate) fn max_step(
     a: &[BlockValue],
     fac: &Factor,
