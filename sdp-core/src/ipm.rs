@@ -20,51 +20,6 @@ use std::time::Instant;
 
 type Blocks = Vec<BlockValue>;
 
-/// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (for a possibly non-symmetric dense `H`, its symmetric part).
-fn op_a(sf: &StdForm, h: &[BlockValue]) -> Vec<f64> {
-    (0..sf.m)
-        .map(|i| {
-            sf.var_blocks[i]
-                .iter()
-                .map(|&(blk, idx)| {
-                    let cb = &sf.blocks[blk].cons[idx];
-                    match &h[blk] {
-                        BlockValue::Dense(g) => cb
-                            .upper
-                            .iter()
-                            .map(|&(a, b, v)| {
-                                if a == b {
-                                    v * g[(a, a)]
-                                } else {
-                                    v * (g[(a, b)] + g[(b, a)])
-                                }
-                            })
-                            .sum::<f64>(),
-                        BlockValue::Diag(d) => {
-                            cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>()
-                        }
-                    }
-                })
-                .sum()
-        })
-        .collect()
-}
-
-/// `𝒜*(y) = Σ yᵢ Aᵢ`.
-fn op_at(sf: &StdForm, y: &[f64]) -> Blocks {
-    let mut out = zeros(sf);
-    for (blk, bd) in sf.blocks.iter().enumerate() {
-        for cb in &bd.cons {
-            let yi = y[cb.var];
-            if yi == 0.0 {
-                continue;
-            }
-            add_sparse(&mut out[blk], &cb.upper, yi);
-        }
-    }
-    out
-}
-
 fn add_sparse(target: &mut BlockValue, upper: &[(usize, usize, f64)], alpha: f64) {
     match target {
         BlockValue::Dense(g) => {
@@ -157,6 +112,28 @@ struct Measures {
     dimacs: [f64; 6],
     user_pobj: f64,
     user_dobj: f64,
+    /// Scratch: `𝒜(X)` and `𝒜*(y)`.
+    ax: Vec<f64>,
+    aty: Blocks,
+}
+
+impl Measures {
+    /// Zero measures with buffers shaped for `ctx`'s problem.
+    fn new(ctx: &Context<'_>) -> Self {
+        Measures {
+            pobj: 0.0,
+            dobj: 0.0,
+            rp: vec![0.0; ctx.sf.m],
+            rd: zeros(&ctx.sf),
+            mu: 0.0,
+            gap_s: 0.0,
+            dimacs: [0.0; 6],
+            user_pobj: 0.0,
+            user_dobj: 0.0,
+            ax: vec![0.0; ctx.sf.m],
+            aty: zeros(&ctx.sf),
+        }
+    }
 }
 
 struct Context<'a> {
@@ -177,13 +154,23 @@ struct Context<'a> {
 
 impl Context<'_> {
     fn measures(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> Measures {
+        let mut out = Measures::new(self);
+        self.measures_into(x, y, z, &mut out);
+        out
+    }
+
+    /// [`Context::measures`] into `out`'s buffers (the iterations allocate nothing).
+    fn measures_into(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue], out: &mut Measures) {
         let sf = &self.sf;
-        let ax = op_a(sf, x);
-        let rp: Vec<f64> = sf.b.iter().zip(&ax).map(|(b, a)| b - a).collect();
-        let aty = op_at(sf, y);
-        let mut rd = self.c_blocks.clone();
-        axpy_in_place(&mut rd, -1.0, z);
-        axpy_in_place(&mut rd, -1.0, &aty);
+        op_a_into(sf, x, &mut out.ax);
+        for ((r, b), a) in out.rp.iter_mut().zip(&sf.b).zip(&out.ax) {
+            *r = b - a;
+        }
+        op_at_into(sf, y, &mut out.aty);
+        copy_blocks(&mut out.rd, &self.c_blocks);
+        axpy_in_place(&mut out.rd, -1.0, z);
+        axpy_in_place(&mut out.rd, -1.0, &out.aty);
+        let (rp, rd) = (&out.rp, &out.rd);
         let pobj = inner(&self.c_blocks, x);
         let dobj: f64 = sf.b.iter().zip(y).map(|(b, y)| b * y).sum();
         let xz = inner(x, z);
@@ -226,17 +213,13 @@ impl Context<'_> {
             (user_pobj - user_dobj) / denom,
             gb * xz / denom,
         ];
-        Measures {
-            pobj,
-            dobj,
-            rp,
-            rd,
-            mu,
-            gap_s,
-            dimacs,
-            user_pobj,
-            user_dobj,
-        }
+        out.pobj = pobj;
+        out.dobj = dobj;
+        out.mu = mu;
+        out.gap_s = gap_s;
+        out.dimacs = dimacs;
+        out.user_pobj = user_pobj;
+        out.user_dobj = user_dobj;
     }
 }
 
@@ -392,7 +375,7 @@ pub(crate) fn run(
     } else {
         settings.tol_reduced
     };
-    let mut meas;
+    let mut meas = Measures::new(&ctx);
     // Buffers of the iterations, allocated once.
     let mut phases = PhaseTimes::default();
     let assembly_flops = red.assembly_flops();
@@ -413,7 +396,7 @@ pub(crate) fn run(
     let mut rp_red = vec![0.0; red.m];
     phases.setup_seconds = start.elapsed().as_secs_f64();
     loop {
-        meas = ctx.measures(&x, &y, &z);
+        ctx.measures_into(&x, &y, &z, &mut meas);
         if verbose {
             eprintln!(
                 "{:>4} {:>14.7e} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>6.3} {:>6.3} {:>9.2e}",
