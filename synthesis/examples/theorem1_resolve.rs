@@ -17,6 +17,9 @@ use synthesis::theorem1::{LmiOptions, Theorem1};
 /// `tr Γ`, status and iterations of one solve.
 type Outcome = (f64, sdp_core::Status, usize);
 
+/// One thread's outcomes and its wall time in seconds.
+type Chain = (Vec<Outcome>, f64);
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(1000);
@@ -33,12 +36,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let start = std::time::Instant::now();
     let chunk = n.div_ceil(threads.max(1)).max(1);
-    let results: Vec<Result<Vec<Outcome>, String>> = std::thread::scope(|s| {
+    let results: Vec<Result<Chain, String>> = std::thread::scope(|s| {
         let handles: Vec<_> = rs
             .chunks(chunk)
             .map(|part| {
                 let (poly, q, options) = (&poly, &q, &options);
-                s.spawn(move || -> Result<Vec<_>, String> {
+                s.spawn(move || -> Result<Chain, String> {
+                    let started = std::time::Instant::now();
                     let mut t1 = Theorem1::new(
                         poly.vertices(),
                         q.as_ref(),
@@ -64,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     if t1.model_mut().lowerings() != 1 {
                         return Err(format!("lowered {} times", t1.model_mut().lowerings()));
                     }
-                    Ok(out)
+                    Ok((out, started.elapsed().as_secs_f64()))
                 })
             })
             .collect();
@@ -75,8 +79,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let wall = start.elapsed().as_secs_f64();
     let mut all = Vec::new();
+    let mut per_thread = Vec::new();
     for r in results {
-        all.extend(r?);
+        let (out, seconds) = r?;
+        per_thread.push(format!("{} solves in {seconds:.3} s", out.len()));
+        all.extend(out);
     }
     let optimal = all
         .iter()
@@ -98,5 +105,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         all.len() - optimal,
         iters as f64 / all.len() as f64,
     );
+    println!("per thread: {}", per_thread.join(", "));
     Ok(())
 }
