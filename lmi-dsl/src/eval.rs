@@ -6,7 +6,7 @@
 use crate::affine::{max_abs, Affine};
 use crate::error::{check_dense, sz, ErrorKind, LmiError};
 use crate::expr::{Cell, Expr, Node};
-use crate::model::{Constraint, Model, Sense};
+use crate::model::{params_of, Constraint, Model, Sense};
 use faer::Mat;
 
 /// Relative tolerance of the symbolic symmetry checks: `M − Mᵀ` (in the constant and in
@@ -17,6 +17,180 @@ type Hint = (Option<usize>, Option<usize>);
 
 /// A block size and the (0-based) cell it was read from.
 type Sized = Option<(usize, (usize, usize))>;
+
+/// One evaluated side of a constraint: value, partition and block layout.
+type Side = (Affine, Option<Vec<usize>>, Option<BlockLayout>);
+
+/// An evaluated block matrix.
+pub(crate) struct EvaluatedBlock {
+    /// The assembled matrix.
+    pub affine: Affine,
+    /// Block heights.
+    pub heights: Vec<usize>,
+    /// Block widths.
+    pub widths: Vec<usize>,
+    /// The scalar unknowns of each cell (sorted), after mirroring.
+    pub cell_keys: Vec<Vec<Vec<usize>>>,
+}
+
+/// Where the cells of a block-matrix side of a constraint sit, and what each depends on.
+/// All of it is structural: a parameter change keeps it.
+#[derive(Clone, Debug)]
+pub(crate) struct BlockLayout {
+    heights: Vec<usize>,
+    widths: Vec<usize>,
+    row_offsets: Vec<usize>,
+    col_offsets: Vec<usize>,
+    /// The scalar unknowns of each cell (sorted; the coefficient matrices of the cell are
+    /// those of the assembled side restricted to the cell, for these keys).
+    cell_keys: Vec<Vec<Vec<usize>>>,
+    /// The parameters each explicit cell uses (empty for `0` and `*` cells).
+    params: Vec<Vec<Vec<usize>>>,
+}
+
+/// What re-evaluating a constraint after a parameter change can re-use: both evaluated
+/// sides and, for a block-matrix side, its layout. Kept only for constraints that use a
+/// parameter. [`Model::patch_constraint`] re-evaluates only the cells that use the changed
+/// parameter and patches the constraint's value in place; the result is bit-identical to
+/// a full evaluation (tested in `tests/resolve.rs`).
+#[derive(Clone, Debug)]
+pub(crate) struct EvalCache {
+    /// The evaluated left and right sides.
+    sides: [Affine; 2],
+    /// The layout of each side that is a block matrix.
+    layouts: [Option<BlockLayout>; 2],
+    /// The parameters each side uses.
+    params: [Vec<usize>; 2],
+    /// The scale of the symmetry check of the value ([`symmetry_scale`]).
+    scale: f64,
+}
+
+/// Start offsets of consecutive blocks of the given sizes.
+fn offsets(sizes: &[usize]) -> Vec<usize> {
+    sizes
+        .iter()
+        .scan(0, |s, &b| {
+            let o = *s;
+            *s += b;
+            Some(o)
+        })
+        .collect()
+}
+
+/// The largest absolute entry over the constant and every coefficient: the scale of the
+/// symmetry check.
+fn symmetry_scale(value: &Affine) -> f64 {
+    std::iter::once(&value.constant)
+        .chain(value.terms.iter().map(|t| &t.1))
+        .map(|m| max_abs(m.as_ref()))
+        .fold(0.0, f64::max)
+}
+
+/// A rectangle `(row, col, height, width)` of a matrix.
+type Rect = (usize, usize, usize, usize);
+
+fn overlaps(a: Rect, b: Rect) -> bool {
+    a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
+}
+
+/// Writes `cell` (or its transpose) into the rectangle at `(r0, c0)` of `side`, whose
+/// terms include every key of `cell` — exactly what [`Affine::assemble`] writes there.
+fn write_cell(side: &mut Affine, r0: usize, c0: usize, cell: &Affine, transpose: bool) -> bool {
+    let put = |dst: &mut Mat<f64>, src: &Mat<f64>| {
+        let mut d = dst.as_mut();
+        if transpose {
+            for j in 0..src.nrows() {
+                for i in 0..src.ncols() {
+                    d[(r0 + i, c0 + j)] = src[(j, i)];
+                }
+            }
+        } else {
+            for j in 0..src.ncols() {
+                for i in 0..src.nrows() {
+                    d[(r0 + i, c0 + j)] = src[(i, j)];
+                }
+            }
+        }
+    };
+    put(&mut side.constant, &cell.constant);
+    for (k, m) in &cell.terms {
+        match side.terms.binary_search_by_key(k, |t| t.0) {
+            Ok(pos) => put(&mut side.terms[pos].1, m),
+            Err(_) => return false,
+        }
+    }
+    true
+}
+
+/// The cell of `side` in `rect` with the given keys (a copy).
+fn read_cell(side: &Affine, (r0, c0, h, w): Rect, keys: &[usize]) -> Option<Affine> {
+    let sub = |m: &Mat<f64>| Mat::from_fn(h, w, |i, j| m[(r0 + i, c0 + j)]);
+    let mut terms = Vec::with_capacity(keys.len());
+    for k in keys {
+        let pos = side.terms.binary_search_by_key(k, |t| t.0).ok()?;
+        terms.push((*k, sub(&side.terms[pos].1)));
+    }
+    Some(Affine {
+        constant: sub(&side.constant),
+        terms,
+    })
+}
+
+/// Recomputes `value = a + s·b` (as [`Affine::add_scaled`] does, entry by entry) in `rect`;
+/// `value`'s keys are the union of `a`'s and `b`'s.
+fn patch_sum(value: &mut Affine, a: &Affine, b: &Affine, s: f64, rect: Rect) -> bool {
+    let (r0, c0, h, w) = rect;
+    let put = |dst: &mut Mat<f64>, x: Option<&Mat<f64>>, y: Option<&Mat<f64>>| {
+        for j in c0..c0 + w {
+            for i in r0..r0 + h {
+                dst[(i, j)] = match (x, y) {
+                    (Some(x), Some(y)) => x[(i, j)] + y[(i, j)] * s,
+                    (Some(x), None) => x[(i, j)],
+                    (None, Some(y)) => y[(i, j)] * s,
+                    (None, None) => unreachable!("a key of value is in a or b"),
+                };
+            }
+        }
+    };
+    put(&mut value.constant, Some(&a.constant), Some(&b.constant));
+    let (mut i, mut j) = (0, 0);
+    for (k, m) in value.terms.iter_mut() {
+        let x = match a.terms.get(i) {
+            Some(t) if t.0 == *k => {
+                i += 1;
+                Some(&t.1)
+            }
+            _ => None,
+        };
+        let y = match b.terms.get(j) {
+            Some(t) if t.0 == *k => {
+                j += 1;
+                Some(&t.1)
+            }
+            _ => None,
+        };
+        if x.is_none() && y.is_none() {
+            return false;
+        }
+        put(m, x, y);
+    }
+    i == a.terms.len() && j == b.terms.len()
+}
+
+/// Whether an entry in `rect` of the constant or a coefficient is NaN, infinite or beyond
+/// ±[`MAX_MAGNITUDE`](crate::MAX_MAGNITUDE) (the test of [`Affine::first_non_finite`]).
+fn non_finite_in(value: &Affine, (r0, c0, h, w): Rect) -> bool {
+    std::iter::once(&value.constant)
+        .chain(value.terms.iter().map(|t| &t.1))
+        .any(|m| {
+            (c0..c0 + w).any(|j| {
+                (r0..r0 + h).any(|i| {
+                    let v = m[(i, j)];
+                    !v.is_finite() || v.abs() > crate::error::MAX_MAGNITUDE
+                })
+            })
+        })
+}
 
 /// Context-free inference of the block heights and widths of a block matrix.
 pub(crate) fn block_sizes(rows: &[Vec<Cell>]) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
@@ -415,7 +589,7 @@ impl Model {
                 x.trace()
             }
             Node::Mul(a, b) => self.eval_mul(e, a, b, hint)?,
-            Node::Block(rows) => self.eval_block(rows, false)?.0,
+            Node::Block(rows) => self.eval_block(rows, false)?.affine,
         };
         Ok(out)
     }
@@ -472,12 +646,13 @@ impl Model {
     }
 
     /// Evaluates a block matrix; with `symmetric` the explicit mirrored pairs must be
-    /// transposes of each other. Returns the matrix and the block heights and widths.
+    /// transposes of each other. Returns the matrix, the block heights and widths and the
+    /// unknowns of each cell.
     pub(crate) fn eval_block(
         &self,
         rows: &[Vec<Cell>],
         symmetric: bool,
-    ) -> Result<(Affine, Vec<usize>, Vec<usize>), LmiError> {
+    ) -> Result<EvaluatedBlock, LmiError> {
         use ErrorKind::*;
         let nr = rows.len();
         if nr == 0 || rows[0].is_empty() {
@@ -690,26 +865,69 @@ impl Model {
         keys.sort_unstable();
         keys.dedup();
         check_dense("the block matrix", total(&h), total(&w), keys.len())?;
-        Ok((Affine::assemble(&grid, &h, &w), h, w))
+        let cell_keys = grid
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|a| a.terms.iter().map(|t| t.0).collect())
+                    .collect()
+            })
+            .collect();
+        Ok(EvaluatedBlock {
+            affine: Affine::assemble(&grid, &h, &w),
+            heights: h,
+            widths: w,
+            cell_keys,
+        })
     }
 
-    /// Evaluates one side of a constraint (a block matrix is checked for mirrors).
-    fn eval_side(&self, e: &Expr, hint: Hint) -> Result<(Affine, Option<Vec<usize>>), LmiError> {
+    /// Evaluates one side of a constraint (a block matrix is checked for mirrors): its
+    /// value, its partition (block heights, when they equal the widths) and, for a block
+    /// matrix, its layout.
+    fn eval_side(&self, e: &Expr, hint: Hint) -> Result<Side, LmiError> {
         match &*e.0 {
             Node::Block(rows) => {
-                let (a, h, w) = self.eval_block(rows, true)?;
-                Ok((a, (h == w).then_some(h)))
+                let b = self.eval_block(rows, true)?;
+                let partition = (b.heights == b.widths).then(|| b.heights.clone());
+                let layout = BlockLayout {
+                    params: rows
+                        .iter()
+                        .map(|r| {
+                            r.iter()
+                                .map(|c| match c {
+                                    Cell::Expr(e) => params_of(&[e]),
+                                    _ => Vec::new(),
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                    row_offsets: offsets(&b.heights),
+                    col_offsets: offsets(&b.widths),
+                    heights: b.heights,
+                    widths: b.widths,
+                    cell_keys: b.cell_keys,
+                };
+                Ok((b.affine, partition, Some(layout)))
             }
-            _ => Ok((self.eval(e, hint).map_err(|e| e.at_block(1, 1))?, None)),
+            _ => Ok((
+                self.eval(e, hint).map_err(|e| e.at_block(1, 1))?,
+                None,
+                None,
+            )),
         }
     }
 
-    /// Evaluates a constraint to its normalised form `F(x) ⪰ 0` / `F(x) = 0`, with every check.
-    pub(crate) fn eval_constraint(&self, c: &Constraint) -> Result<Evaluated, LmiError> {
+    /// Evaluates a constraint to its normalised form `F(x) ⪰ 0` / `F(x) = 0`, with every
+    /// check; also returns what a re-evaluation after a parameter change can re-use
+    /// ([`EvalCache`]) when the constraint uses a parameter.
+    pub(crate) fn eval_constraint(
+        &self,
+        c: &Constraint,
+    ) -> Result<(Evaluated, Option<EvalCache>), LmiError> {
         use ErrorKind::*;
         let hint = |s: Option<(usize, usize)>| s.map_or((None, None), |(r, c)| (Some(r), Some(c)));
         let lhs_first = c.lhs.shape().is_some() || matches!(&*c.lhs.0, Node::Block(_));
-        let ((l, pl), (r, pr)) = if lhs_first {
+        let ((l, pl, ll), (r, pr, lr)) = if lhs_first {
             let l = self.eval_side(&c.lhs, hint(c.rhs.shape()))?;
             let r = self.eval_side(&c.rhs, (Some(l.0.nrows()), Some(l.0.ncols())))?;
             (l, r)
@@ -718,6 +936,7 @@ impl Model {
             let l = self.eval_side(&c.lhs, (Some(r.0.nrows()), Some(r.0.ncols())))?;
             (l, r)
         };
+        let params = [params_of(&[&c.lhs]), params_of(&[&c.rhs])];
         if (l.nrows(), l.ncols()) != (r.nrows(), r.ncols()) {
             return Err(LmiError::new(
                 Dimension,
@@ -779,7 +998,13 @@ impl Model {
             }
             self.check_symmetric(&value, partition.as_deref())?;
         }
-        Ok(Evaluated { value, partition })
+        let cache = (!params[0].is_empty() || !params[1].is_empty()).then(|| EvalCache {
+            scale: symmetry_scale(&value),
+            sides: [l, r],
+            layouts: [ll, lr],
+            params,
+        });
+        Ok((Evaluated { value, partition }, cache))
     }
 
     /// `value − valueᵀ` must vanish in every coefficient, block by block.
@@ -787,18 +1012,8 @@ impl Model {
         let n = value.nrows();
         let whole = [n];
         let part = partition.unwrap_or(&whole);
-        let scale = std::iter::once(&value.constant)
-            .chain(value.terms.iter().map(|t| &t.1))
-            .map(|m| max_abs(m.as_ref()))
-            .fold(0.0, f64::max);
-        let offs: Vec<usize> = part
-            .iter()
-            .scan(0, |s, &b| {
-                let o = *s;
-                *s += b;
-                Some(o)
-            })
-            .collect();
+        let scale = symmetry_scale(value);
+        let offs = offsets(part);
         for (bi, (&oi, &hi)) in offs.iter().zip(part).enumerate() {
             for (bj, (&oj, &hj)) in offs.iter().zip(part).enumerate().take(bi + 1) {
                 if let Some((d, k)) = compare_mirrored(value, (oi, oj, hi, hj), scale) {
@@ -824,5 +1039,240 @@ impl Model {
             }
         }
         Ok(())
+    }
+}
+
+impl Model {
+    /// Re-evaluates a constraint after parameter `param` changed, re-using `cache`: only the
+    /// cells of a block-matrix side that use `param` are evaluated again, written into the
+    /// kept side, and `ev.value` is recomputed in their rectangles (and those of their
+    /// mirrors), with the checks of [`Model::eval_constraint`] on what changed. Returns
+    /// `false` when that does not apply (both sides, or a side that is not a block matrix,
+    /// use `param`) or a check fails; `ev` and `cache` may then be partly updated and the
+    /// caller evaluates the constraint in full (which reports the error, if any).
+    pub(crate) fn patch_constraint(
+        &self,
+        c: &Constraint,
+        ev: &mut Evaluated,
+        cache: &mut EvalCache,
+        param: usize,
+    ) -> bool {
+        let uses = [
+            cache.params[0].contains(&param),
+            cache.params[1].contains(&param),
+        ];
+        let side = match uses {
+            [true, false] => 0,
+            [false, true] => 1,
+            _ => return false,
+        };
+        let (Some(layout), Node::Block(rows)) = (
+            cache.layouts[side].as_ref(),
+            &*if side == 0 { &c.lhs } else { &c.rhs }.0,
+        ) else {
+            return false;
+        };
+        let rect = |i: usize, j: usize| {
+            (
+                layout.row_offsets[i],
+                layout.col_offsets[j],
+                layout.heights[i],
+                layout.widths[j],
+            )
+        };
+        // The cells that use the parameter, evaluated again as `eval_block` does.
+        let mut changed: Vec<(usize, usize, Affine)> = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            for (j, cell) in row.iter().enumerate() {
+                let Cell::Expr(e) = cell else { continue };
+                if !layout.params[i][j].contains(&param) {
+                    continue;
+                }
+                let Ok(v) = self.eval(e, (Some(layout.heights[i]), Some(layout.widths[j]))) else {
+                    return false;
+                };
+                let same_keys = v.terms.len() == layout.cell_keys[i][j].len()
+                    && v.terms
+                        .iter()
+                        .zip(&layout.cell_keys[i][j])
+                        .all(|(t, k)| t.0 == *k);
+                if (v.nrows(), v.ncols()) != (layout.heights[i], layout.widths[j]) || !same_keys {
+                    return false;
+                }
+                changed.push((i, j, v));
+            }
+        }
+        // Explicit mirrored pairs must still be transposes (`eval_block`'s check).
+        let sides = &mut cache.sides;
+        for (i, j, v) in &changed {
+            let (i, j) = (*i, *j);
+            if i == j || !matches!(rows[j][i], Cell::Expr(_)) {
+                continue;
+            }
+            let other = match changed.iter().find(|t| (t.0, t.1) == (j, i)) {
+                Some(t) => t.2.clone(),
+                None => match read_cell(&sides[side], rect(j, i), &layout.cell_keys[j][i]) {
+                    Some(a) => a,
+                    None => return false,
+                },
+            };
+            let (lower, upper) = if i > j { (v, &other) } else { (&other, v) };
+            if compare(lower, &upper.transpose(), 0.0).is_some() {
+                return false;
+            }
+        }
+        // Write the cells (and their `*` mirrors) into the kept side.
+        let mut rects: Vec<Rect> = Vec::new();
+        for (i, j, v) in &changed {
+            let (i, j) = (*i, *j);
+            let (r0, c0, _, _) = rect(i, j);
+            if !write_cell(&mut sides[side], r0, c0, v, false) {
+                return false;
+            }
+            rects.push(rect(i, j));
+            if i != j && matches!(rows[j][i], Cell::Mirror) {
+                let (r0, c0, _, _) = rect(j, i);
+                if !write_cell(&mut sides[side], r0, c0, v, true) {
+                    return false;
+                }
+                rects.push(rect(j, i));
+            }
+        }
+        // The value in those rectangles, as `eval_constraint` forms it.
+        let [l, r] = &*sides;
+        let (a, b) = match c.sense {
+            Sense::Ge | Sense::Gt | Sense::Eq => (l, r),
+            Sense::Le | Sense::Lt => (r, l),
+        };
+        for &q in &rects {
+            if !patch_sum(&mut ev.value, a, b, -1.0, q) || non_finite_in(&ev.value, q) {
+                return false;
+            }
+        }
+        if c.sense != Sense::Eq {
+            // Block pairs that do not touch a changed rectangle passed with the old scale, so
+            // they pass with any larger one; otherwise everything is checked again.
+            let scale = symmetry_scale(&ev.value);
+            let n = ev.value.nrows();
+            let whole = [n];
+            let part = ev.partition.as_deref().unwrap_or(&whole);
+            let offs = offsets(part);
+            for (bi, (&oi, &hi)) in offs.iter().zip(part).enumerate() {
+                for (&oj, &hj) in offs.iter().zip(part).take(bi + 1) {
+                    let (q, qt) = ((oi, oj, hi, hj), (oj, oi, hj, hi));
+                    let touched = scale < cache.scale
+                        || rects.iter().any(|&x| overlaps(x, q) || overlaps(x, qt));
+                    if touched && compare_mirrored(&ev.value, q, scale).is_some() {
+                        return false;
+                    }
+                }
+            }
+            cache.scale = scale;
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The cached re-evaluation after a parameter change ([`Model::patch_constraint`]) must
+    //! give bit for bit what a full evaluation gives.
+    use crate::prelude::*;
+    use faer::{mat, Mat};
+
+    fn bits(m: &Mat<f64>) -> Vec<u64> {
+        (0..m.ncols())
+            .flat_map(|j| (0..m.nrows()).map(move |i| m[(i, j)].to_bits()))
+            .collect()
+    }
+
+    /// Every constraint's kept value is the one a fresh evaluation gives, to the bit.
+    fn assert_fresh(m: &Model) {
+        for c in &m.constraints {
+            let (fresh, _) = m.eval_constraint(&c.constraint).expect("evaluates");
+            let (a, b) = (&c.evaluated.value, &fresh.value);
+            assert_eq!(bits(&a.constant), bits(&b.constant), "{}: constant", c.name);
+            assert_eq!(a.terms.len(), b.terms.len(), "{}", c.name);
+            for (x, y) in a.terms.iter().zip(&b.terms) {
+                assert_eq!(x.0, y.0, "{}", c.name);
+                assert_eq!(bits(&x.1), bits(&y.1), "{}: term {}", c.name, x.0);
+            }
+            assert_eq!(c.evaluated.partition, fresh.partition, "{}", c.name);
+        }
+    }
+
+    #[test]
+    fn patched_cells_match_a_full_evaluation() {
+        let a = mat![[0.0, 1.0], [-2.0, -3.0]];
+        let e = mat![[1.0, 0.0], [0.0, 3.5e-7]];
+        let bu = mat![[0.0], [1.0]];
+        let q_f = mat![[1.0, 0.0], [0.5, 2.0]];
+        let mut m = Model::new();
+        let p = m.sym("P", 2);
+        let y = m.full("Y", 1, 2);
+        let r_f = m.param("R_F", mat![[1.0]]);
+        let w = m.param("W", Mat::identity(2, 2));
+        let s = m.param_scalar("s", 1.0);
+        m.add("P > 0", lmi! { p > 0 }).unwrap();
+        // Theorem 1's shape: the parameter in an off-diagonal cell mirrored by `*`.
+        m.add(
+            "cost",
+            lmi! {
+                [ sm(&a * p * e.t() + &bu * y * e.t()), &e * p * &q_f, &e * y.t() * r_f ;
+                  *,                                     -I,            0 ;
+                  *,                                     *,             -I ] < 0
+            },
+        )
+        .unwrap();
+        // Explicit mirrored cells that both use the parameter.
+        m.add("pair", lmi! { [ p, w ; w.t(), p + I ] >= 0 })
+            .unwrap();
+        // A diagonal cell, and the parameter on both sides (the full evaluation).
+        m.add("diag", lmi! { [ p + w, 0 ; 0, eye(1) ] >= s * I })
+            .unwrap();
+        // Block heights that differ from the widths (no partition: one symmetry check).
+        let u = m.param("U", mat![[1.0, 0.0]]);
+        let (e1, e2) = (mat![[1.0, 0.0]], mat![[0.0, 1.0]]);
+        m.add("rows", lmi! { [ u + &e1 * p ; &e2 * p ] >= 0 })
+            .unwrap();
+        m.minimize(tr(p)).unwrap();
+        assert_fresh(&m);
+        for &r in &[2.0, 0.0, -1e-3, 1e6, 1e-9, 0.5] {
+            m.set_param(r_f, mat![[r]]).unwrap();
+            assert_fresh(&m);
+        }
+        for &x in &[0.01, 10.0, 0.1, 1.0] {
+            m.set_param(u, mat![[x, 0.0]]).unwrap();
+            assert_fresh(&m);
+            let wk = mat![[x, 0.3 * x], [0.3 * x, 0.0]];
+            m.set_param(w, wk).unwrap();
+            assert_fresh(&m);
+            m.set_param_scalar(s, x).unwrap();
+            assert_fresh(&m);
+        }
+        // A value that breaks symmetry is an error and leaves the model as it was.
+        let before: Vec<Vec<u64>> = m
+            .constraints
+            .iter()
+            .map(|c| bits(&c.evaluated.value.constant))
+            .collect();
+        let err = m.set_param(w, mat![[1.0, 2.0], [0.0, 1.0]]).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::NotSymmetric, "{err}");
+        assert!(err.to_string().contains("diag"), "{err}");
+        assert_fresh(&m);
+        assert_eq!(m.param_value(w).unwrap()[(0, 0)], 1.0);
+        let after: Vec<Vec<u64>> = m
+            .constraints
+            .iter()
+            .map(|c| bits(&c.evaluated.value.constant))
+            .collect();
+        assert_eq!(before, after);
+        let err = m.set_param(u, mat![[1.0, 1.0]]).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::NotSymmetric, "{err}");
+        assert_fresh(&m);
+        assert!(m
+            .constraints
+            .iter()
+            .all(|c| c.params.is_empty() || c.cache.is_some()));
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::affine::Affine;
 use crate::error::{sz, ErrorKind, LmiError};
-use crate::eval::Evaluated;
+use crate::eval::{EvalCache, Evaluated};
 use crate::expr::{visit, Expr, IntoExpr, Node, Param, Var};
 use crate::lower::Lowered;
 use faer::Mat;
@@ -217,6 +217,8 @@ pub(crate) struct ConstraintInfo {
     pub constraint: Constraint,
     pub evaluated: Evaluated,
     pub params: Vec<usize>,
+    /// What a re-evaluation after a parameter change re-uses (constraints with parameters).
+    pub cache: Option<EvalCache>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -602,12 +604,11 @@ impl Model {
             ));
         }
         let old = std::mem::replace(&mut self.params[p.index].value, value);
-        match self.reevaluate(p.index) {
-            Ok((cons, obj)) => {
-                for (k, ev) in cons {
-                    self.constraints[k].evaluated = ev;
-                    self.dirty_constraints.insert(k);
-                }
+        let mut done = Vec::new();
+        let res = self.reevaluate(p.index, &mut done);
+        match res {
+            Ok(obj) => {
+                self.dirty_constraints.extend(done);
                 if let Some(v) = obj {
                     self.objective.as_mut().expect("has objective").value = v;
                     self.dirty_objective = true;
@@ -615,7 +616,16 @@ impl Model {
                 Ok(())
             }
             Err(e) => {
+                // The constraints re-evaluated so far go back to their old value (a full
+                // evaluation with the old parameter gives exactly what they held).
                 self.params[p.index].value = old;
+                for k in done {
+                    let (ev, cache) = self
+                        .eval_constraint(&self.constraints[k].constraint)
+                        .expect("the old value evaluated before");
+                    self.constraints[k].evaluated = ev;
+                    self.constraints[k].cache = cache;
+                }
                 Err(e)
             }
         }
@@ -640,25 +650,53 @@ impl Model {
             })
     }
 
-    #[allow(clippy::type_complexity)]
+    /// Re-evaluates, in place, every constraint that uses parameter `param` (pushing its
+    /// index to `done`; a block-matrix side only in the cells that use it, see
+    /// [`Model::patch_constraint`]), and returns the re-evaluated objective if it uses it.
     fn reevaluate(
-        &self,
+        &mut self,
         param: usize,
-    ) -> Result<(Vec<(usize, Evaluated)>, Option<Affine>), LmiError> {
-        let mut cons = Vec::new();
-        for (k, c) in self.constraints.iter().enumerate() {
-            if c.params.contains(&param) {
-                let ev = self
+        done: &mut Vec<usize>,
+    ) -> Result<Option<Affine>, LmiError> {
+        for k in 0..self.constraints.len() {
+            if !self.constraints[k].params.contains(&param) {
+                continue;
+            }
+            // From here on the constraint may change: an error restores it.
+            done.push(k);
+            let mut cache = self.constraints[k].cache.take();
+            let patched = match cache.as_mut() {
+                Some(cache) => {
+                    let mut ev = std::mem::replace(
+                        &mut self.constraints[k].evaluated,
+                        Evaluated {
+                            value: Affine::zeros(0, 0),
+                            partition: None,
+                        },
+                    );
+                    let c = &self.constraints[k].constraint;
+                    let ok = self.patch_constraint(c, &mut ev, cache, param);
+                    self.constraints[k].evaluated = ev;
+                    ok
+                }
+                None => false,
+            };
+            if patched {
+                self.constraints[k].cache = cache;
+            } else {
+                let c = &self.constraints[k];
+                let (ev, cache) = self
                     .eval_constraint(&c.constraint)
                     .map_err(|e| e.in_constraint(&c.name))?;
-                cons.push((k, ev));
+                self.constraints[k].evaluated = ev;
+                self.constraints[k].cache = cache;
             }
         }
         let obj = match &self.objective {
             Some(o) if o.params.contains(&param) => Some(self.eval_objective(&o.expr)?),
             _ => None,
         };
-        Ok((cons, obj))
+        Ok(obj)
     }
 
     /// Adds a named constraint (written with [`lmi!`](crate::lmi)). It is evaluated and
@@ -691,7 +729,7 @@ impl Model {
                 .in_constraint(&name));
             }
         }
-        let evaluated = self
+        let (evaluated, cache) = self
             .eval_constraint(&c)
             .map_err(|e| e.in_constraint(&name))?;
         let params = params_of(&[&c.lhs, &c.rhs]);
@@ -700,6 +738,7 @@ impl Model {
             constraint: c,
             evaluated,
             params,
+            cache,
         });
         self.lowered = None;
         Ok(())
@@ -950,7 +989,7 @@ fn non_finite(m: &Mat<f64>) -> Option<String> {
     })
 }
 
-fn params_of(es: &[&Expr]) -> Vec<usize> {
+pub(crate) fn params_of(es: &[&Expr]) -> Vec<usize> {
     let mut out = BTreeSet::new();
     for e in es {
         visit(e, &mut |n| {
