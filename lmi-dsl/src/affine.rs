@@ -151,8 +151,15 @@ impl Affine {
     pub fn value_at(&self, x: &[f64]) -> Mat<f64> {
         let mut v = self.constant.clone();
         for (k, m) in &self.terms {
-            if x[*k] != 0.0 {
-                v += m * faer::Scale(x[*k]);
+            let s = x[*k];
+            if s != 0.0 {
+                // `v += m · s` entry by entry, without the temporary `m · s` (the same
+                // roundings: one product and one sum per entry).
+                for j in 0..v.ncols() {
+                    for (vi, &mi) in v.col_mut(j).iter_mut().zip(m.col(j).iter()) {
+                        *vi += mi * s;
+                    }
+                }
             }
         }
         v

@@ -127,13 +127,15 @@ pub(crate) fn strict_weights(value: &Affine) -> Vec<f64> {
         .collect()
 }
 
-/// Writes one constraint's entries.
+/// Writes one constraint's entries (`capacity`: how many are expected, e.g. the previous
+/// emission's count, to allocate once).
 fn emit(
     ev: &Evaluated,
     strict: Option<f64>,
     t_var: Option<usize>,
     placement: Placement,
     map: &[ScalarMap],
+    capacity: usize,
 ) -> Result<Vec<RawEntry>, Stale> {
     let (block, off, n) = match placement {
         Placement::Psd { block } => (block, 0, ev.value.nrows()),
@@ -145,7 +147,7 @@ fn emit(
         Some(_) => strict_weights(v),
         None => Vec::new(),
     };
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(capacity);
     let mut push = |matrix: usize, i: usize, j: usize, value: f64| {
         if value != 0.0 {
             out.push(RawEntry {
@@ -510,6 +512,7 @@ impl Model {
                 t_prov,
                 placements[k],
                 &map,
+                0,
             )
             .expect("every unknown with a nonzero coefficient is mapped");
             entries.push(e);
@@ -699,6 +702,7 @@ impl Model {
                     low.t_var,
                     low.placements[k],
                     &low.map,
+                    low.entries[k].len(),
                 )?;
             }
             if self.dirty_objective && low.mode == Mode::Optimize {
