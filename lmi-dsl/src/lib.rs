@@ -27,7 +27,9 @@
 //!   for each named constraint its margin (minimum eigenvalue of `F`, and of `D F D` for
 //!   inequalities), printed as a residual report.
 //! * **Re-solves**: after [`Model::set_param`] only the constraints using the parameter
-//!   are re-evaluated and the SDP is rebuilt from the kept entry lists.
+//!   are re-evaluated — in a block matrix, only the cells using it, patched into the kept
+//!   value (bit for bit what a full evaluation gives) — and the SDP is rebuilt from the
+//!   kept entry lists.
 //! * **Export**: [`Model::problem`] returns the [`sdp_core::Problem`].
 //!
 //! ```

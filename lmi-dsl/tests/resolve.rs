@@ -194,3 +194,64 @@ fn warm_starts_in_bisection_and_after_relowering() {
     let d = (sol.value(p).unwrap() - direct.value(pf).unwrap()).norm_max();
     assert!(d < 1e-6, "difference {d:e}");
 }
+
+/// A Theorem-1-shaped model (the parameter in an off-diagonal cell mirrored by `*`).
+fn guaranteed_cost_model(r: f64) -> (Model, Param) {
+    let a = mat![[0.0, 1.0], [-2.0, -3.0]];
+    let e = mat![[1.0, 0.0], [0.0, 3.5e-7]];
+    let bu = mat![[0.0], [1.0]];
+    let q_f = mat![[1.0, 0.0], [0.5, 2.0]];
+    let mut m = Model::new();
+    m.set_strict_margin(0.0).unwrap();
+    let p = m.sym("P", 2);
+    let y = m.full("Y", 1, 2);
+    let g = m.sym("G", 1);
+    let r_f = m.param("R_F", mat![[r]]);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add(
+        "bound",
+        lmi! { [ g, mat![[1.0]] ; mat![[1.0]], mat![[1.0, 0.0]] * p * mat![[1.0], [0.0]] ] >= 0 },
+    )
+    .unwrap();
+    m.add(
+        "cost",
+        lmi! {
+            [ sm(&a * p * e.t() + &bu * y * e.t()), &e * p * &q_f, &e * y.t() * r_f ;
+              *,                                     -I,            0 ;
+              *,                                     *,             -I ] < 0
+        },
+    )
+    .unwrap();
+    m.minimize(tr(g)).unwrap();
+    (m, r_f)
+}
+
+#[test]
+fn updated_problem_is_the_freshly_lowered_one_bit_for_bit() {
+    let (mut m, r_f) = guaranteed_cost_model(1.0);
+    let nnz_at_1 = m.problem().unwrap().nnz();
+    // R_F = 0 removes Y's entries from the cell (a change of the block's sparsity).
+    for &r in &[0.3, 0.0, 2.0, -1e-4, 1e5, 0.0, 7.25] {
+        m.set_param(r_f, mat![[r]]).unwrap();
+        let updated = m.problem().unwrap();
+        let (mut fresh, _) = guaranteed_cost_model(r);
+        let fresh = fresh.problem().unwrap();
+        assert_eq!(updated.blocks(), fresh.blocks());
+        assert_eq!(updated.num_vars(), fresh.num_vars());
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(updated.c()), bits(fresh.c()), "R_F = {r}");
+        for k in 0..=updated.num_vars() {
+            let key = |p: &sdp_core::Problem| {
+                p.entries(k)
+                    .iter()
+                    .map(|e| (e.block, e.row, e.col, e.value.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(key(&updated), key(&fresh), "R_F = {r}, F{k}");
+        }
+        if r == 0.0 {
+            assert!(updated.nnz() < nnz_at_1, "R_F = 0 drops entries");
+        }
+    }
+    assert_eq!(m.lowerings(), 1);
+}
