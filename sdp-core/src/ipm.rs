@@ -349,6 +349,7 @@ pub(crate) fn run(
 
     let mut status;
     let mut iterations = 0;
+    let mut extended_iterations = 0;
     let mut fallbacks = 0usize;
     let mut certificate = None;
     let mut last_steps = (0.0, 0.0);
@@ -759,6 +760,7 @@ pub(crate) fn run(
             meas = me;
         }
         iterations += k;
+        extended_iterations = k;
         status = match reached {
             Some(s) => s,
             // An iteration abandoned at the time limit (inside its Schur complement).
@@ -786,6 +788,7 @@ pub(crate) fn run(
         phases,
     );
     sol.info.warm_started = warm_started;
+    sol.info.extended_iterations = extended_iterations;
     sol.warm_start = warm_record;
     if verbose {
         let p = &sol.info.phases;
@@ -1026,6 +1029,7 @@ fn finish(
         schur_fallbacks: fallbacks,
         phases,
         warm_started: false,
+        extended_iterations: 0,
     };
     Solution {
         status,

@@ -105,6 +105,7 @@ pub fn solve_from(
     }
     let mut cold = run(problem, settings, None);
     cold.info.iterations += warm.info.iterations;
+    cold.info.extended_iterations += warm.info.extended_iterations;
     cold.info.solve_seconds += warm.info.solve_seconds;
     Ok(cold)
 }

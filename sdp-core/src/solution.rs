@@ -296,6 +296,11 @@ pub struct Info {
     /// both runs).
     #[serde(default)]
     pub warm_started: bool,
+    /// How many of `iterations` ran in the double-double end game (see
+    /// [`crate::Settings::extended_precision`]); 0 when double precision reached the
+    /// tolerances or the end game did not start.
+    #[serde(default)]
+    pub extended_iterations: usize,
 }
 
 /// Wall-clock seconds of a solve by phase ([`Info::phases`]); the four add up to

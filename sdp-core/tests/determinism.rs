@@ -101,6 +101,17 @@ fn end_game_and_warm_start_solves_repeat_exactly() {
         a.info.iterations < s.max_iterations,
         "stopped by the iteration limit, not by the stall rule"
     );
+    // hinf5's double phase stalls near 1e-6 and the end game takes over (README).
+    assert!(
+        a.info.extended_iterations > 0 && a.info.extended_iterations < a.info.iterations,
+        "{} of {} iterations in double-double",
+        a.info.extended_iterations,
+        a.info.iterations
+    );
+    // truss1 is solved in double precision.
+    let t = solve(&shared("truss1.dat-s"), &s).unwrap();
+    assert_eq!(t.status, sdp_core::Status::Optimal);
+    assert_eq!(t.info.extended_iterations, 0);
     for _ in 0..3 {
         assert_bit_identical("hinf5", &a, &solve(&p, &s).unwrap());
     }

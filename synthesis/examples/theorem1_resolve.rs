@@ -14,8 +14,8 @@ use faer::Mat;
 use synthesis::mip;
 use synthesis::theorem1::{LmiOptions, Theorem1};
 
-/// `tr Γ`, status and iterations of one solve.
-type Outcome = (f64, sdp_core::Status, usize);
+/// `tr Γ`, status, iterations and double-double iterations of one solve.
+type Outcome = (f64, sdp_core::Status, usize, usize);
 
 /// One thread's outcomes and its wall time in seconds.
 type Chain = (Vec<Outcome>, f64);
@@ -56,7 +56,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         t1.set_r(faer::mat![[r]].as_ref())
                             .map_err(|e| e.to_string())?;
                         let sol = t1.solve().map_err(|e| format!("R = {r}: {e}"))?;
-                        out.push((sol.trace_gamma, sol.status, sol.lmi.sdp.info.iterations));
+                        out.push((
+                            sol.trace_gamma,
+                            sol.status,
+                            sol.lmi.sdp.info.iterations,
+                            sol.lmi.sdp.info.extended_iterations,
+                        ));
                         if sol.status != sdp_core::Status::Optimal {
                             let worst = sol.lmi.sdp.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
                             eprintln!(
@@ -105,6 +110,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         all.len() - optimal,
         iters as f64 / all.len() as f64,
     );
-    println!("per thread: {}", per_thread.join(", "));
+    let end_game = all.iter().filter(|s| s.3 > 0).count();
+    let extended: usize = all.iter().map(|s| s.3).sum();
+    println!(
+        "per thread: {}; {end_game} solves used the double-double end game ({extended} iterations)",
+        per_thread.join(", ")
+    );
     Ok(())
 }

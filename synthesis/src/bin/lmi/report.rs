@@ -35,7 +35,7 @@ pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
          primal objective  {:.10e}\n\
          dual objective    {:.10e}\n\
          DIMACS errors     {}\n\
-         iterations        {}\n\
+         iterations        {} ({} in double-double)\n\
          solve time        {:.3} s\n",
         problem.num_vars(),
         blocks.join(" "),
@@ -45,6 +45,7 @@ pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
         sol.dual_objective,
         dimacs.join(" "),
         sol.info.iterations,
+        sol.info.extended_iterations,
         sol.info.solve_seconds,
     );
     if let Some(c) = &sol.certificate {
@@ -66,6 +67,7 @@ pub fn to_json(name: &str, problem: &Problem, sol: &Solution) -> Value {
         "primal_objective": sol.primal_objective,
         "dual_objective": sol.dual_objective,
         "iterations": sol.info.iterations,
+        "extended_iterations": sol.info.extended_iterations,
         "solve_seconds": sol.info.solve_seconds,
         "dimacs": sol.info.dimacs.to_vec(),
         "rel_gap": sol.info.rel_gap,
