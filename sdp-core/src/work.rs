@@ -264,8 +264,6 @@ pub(crate) struct Workspace {
     /// Diagonal and off-diagonal of the tridiagonal matrix.
     d: Vec<f64>,
     e: Vec<f64>,
-    /// [`max_step`]'s visiting order: (estimate of `λmin`, block, all entries finite).
-    order: Vec<(f64, usize, bool)>,
 }
 
 impl Workspace {
@@ -320,7 +318,6 @@ impl Workspace {
             householder,
             d: Vec::with_capacity(nmax),
             e: Vec::with_capacity(nmax),
-            order: Vec::with_capacity(like.len()),
         }
     }
 }
@@ -430,12 +427,8 @@ impl Factor {
 /// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
 ///
 /// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`; a block whose `λmin` is above `−1/α` for
-/// the best `α` so far cannot lower it and is dismissed with one Cholesky factorisation of
-/// `I + α L⁻¹ ΔA L⁻ᵀ` (exact to rounding: the result is that of computing every eigenvalue).
-/// The blocks are visited in the order of their smallest diagonal entry of `L⁻¹ ΔA L⁻ᵀ` (an
-/// upper bound on `λmin`), so that the block likely to limit the step comes first and the
-/// others are dismissed at its `α` (the rescaled Theorem 1 file:
-/// 1.98 eigenvalue computations per call in block order, 1.47 in this order).
+/// the best `α` so far cannot lower it and is dismissed with one Sturm count (exact: the
+/// result is the same as computing every eigenvalue).
 pub(crate) fn max_step(
     a: &[BlockValue],
     fac: &Factor,
@@ -444,7 +437,6 @@ pub(crate) fn max_step(
     ws: &mut Workspace,
 ) -> f64 {
     let mut alpha = cap;
-    ws.order.clear();
     for (k, (blk, d)) in a.iter().zip(da).enumerate() {
         match (blk, d) {
             (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
@@ -460,13 +452,47 @@ pub(crate) fn max_step(
                 copy_transposed(wt, w);
                 solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
                 symmetrize_in_place(wt.as_mut());
+                // Only λ < −1/α matters.
+                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
+                // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
+                // quarter of the tridiagonal reduction, and most blocks pass it.
                 let finite = all_finite(wt);
-                let estimate = if finite {
-                    (0..n).fold(f64::INFINITY, |e, i| e.min(wt[(i, i)]))
-                } else {
-                    f64::NEG_INFINITY
-                };
-                ws.order.push((estimate, k, finite));
+                if alpha.is_finite() && finite {
+                    for j in 0..n {
+                        let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
+                        for i in j..n {
+                            wc[i] = alpha * tc[i];
+                        }
+                        wc[j] += 1.0;
+                    }
+                    if llt::factor::cholesky_in_place(
+                        w.as_mut(),
+                        Default::default(),
+                        Par::Seq,
+                        MemStack::new(&mut ws.buf),
+                        Default::default(),
+                    )
+                    .is_ok()
+                    {
+                        continue;
+                    }
+                }
+                let lam = min_eigenvalue_below(
+                    wt.as_mut(),
+                    finite,
+                    &mut ws.householder[k],
+                    &mut ws.d,
+                    &mut ws.e,
+                    &mut ws.buf,
+                    threshold,
+                );
+                match lam {
+                    None => {}
+                    Some(l) if l.is_nan() => return 0.0,
+                    Some(l) if l < 0.0 => alpha = alpha.min(-1.0 / l),
+                    Some(_) => {}
+                }
             }
             (BlockValue::Diag(av), BlockValue::Diag(dv)) => {
                 for (x, dx) in av.iter().zip(dv) {
@@ -476,54 +502,6 @@ pub(crate) fn max_step(
                 }
             }
             _ => unreachable!("same structure"),
-        }
-    }
-    // Stable: equal estimates keep the block order.
-    ws.order.sort_by(|p, q| p.0.total_cmp(&q.0));
-    for idx in 0..ws.order.len() {
-        let (estimate, k, finite) = ws.order[idx];
-        let (w, wt) = &mut ws.sq[k];
-        let n = wt.nrows();
-        // Only λ < −1/α matters.
-        let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
-        // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
-        // factorisation has a backward error of order n·ε·‖αW‖). The test costs a quarter
-        // of the tridiagonal reduction, and most blocks pass it; a block with a diagonal
-        // entry below −1/α cannot.
-        if alpha.is_finite() && finite && estimate >= threshold {
-            for j in 0..n {
-                let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
-                for i in j..n {
-                    wc[i] = alpha * tc[i];
-                }
-                wc[j] += 1.0;
-            }
-            if llt::factor::cholesky_in_place(
-                w.as_mut(),
-                Default::default(),
-                Par::Seq,
-                MemStack::new(&mut ws.buf),
-                Default::default(),
-            )
-            .is_ok()
-            {
-                continue;
-            }
-        }
-        let lam = min_eigenvalue_below(
-            wt.as_mut(),
-            finite,
-            &mut ws.householder[k],
-            &mut ws.d,
-            &mut ws.e,
-            &mut ws.buf,
-            threshold,
-        );
-        match lam {
-            None => {}
-            Some(l) if l.is_nan() => return 0.0,
-            Some(l) if l < 0.0 => alpha = alpha.min(-1.0 / l),
-            Some(_) => {}
         }
     }
     alpha
@@ -767,8 +745,8 @@ mod tests {
     }
 
     /// Several dense blocks: the step is the smallest of the blocks' own steps whichever
-    /// block limits it, including one whose diagonal does not look limiting (the visiting
-    /// order only saves work).
+    /// block limits it (a block dismissed by the Cholesky test at the current `α` cannot
+    /// lower it).
     #[test]
     fn max_step_over_blocks_is_the_smallest_block_step() {
         let spd = |n: usize, s: usize| {

@@ -14,8 +14,9 @@ use faer::Mat;
 use synthesis::mip;
 use synthesis::theorem1::{LmiOptions, Theorem1};
 
-/// `tr Γ`, status, iterations and double-double iterations of one solve.
-type Outcome = (f64, sdp_core::Status, usize, usize);
+/// `tr Γ`, status, iterations, double-double iterations of one solve and whether its
+/// answer came from a warm start.
+type Outcome = (f64, sdp_core::Status, usize, usize, bool);
 
 /// One thread's outcomes and its wall time in seconds.
 type Chain = (Vec<Outcome>, f64);
@@ -61,6 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             sol.status,
                             sol.lmi.sdp.info.iterations,
                             sol.lmi.sdp.info.extended_iterations,
+                            sol.lmi.sdp.info.warm_started,
                         ));
                         if sol.status != sdp_core::Status::Optimal {
                             let worst = sol.lmi.sdp.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
@@ -111,9 +113,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         iters as f64 / all.len() as f64,
     );
     let end_game = all.iter().filter(|s| s.3 > 0).count();
+    let cold = all.iter().filter(|s| !s.4).count();
     let extended: usize = all.iter().map(|s| s.3).sum();
     println!(
-        "per thread: {}; {end_game} solves used the double-double end game ({extended} iterations)",
+        "per thread: {}; {end_game} solves used the double-double end game ({extended} \
+         iterations); {cold} answers from a cold start",
         per_thread.join(", ")
     );
     Ok(())
