@@ -478,7 +478,17 @@ pub(crate) fn run(
         // when that was within 1e-6: double precision has lost the Newton direction's
         // accuracy (Theorem 1: one step with α_p = 0.06 took the primal infeasibility from
         // 5e-10 to 1e-6; the next four gained nothing).
+        // Or, with the end game available, the first iterate that does not improve on a best
+        // one within NEAR_TOLERANCE of the tolerances: there the double phase has reached
+        // the accuracy of its directions.
+        let tol_max = settings
+            .tol_gap
+            .max(settings.tol_primal)
+            .max(settings.tol_dual);
         if (since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below))
+            || (end_game_available
+                && since_best >= 1
+                && best_worst.is_some_and(|b| b <= NEAR_TOLERANCE * tol_max))
             || (end_game_available
                 && best_worst.is_some_and(|b| b <= BLOWUP_BELOW && worst > BLOWUP_FACTOR * b))
         {
@@ -832,6 +842,15 @@ const BLOWUP_BELOW: f64 = 1e-6;
 
 /// See [`BLOWUP_BELOW`].
 const BLOWUP_FACTOR: f64 = 100.0;
+
+/// See the stall test in [`run`]: a best iterate within this factor of the tolerances and
+/// one iterate that does not improve on it hand over to the end game. Measured 2026-12-16
+/// (AMD EPYC): every SDPLIB problem unchanged (status, iterations, DIMACS errors,
+/// objective); 1,000 warm-started Theorem 1 re-solves 6.3 iterations instead of 6.8 on one
+/// thread (7.7 instead of 8.9 on two), 25.3 → 24.8 cold. Near the tolerances a Theorem 1
+/// step in double precision loses primal feasibility (2.7e-8 after 9.5e-11) and the
+/// following ones are 0.01–0.02 long, until the five-iteration rule handed over.
+const NEAR_TOLERANCE: f64 = 3.0;
 
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
 /// worst DIMACS measure.
