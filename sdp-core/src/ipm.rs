@@ -846,10 +846,12 @@ const BLOWUP_FACTOR: f64 = 100.0;
 /// See the stall test in [`run`]: a best iterate within this factor of the tolerances and
 /// one iterate that does not improve on it hand over to the end game. Measured 2026-12-16
 /// (AMD EPYC): every SDPLIB problem unchanged (status, iterations, DIMACS errors,
-/// objective); 1,000 warm-started Theorem 1 re-solves 6.3 iterations instead of 6.8 on one
-/// thread (7.7 instead of 8.9 on two), 25.3 → 24.8 cold. Near the tolerances a Theorem 1
-/// step in double precision loses primal feasibility (2.7e-8 after 9.5e-11) and the
-/// following ones are 0.01–0.02 long, until the five-iteration rule handed over.
+/// objective); 1,000 warm-started Theorem 1 re-solves on one thread, paired over five
+/// rounding-level perturbations of the step lengths (the chain's iteration count varies
+/// by ±0.35 with them): 6.3–7.0 iterations instead of 6.8–7.5, 4–7 % less time in every
+/// pair; cold 25.3 → 24.8. Near the tolerances a Theorem 1 step in double precision loses
+/// primal feasibility (2.7e-8 after 9.5e-11) and the following ones are 0.01–0.02 long,
+/// until the five-iteration rule handed over.
 const NEAR_TOLERANCE: f64 = 3.0;
 
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
