@@ -376,6 +376,12 @@ pub(crate) fn run(
     } else {
         settings.tol_reduced
     };
+    // See NEAR_TOLERANCE.
+    let near_tolerances = NEAR_TOLERANCE
+        * settings
+            .tol_gap
+            .max(settings.tol_primal)
+            .max(settings.tol_dual);
     let mut meas = Measures::new(&ctx);
     // Buffers of the iterations, allocated once.
     let mut phases = PhaseTimes::default();
@@ -481,16 +487,12 @@ pub(crate) fn run(
         // Or, with the end game available, the first iterate that does not improve on a best
         // one within NEAR_TOLERANCE of the tolerances: there the double phase has reached
         // the accuracy of its directions.
-        let tol_max = settings
-            .tol_gap
-            .max(settings.tol_primal)
-            .max(settings.tol_dual);
         if (since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below))
             || (end_game_available
-                && since_best >= 1
-                && best_worst.is_some_and(|b| b <= NEAR_TOLERANCE * tol_max))
-            || (end_game_available
                 && best_worst.is_some_and(|b| b <= BLOWUP_BELOW && worst > BLOWUP_FACTOR * b))
+            || (end_game_available
+                && since_best >= 1
+                && best_worst.is_some_and(|b| b <= near_tolerances))
         {
             status = Status::NumericalError;
             break;

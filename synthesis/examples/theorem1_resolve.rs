@@ -14,9 +14,16 @@ use faer::Mat;
 use synthesis::mip;
 use synthesis::theorem1::{LmiOptions, Theorem1};
 
-/// `tr Γ`, status, iterations, double-double iterations of one solve and whether its
-/// answer came from a warm start.
-type Outcome = (f64, sdp_core::Status, usize, usize, bool);
+/// What one solve reports.
+struct Outcome {
+    trace_gamma: f64,
+    status: sdp_core::Status,
+    iterations: usize,
+    /// Of `iterations`, those in the double-double end game.
+    extended: usize,
+    /// Whether the answer came from the warm start (not a cold re-solve).
+    warm: bool,
+}
 
 /// One thread's outcomes and its wall time in seconds.
 type Chain = (Vec<Outcome>, f64);
@@ -57,13 +64,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         t1.set_r(faer::mat![[r]].as_ref())
                             .map_err(|e| e.to_string())?;
                         let sol = t1.solve().map_err(|e| format!("R = {r}: {e}"))?;
-                        out.push((
-                            sol.trace_gamma,
-                            sol.status,
-                            sol.lmi.sdp.info.iterations,
-                            sol.lmi.sdp.info.extended_iterations,
-                            sol.lmi.sdp.info.warm_started,
-                        ));
+                        out.push(Outcome {
+                            trace_gamma: sol.trace_gamma,
+                            status: sol.status,
+                            iterations: sol.lmi.sdp.info.iterations,
+                            extended: sol.lmi.sdp.info.extended_iterations,
+                            warm: sol.lmi.sdp.info.warm_started,
+                        });
                         if sol.status != sdp_core::Status::Optimal {
                             let worst = sol.lmi.sdp.info.dimacs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
                             eprintln!(
@@ -94,13 +101,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let optimal = all
         .iter()
-        .filter(|s| s.1 == sdp_core::Status::Optimal)
+        .filter(|s| s.status == sdp_core::Status::Optimal)
         .count();
-    let iters: usize = all.iter().map(|s| s.2).sum();
+    let iters: usize = all.iter().map(|s| s.iterations).sum();
     let (lo, hi) = all
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
-            (a.min(s.0), b.max(s.0))
+            (a.min(s.trace_gamma), b.max(s.trace_gamma))
         });
     println!(
         "{n} Theorem 1 solves ({}) on {threads} threads: {wall:.3} s wall, {:.3} ms per solve \
@@ -112,9 +119,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         all.len() - optimal,
         iters as f64 / all.len() as f64,
     );
-    let end_game = all.iter().filter(|s| s.3 > 0).count();
-    let cold = all.iter().filter(|s| !s.4).count();
-    let extended: usize = all.iter().map(|s| s.3).sum();
+    let end_game = all.iter().filter(|s| s.extended > 0).count();
+    let cold = all.iter().filter(|s| !s.warm).count();
+    let extended: usize = all.iter().map(|s| s.extended).sum();
     println!(
         "per thread: {}; {end_game} solves used the double-double end game ({extended} \
          iterations); {cold} answers from a cold start",
