@@ -1476,7 +1476,17 @@ fn gram(sf: &StdForm) -> Mat<f64> {
                 ahat[(pos[&(a, b)], k)] += w * v;
             }
         }
-        let gb = ahat.transpose() * &ahat;
+        // Sequential: faer's `*` asks for the global parallelism, which starts rayon's
+        // thread pool (about 0.3 ms of a small solve's process; see `run`'s thread choice).
+        let mut gb = Mat::<f64>::zeros(vars.len(), vars.len());
+        faer::linalg::matmul::matmul(
+            gb.as_mut(),
+            faer::Accum::Replace,
+            ahat.transpose(),
+            ahat.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
         for (p, &i) in vars.iter().enumerate() {
             for (q, &j) in vars.iter().enumerate() {
                 g[(i, j)] += gb[(p, q)];
