@@ -74,6 +74,16 @@ fn inner(a: &[BlockValue], b: &[BlockValue]) -> f64 {
         .sum()
 }
 
+/// Euclidean norm of a vector.
+fn norm2(v: &[f64]) -> f64 {
+    dot(v, v).sqrt()
+}
+
+/// Dot product of two vectors.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 fn norm(a: &[BlockValue]) -> f64 {
     inner(a, a).sqrt()
 }
@@ -160,6 +170,15 @@ impl Context<'_> {
     }
 
     /// [`Context::measures`] into `out`'s buffers (the iterations allocate nothing).
+    /// `‖R_p‖` in the user's units (the numerator of DIMACS error 1).
+    fn user_primal_residual(&self, rp: &[f64]) -> f64 {
+        rp.iter()
+            .zip(&self.sc.s)
+            .map(|(r, s)| (self.sc.gamma / s * r).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     fn measures_into(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue], out: &mut Measures) {
         let sf = &self.sf;
         op_a_into(sf, x, &mut out.ax);
@@ -180,12 +199,7 @@ impl Context<'_> {
         let gb = self.sc.gamma * self.sc.beta;
         let user_pobj = -gb * dobj; // cᵀx
         let user_dobj = -gb * pobj; // ⟨F₀,Y⟩
-        let r_user = rp
-            .iter()
-            .zip(&self.sc.s)
-            .map(|(r, s)| (self.sc.gamma / s * r).powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let r_user = self.user_primal_residual(rp);
         let mut rd_user2 = 0.0;
         for ((b, d), bd) in rd.iter().zip(&self.sc.d).zip(&sf.blocks) {
             let _ = bd;
@@ -401,6 +415,7 @@ pub(crate) fn run(
     let mut dx = zeros_like(&x);
     let mut dz = zeros_like(&x);
     let mut rp_red = vec![0.0; red.m];
+    let mut rp_after = vec![0.0; m];
     phases.setup_seconds = start.elapsed().as_secs_f64();
     loop {
         ctx.measures_into(&x, &y, &z, &mut meas);
@@ -626,16 +641,27 @@ pub(crate) fn run(
         // points), unless a step shrank to 0.
         x_factored = ap > 0.0;
         z_factored = ad > 0.0;
-        // Restore primal feasibility lost to the Schur solve's rounding near the optimum:
-        // project X back onto 𝒜(X) = b in the metric of X itself, δX = X 𝒜*(N⁻¹ R_p) X with
-        // Nᵢⱼ = ⟨Aᵢ, X Aⱼ X⟩. The correction then lives where X is large and leaves its
-        // near-null space (where the HKM direction's rounding is amplified) alone. It goes at
-        // most half-way to the boundary of the cone.
+        // Restore primal feasibility that the step left: project X onto 𝒜(X) = b in the
+        // metric of X itself, δX = X 𝒜*(N⁻¹ R_p) X with Nᵢⱼ = ⟨Aᵢ, X Aⱼ X⟩. The correction
+        // then lives where X is large and leaves its near-null space alone. It goes at most
+        // half-way to the boundary of the cone. A step removes the fraction α_p of the
+        // residual (control2: 7.7e-8 before a step of 0.955, 3.5e-9 after; then lost to
+        // the next steps, five iterations before the end game took over), so this pays
+        // near the optimum; only where the residual matters to the tolerance (the refined
+        // directions keep it near 1e-13 on Theorem 1 re-solves, where the projection cost
+        // 11 % of the time).
         if meas.gap_s < 1e-4 {
-            x_factored = false;
-            project_primal(
-                red, &mut x, parallel, &mut schur, &mut fx, &mut ws, &mut bufs, &mut dx,
-            );
+            op_a_into(sf, &x, &mut rp_after);
+            for (r, b) in rp_after.iter_mut().zip(&sf.b) {
+                *r = b - *r;
+            }
+            let infeasibility = ctx.user_primal_residual(&rp_after) / (1.0 + ctx.user_c_inf);
+            if infeasibility > PROJECT_ABOVE * settings.tol_primal {
+                x_factored = false;
+                project_primal(
+                    red, &mut x, parallel, &mut schur, &mut fx, &mut ws, &mut bufs, &mut dx,
+                );
+            }
         }
         for (&i, d) in keep.iter().zip(&dy) {
             y[i] += ad * d;
@@ -821,6 +847,10 @@ pub(crate) fn run(
     sol
 }
 
+/// The primal projection after a step runs when the step left a primal infeasibility
+/// (DIMACS error 1) above this fraction of the tolerance.
+const PROJECT_ABOVE: f64 = 0.1;
+
 /// Estimated seconds per double-double multiply-add of [`refine::iteration_cost`], to keep
 /// the end game from starting an iteration that would overrun the time limit. Measured
 /// 2026-12-15 with the FMA/AVX2 kernels: 1.8e-9 (control5, 3.2e7 per iteration, 58 ms),
@@ -893,11 +923,13 @@ const EXTENDED_MIN_ITERATIONS: usize = 40;
 /// Iterations the double-double end game may take (within `max_iterations` overall).
 const EXTENDED_ITERATIONS: usize = 100;
 
-/// Iterative-refinement passes per Newton direction, at most, while the relative gap is
-/// at least [`LATE_GAP`]. Measured over the SDPLIB problems here and the paper's files
-/// (best of 3, 2026-12-15): 2 passes (6 late) with the floor below take 0.86–0.9 of the
+/// Refinement steps (conjugate-gradient steps, see `Direction::solve`) per Newton
+/// direction, at most, while the relative gap is at least [`LATE_GAP`]. Measured over the
+/// SDPLIB problems here and the paper's files (best of 3, 2026-12-15, with the plain
+/// refinement then in place): 2 passes (6 late) with the floor below take 0.86–0.9 of the
 /// time of 6 passes throughout (gpp100 0.074 → 0.054–0.068 s, arch0 0.27 → 0.23–0.25 s,
-/// theta2 0.11 → 0.09 s), every status still `optimal`.
+/// theta2 0.11 → 0.09 s), every status still `optimal`. With conjugate gradients, 10 late
+/// steps instead of 6 give the same iterates on every SDPLIB problem (2026-12-16).
 const REFINEMENT_PASSES: usize = 2;
 
 /// Below this relative gap the directions get [`LATE_REFINEMENT_PASSES`]: there the
@@ -1291,32 +1323,77 @@ impl Direction<'_> {
             axpy_in_place(&mut b.base, -1.0, c);
         }
         let rp_norm = self.rp_red.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let mut refine = 0;
-        loop {
-            op_at_into(red, &dy, &mut b.aty);
-            axpy_into(dz, self.rd, -1.0, &b.aty);
-            triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
-            axpy_into(dx, &b.base, -1.0, &b.tmp);
-            // Iterative refinement through the operators themselves: the residual
-            // 𝒜(ΔX) − R_p is what becomes primal infeasibility. At most
-            // `REFINEMENT_PASSES`, and none once the residual is below `refine_floor`
-            // (relative to 1 + ‖b‖), where it no longer matters to the tolerances.
-            if refine < self.passes {
-                op_a_into(red, dx, &mut b.ah);
-                let r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
-                let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if rn > 1e-15 * (1.0 + self.norm_b + rp_norm)
-                    && rn > self.refine_floor * (1.0 + self.norm_b)
-                {
-                    let delta = self.schur.solve(&r, &mut b.sb);
-                    dy.iter_mut().zip(&delta).for_each(|(a, b)| *a += b);
-                    refine += 1;
-                    continue;
+        op_at_into(red, &dy, &mut b.aty);
+        axpy_into(dz, self.rd, -1.0, &b.aty);
+        triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
+        axpy_into(dx, &b.base, -1.0, &b.tmp);
+        // Refinement through the operators themselves: the residual r = R_p − 𝒜(ΔX) is
+        // what becomes primal infeasibility. It is removed by preconditioned conjugate
+        // gradients on M δ = r, with M applied through the operators (v ↦ 𝒜(X 𝒜*(v) W):
+        // symmetric positive definite) and the Schur factor as preconditioner, at most
+        // `passes` steps, none once ‖r‖ is below `refine_floor` (relative to 1 + ‖b‖), where
+        // it no longer matters to the tolerances. Each step adds its correction to Δy and its
+        // images to ΔZ (−𝒜*(δ)) and ΔX (+X 𝒜*(δ) W) instead of recomputing `X ΔZ W`: that
+        // product's rounding, ε ‖X‖ ‖ΔZ‖ ‖W‖, is the floor of a recomputed ΔX (Theorem 1
+        // near its optimum: ‖r‖ stayed at 6e-6 through six passes of the refinement that
+        // recomputed it, and a step then lost primal feasibility), while a correction's own
+        // rounding shrinks with it. Near the optimum the Schur factor is inaccurate (the
+        // plain iteration δ = M̃⁻¹ r converged by 0.45 per pass on Theorem 1 and diverged
+        // tenfold per pass on gpp100); conjugate gradients converge faster, and a step that
+        // does not lower ‖r‖ is undone and ends the refinement.
+        op_a_into(red, dx, &mut b.ah);
+        let mut r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
+        let mut rn = norm2(&r);
+        let converged = |rn: f64| {
+            !(rn > 1e-15 * (1.0 + self.norm_b + rp_norm)
+                && rn > self.refine_floor * (1.0 + self.norm_b))
+        };
+        if !converged(rn) {
+            let mut z = self.schur.solve(&r, &mut b.sb);
+            let mut p = z.clone();
+            let mut rz = dot(&r, &z);
+            for _ in 0..self.passes {
+                // q = M p; the images of p kept for the update.
+                op_at_into(red, &p, &mut b.aty);
+                triple_blocks(
+                    &mut b.tmp,
+                    self.x,
+                    &b.aty,
+                    self.w,
+                    &mut b.tmp2,
+                    self.parallel,
+                );
+                op_a_into(red, &b.tmp, &mut b.ah);
+                let alpha = rz / dot(&p, &b.ah);
+                if !(alpha.is_finite() && alpha > 0.0) {
+                    break;
                 }
+                dy.iter_mut().zip(&p).for_each(|(a, p)| *a += alpha * p);
+                axpy_in_place(dz, -alpha, &b.aty);
+                axpy_in_place(dx, alpha, &b.tmp);
+                // The true residual, not the recurrence's.
+                op_a_into(red, dx, &mut b.ah);
+                let r_new: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
+                let rn_new = norm2(&r_new);
+                if !(rn_new < rn) {
+                    dy.iter_mut().zip(&p).for_each(|(a, p)| *a -= alpha * p);
+                    axpy_in_place(dz, alpha, &b.aty);
+                    axpy_in_place(dx, -alpha, &b.tmp);
+                    break;
+                }
+                (r, rn) = (r_new, rn_new);
+                if converged(rn) {
+                    break;
+                }
+                z = self.schur.solve(&r, &mut b.sb);
+                let rz_new = dot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
             }
-            sym_in_place(dx);
-            return dy;
         }
+        sym_in_place(dx);
+        dy
     }
 }
 
