@@ -179,6 +179,15 @@ impl Context<'_> {
             .sqrt()
     }
 
+    /// `‖r‖` in the user's units for `r` over the independent constraints (`keep`).
+    fn user_reduced_residual(&self, r: &[f64]) -> f64 {
+        r.iter()
+            .zip(&self.keep)
+            .map(|(r, &i)| (self.sc.gamma / self.sc.s[i] * r).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     fn measures_into(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue], out: &mut Measures) {
         let sf = &self.sf;
         op_a_into(sf, x, &mut out.ax);
@@ -618,6 +627,18 @@ pub(crate) fn run(
             let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
             (dy, step_fraction(ap.min(ad)))
         };
+        // Near the tolerances, a direction whose refinement left a primal residual above the
+        // tolerance would break primal feasibility (Theorem 1 re-solves: 1.9e-5 after a step
+        // from a gap of 1.1e-8, a wasted iteration before the end game took over): hand over
+        // to the end game now.
+        if end_game_available
+            && best_worst.is_some_and(|b| b <= near_tolerances)
+            && ctx.user_reduced_residual(&bufs.residual) / (1.0 + ctx.user_c_inf)
+                > settings.tol_primal
+        {
+            status = Status::NumericalError;
+            break;
+        }
         // The step is min(γ α_max, 1), so α_max matters only up to 1/γ.
         let t_step = Instant::now();
         let apm = max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws);
@@ -1263,6 +1284,8 @@ struct DirBuffers {
     aty: Blocks,
     ah: Vec<f64>,
     sb: SolveBufs,
+    /// `R_p − 𝒜(ΔX)` of the last direction, after its refinement.
+    residual: Vec<f64>,
 }
 
 impl DirBuffers {
@@ -1274,6 +1297,7 @@ impl DirBuffers {
             aty: zeros_like(like),
             ah: vec![0.0; m],
             sb: SolveBufs::new(m),
+            residual: vec![0.0; m],
         }
     }
 }
@@ -1392,6 +1416,7 @@ impl Direction<'_> {
                 p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
             }
         }
+        b.residual.copy_from_slice(&r);
         sym_in_place(dx);
         dy
     }
