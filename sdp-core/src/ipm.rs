@@ -743,7 +743,11 @@ pub(crate) fn run(
             .min(end_game_budget(dd_cost, phases.schur_flops, settings))
             .min(settings.max_iterations - iterations);
         let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
-        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z| {
+        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z, restart| {
+            if restart {
+                // A higher-precision phase starts: its stall count starts afresh.
+                (eg_best, eg_since) = (f64::INFINITY, 0);
+            }
             let me = ctx.measures(x, y, z);
             if verbose {
                 eprintln!(
@@ -784,7 +788,7 @@ pub(crate) fn run(
             } else {
                 eg_since += 1;
                 if eg_since >= END_GAME_STALL {
-                    return refine::Verdict::Stop;
+                    return refine::Verdict::Stall;
                 }
             }
             refine::Verdict::Continue(w)

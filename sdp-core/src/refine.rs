@@ -17,64 +17,178 @@ use crate::solution::BlockValue;
 use crate::stdform::StdForm;
 use faer::Mat;
 
+mod multi;
+
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
 /// The double-double scalar.
 type D = faer::fx128;
 
-/// One block in double-double.
+/// The quad-double scalar (four doubles, about 64 significant digits).
+type Q = multi::Multi<4>;
+
+/// The arithmetic the end game runs in: double-double ([`D`], with the hand-vectorised
+/// [`kernel`]s) or, for small problems where double-double is not enough, quad-double
+/// ([`Q`]). The slice operations are the inner loops; their defaults are plain loops.
+pub(crate) trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    /// Zero.
+    const ZERO: Self;
+    /// One.
+    const ONE: Self;
+    /// The value of a double.
+    fn from_f64(v: f64) -> Self;
+    /// The value rounded to a double (the leading component).
+    fn hi(self) -> f64;
+    /// The square root.
+    fn sqrt(self) -> Self;
+    /// `y + a·x`.
+    #[inline(always)]
+    fn madd(y: Self, a: Self, x: Self) -> Self {
+        y + a * x
+    }
+    /// `y + v·x` for a double `v`.
+    #[inline(always)]
+    fn madd_f64(y: Self, v: f64, x: Self) -> Self {
+        y + Self::from_f64(v) * x
+    }
+    /// `y ← y + a x`.
+    fn axpy(y: &mut [Self], a: Self, x: &[Self]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi = Self::madd(*yi, a, *xi);
+        }
+    }
+    /// `s + Σ aᵢ bᵢ`.
+    fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
+        a.iter()
+            .zip(b)
+            .fold(s, |acc, (x, y)| Self::madd(acc, *x, *y))
+    }
+    /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
+    /// nonzeros `(a, b, v)`, `G` column-major of order `n`.
+    fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
+        let mut acc = Self::ZERO;
+        for &(a, b, v) in upper {
+            acc = Self::madd_f64(acc, v, g[b * n + a]);
+            if a != b {
+                acc = Self::madd_f64(acc, v, g[a * n + b]);
+            }
+        }
+        acc
+    }
+}
+
+impl Real for D {
+    const ZERO: Self = D::ZERO;
+    const ONE: Self = D::ONE;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        D::from_f64(v)
+    }
+    #[inline(always)]
+    fn hi(self) -> f64 {
+        self.0
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        D::sqrt(self)
+    }
+    fn axpy(y: &mut [Self], a: Self, x: &[Self]) {
+        kernel::axpy(y, a, x)
+    }
+    fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
+        kernel::dot(s, a, b)
+    }
+    fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
+        kernel::gather(upper, g, n)
+    }
+}
+
+impl<const N: usize> Real for multi::Multi<N> {
+    const ZERO: Self = multi::Multi::<N>::ZERO;
+    const ONE: Self = multi::Multi::<N>::ONE;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        multi::Multi::from_f64(v)
+    }
+    #[inline(always)]
+    fn hi(self) -> f64 {
+        multi::Multi::hi(self)
+    }
+    fn sqrt(self) -> Self {
+        multi::Multi::sqrt(self)
+    }
+    #[inline(always)]
+    fn madd(y: Self, a: Self, x: Self) -> Self {
+        y.madd(a, x)
+    }
+    #[inline(always)]
+    fn madd_f64(y: Self, v: f64, x: Self) -> Self {
+        y.madd_f64(v, x)
+    }
+}
+
+/// One block in extended precision.
 #[derive(Clone)]
-enum DBlock {
-    Dense(Mat<D>),
-    Diag(Vec<D>),
+enum DBlock<T> {
+    Dense(Mat<T>),
+    Diag(Vec<T>),
 }
 
-type DBlocks = Vec<DBlock>;
+/// A block matrix in extended precision.
+type DBlocks<T> = Vec<DBlock<T>>;
 
-#[inline]
-fn d(v: f64) -> D {
-    D::from_f64(v)
-}
-
-fn to_dd(a: &[BlockValue]) -> DBlocks {
+/// Blocks of doubles in extended precision.
+fn to_dd<T: Real>(a: &[BlockValue]) -> DBlocks<T> {
     a.iter()
         .map(|b| match b {
-            BlockValue::Dense(g) => {
-                DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| d(g[(i, j)])))
-            }
-            BlockValue::Diag(v) => DBlock::Diag(v.iter().map(|&x| d(x)).collect()),
+            BlockValue::Dense(g) => DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+                T::from_f64(g[(i, j)])
+            })),
+            BlockValue::Diag(v) => DBlock::Diag(v.iter().map(|&x| T::from_f64(x)).collect()),
         })
         .collect()
 }
 
-fn to_f64(a: &[DBlock]) -> Vec<BlockValue> {
+fn to_f64<T: Real>(a: &[DBlock<T>]) -> Vec<BlockValue> {
     a.iter()
         .map(|b| match b {
             DBlock::Dense(g) => {
-                BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| g[(i, j)].0))
+                BlockValue::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| g[(i, j)].hi()))
             }
-            DBlock::Diag(v) => BlockValue::Diag(v.iter().map(|x| x.0).collect()),
+            DBlock::Diag(v) => BlockValue::Diag(v.iter().map(|x| x.hi()).collect()),
         })
         .collect()
 }
 
-fn zeros(sf: &StdForm) -> DBlocks {
+fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
     sf.blocks
         .iter()
         .map(|bd| {
             let n = bd.block.dim();
             if bd.block.is_diag() {
-                DBlock::Diag(vec![D::ZERO; n])
+                DBlock::Diag(vec![T::ZERO; n])
             } else {
-                DBlock::Dense(Mat::from_fn(n, n, |_, _| D::ZERO))
+                DBlock::Dense(Mat::from_fn(n, n, |_, _| T::ZERO))
             }
         })
         .collect()
 }
 
 /// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
-fn op_a(sf: &StdForm, h: &[DBlock]) -> Vec<D> {
+fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
     (0..sf.m)
         .map(|i| {
-            let mut s = D::ZERO;
+            let mut s = T::ZERO;
             for &(blk, idx) in &sf.var_blocks[i] {
                 let cb = &sf.blocks[blk].cons[idx];
                 match &h[blk] {
@@ -85,12 +199,12 @@ fn op_a(sf: &StdForm, h: &[DBlock]) -> Vec<D> {
                             } else {
                                 g[(a, b)] + g[(b, a)]
                             };
-                            s += d(v) * t;
+                            s += T::from_f64(v) * t;
                         }
                     }
                     DBlock::Diag(g) => {
                         for &(a, _, v) in &cb.upper {
-                            s += d(v) * g[a];
+                            s += T::from_f64(v) * g[a];
                         }
                     }
                 }
@@ -100,11 +214,11 @@ fn op_a(sf: &StdForm, h: &[DBlock]) -> Vec<D> {
         .collect()
 }
 
-fn add_sparse(target: &mut DBlock, upper: &[(usize, usize, f64)], alpha: D) {
+fn add_sparse<T: Real>(target: &mut DBlock<T>, upper: &[(usize, usize, f64)], alpha: T) {
     match target {
         DBlock::Dense(g) => {
             for &(a, b, v) in upper {
-                let t = alpha * d(v);
+                let t = alpha * T::from_f64(v);
                 g[(a, b)] += t;
                 if a != b {
                     g[(b, a)] += t;
@@ -113,19 +227,19 @@ fn add_sparse(target: &mut DBlock, upper: &[(usize, usize, f64)], alpha: D) {
         }
         DBlock::Diag(g) => {
             for &(a, _, v) in upper {
-                g[a] += alpha * d(v);
+                g[a] += alpha * T::from_f64(v);
             }
         }
     }
 }
 
 /// `𝒜*(y) = Σ yᵢ Aᵢ`.
-fn op_at(sf: &StdForm, y: &[D]) -> DBlocks {
+fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
     let mut out = zeros(sf);
     for (blk, bd) in sf.blocks.iter().enumerate() {
         for cb in &bd.cons {
             let yi = y[cb.var];
-            if yi.0 != 0.0 {
+            if yi.hi() != 0.0 {
                 add_sparse(&mut out[blk], &cb.upper, yi);
             }
         }
@@ -134,7 +248,7 @@ fn op_at(sf: &StdForm, y: &[D]) -> DBlocks {
 }
 
 /// `a + α b`.
-fn axpy(a: &[DBlock], alpha: D, b: &[DBlock]) -> DBlocks {
+fn axpy<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>]) -> DBlocks<T> {
     a.iter()
         .zip(b)
         .map(|(x, y)| match (x, y) {
@@ -151,7 +265,7 @@ fn axpy(a: &[DBlock], alpha: D, b: &[DBlock]) -> DBlocks {
         .collect()
 }
 
-fn scale(a: &[DBlock], s: D) -> DBlocks {
+fn scale<T: Real>(a: &[DBlock<T>], s: T) -> DBlocks<T> {
     a.iter()
         .map(|x| match x {
             DBlock::Dense(x) => {
@@ -162,8 +276,8 @@ fn scale(a: &[DBlock], s: D) -> DBlocks {
         .collect()
 }
 
-fn inner(a: &[DBlock], b: &[DBlock]) -> D {
-    let mut s = D::ZERO;
+fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
+    let mut s = T::ZERO;
     for (x, y) in a.iter().zip(b) {
         match (x, y) {
             (DBlock::Dense(x), DBlock::Dense(y)) => {
@@ -185,7 +299,7 @@ fn inner(a: &[DBlock], b: &[DBlock]) -> D {
 }
 
 /// `P Q R` (dense) or elementwise (diagonal).
-fn triple(p: &DBlock, q: &DBlock, r: &DBlock) -> DBlock {
+fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
     match (p, q, r) {
         (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r)) => {
             DBlock::Dense(dd::matmul(p, &dd::matmul(q, r)))
@@ -201,8 +315,8 @@ fn triple(p: &DBlock, q: &DBlock, r: &DBlock) -> DBlock {
     }
 }
 
-fn sym(a: DBlocks) -> DBlocks {
-    let half = d(0.5);
+fn sym<T: Real>(a: DBlocks<T>) -> DBlocks<T> {
+    let half = T::from_f64(0.5);
     a.into_iter()
         .map(|b| match b {
             DBlock::Dense(g) => DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
@@ -214,31 +328,31 @@ fn sym(a: DBlocks) -> DBlocks {
 }
 
 /// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
-fn cholesky(a: &[DBlock]) -> Option<Vec<Option<dd::Llt>>> {
+fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
     a.iter()
         .map(|b| match b {
             DBlock::Dense(g) => Some(Some(dd::cholesky(g)?)),
             DBlock::Diag(v) => v
                 .iter()
-                .all(|x| x.0 > 0.0 && x.0.is_finite())
+                .all(|x| x.hi() > 0.0 && x.hi().is_finite())
                 .then_some(None),
         })
         .collect()
 }
 
 /// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
-fn inverse(a: &[DBlock], l: &[Option<dd::Llt>]) -> DBlocks {
+fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
     a.iter()
         .zip(l)
         .map(|(b, l)| match (b, l) {
             (DBlock::Dense(g), Some(l)) => {
                 let inv = dd::spd_inverse(l);
-                let half = d(0.5);
+                let half = T::from_f64(0.5);
                 DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
                     half * (inv[(i, j)] + inv[(j, i)])
                 }))
             }
-            (DBlock::Diag(v), _) => DBlock::Diag(v.iter().map(|x| D::ONE / *x).collect()),
+            (DBlock::Diag(v), _) => DBlock::Diag(v.iter().map(|x| T::ONE / *x).collect()),
             (DBlock::Dense(_), None) => unreachable!("dense block has a factor"),
         })
         .collect()
@@ -246,7 +360,7 @@ fn inverse(a: &[DBlock], l: &[Option<dd::Llt>]) -> DBlocks {
 
 /// Largest `α` with `A + α ΔA ⪰ 0`: `λmin(L⁻¹ ΔA L⁻ᵀ)` formed in double-double, its
 /// eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them).
-fn max_step(a: &[DBlock], l: &[Option<dd::Llt>], da: &[DBlock]) -> f64 {
+fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>]) -> f64 {
     let mut alpha = f64::INFINITY;
     for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
         match (blk, dblk) {
@@ -254,10 +368,10 @@ fn max_step(a: &[DBlock], l: &[Option<dd::Llt>], da: &[DBlock]) -> f64 {
                 let l = l.as_ref().expect("dense block has a factor");
                 let mut w = dm.clone();
                 dd::solve_lower_in_place(l, &mut w);
-                let mut wt = w.transpose().to_owned();
+                let mut wt = Mat::from_fn(w.ncols(), w.nrows(), |i, j| w[(j, i)]);
                 dd::solve_lower_in_place(l, &mut wt);
                 let n = wt.nrows();
-                let s = Mat::from_fn(n, n, |i, j| 0.5 * (wt[(i, j)].0 + wt[(j, i)].0));
+                let s = Mat::from_fn(n, n, |i, j| 0.5 * (wt[(i, j)].hi() + wt[(j, i)].hi()));
                 let lam = crate::linalg::min_eigenvalue(s.as_ref());
                 if lam.is_nan() {
                     return 0.0;
@@ -268,8 +382,8 @@ fn max_step(a: &[DBlock], l: &[Option<dd::Llt>], da: &[DBlock]) -> f64 {
             }
             (DBlock::Diag(x), DBlock::Diag(dx)) => {
                 for (x, dx) in x.iter().zip(dx) {
-                    if dx.0 < 0.0 {
-                        alpha = alpha.min((-*x / *dx).0);
+                    if dx.hi() < 0.0 {
+                        alpha = alpha.min((-*x / *dx).hi());
                     }
                 }
             }
@@ -284,15 +398,15 @@ fn max_step(a: &[DBlock], l: &[Option<dd::Llt>], da: &[DBlock]) -> f64 {
 /// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. Sequential: the same loop over columns with rayon ran
 /// forty times slower on control5 (measured; two threads each doing double-double work
 /// through `fma` calls), so the threads are left to the `f64` phase.
-fn schur(
+fn schur<T: Real>(
     sf: &StdForm,
-    x: &[DBlock],
-    w: &[DBlock],
+    x: &[DBlock<T>],
+    w: &[DBlock<T>],
     deadline: Option<std::time::Instant>,
-) -> Option<Mat<D>> {
+) -> Option<Mat<T>> {
     let m = sf.m;
-    let column = |j: usize| -> Vec<D> {
-        let mut col = vec![D::ZERO; m];
+    let column = |j: usize| -> Vec<T> {
+        let mut col = vec![T::ZERO; m];
         for &(blk, idx) in &sf.var_blocks[j] {
             let bd = &sf.blocks[blk];
             let cj = &bd.cons[idx];
@@ -307,39 +421,43 @@ fn schur(
                             None => (&cj.rows, &cj.row_start, &cj.full, &[]),
                         };
                     // Row k of T = (Aⱼ W)[R, :] is Σ v W[:, c] over row R[k]'s nonzeros.
-                    let mut t = vec![D::ZERO; rows.len() * n];
+                    let mut t = vec![T::ZERO; rows.len() * n];
                     for (k, tk) in t.chunks_mut(n).enumerate() {
                         for &(_, c, v) in &part[row_start[k]..row_start[k + 1]] {
-                            kernel::axpy(tk, d(v), wb.col_as_slice(c));
+                            T::axpy(tk, T::from_f64(v), wb.col_as_slice(c));
                         }
                     }
                     // Column k of X B is Σ v X[:, a] over B's entries (a, k, v).
-                    let mut xbm = vec![D::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
+                    let mut xbm = vec![T::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
                     for &(a, k, v) in rest {
-                        kernel::axpy(&mut xbm[k * n..(k + 1) * n], d(v), xb.col_as_slice(a));
+                        T::axpy(
+                            &mut xbm[k * n..(k + 1) * n],
+                            T::from_f64(v),
+                            xb.col_as_slice(a),
+                        );
                     }
                     // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
-                    let mut g = vec![D::ZERO; n * n];
+                    let mut g = vec![T::ZERO; n * n];
                     for (c, gc) in g.chunks_mut(n).enumerate() {
                         for (k, &r) in rows.iter().enumerate() {
-                            kernel::axpy(gc, t[k * n + c], xb.col_as_slice(r));
+                            T::axpy(gc, t[k * n + c], xb.col_as_slice(r));
                         }
                         if !xbm.is_empty() {
                             let wc = wb.col_as_slice(c);
                             for (k, &r) in rows.iter().enumerate() {
-                                kernel::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
+                                T::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
                             }
                         }
                     }
                     for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
-                        col[ci.var] += kernel::gather(&ci.upper, &g, n);
+                        col[ci.var] += T::gather(&ci.upper, &g, n);
                     }
                 }
                 (DBlock::Diag(xb), DBlock::Diag(wb)) => {
                     for &(a, _, v) in &cj.upper {
-                        let xw = xb[a] * wb[a] * d(v);
+                        let xw = xb[a] * wb[a] * T::from_f64(v);
                         for &(i, u) in bd.diag_at[a].iter().filter(|e| e.0 >= j) {
-                            col[i] += xw * d(u);
+                            col[i] += xw * T::from_f64(u);
                         }
                     }
                 }
@@ -348,7 +466,7 @@ fn schur(
         }
         col
     };
-    let mut cols: Vec<Vec<D>> = Vec::with_capacity(m);
+    let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
     for j in 0..m {
         if deadline.is_some_and(|t| std::time::Instant::now() > t) {
             return None;
@@ -394,12 +512,18 @@ pub(crate) enum Verdict {
     Accept,
     /// Out of time: return the best iterate seen.
     Stop,
+    /// No longer improving: return the best iterate seen (the end game may go on in higher
+    /// precision, judged afresh).
+    Stall,
     /// Go on; the iterate's worst DIMACS measure.
     Continue(f64),
 }
 
 /// An iterate rounded to `f64`: `(X, y, Z)`.
 type Rounded = (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>);
+
+/// An iterate in extended precision: `(X, y, Z)`.
+type Iterate<T> = (DBlocks<T>, Vec<T>, DBlocks<T>);
 
 /// What the end game needs from the main loop.
 pub(crate) struct EndGame<'a> {
@@ -416,55 +540,162 @@ pub(crate) struct EndGame<'a> {
     pub deadline: Option<std::time::Instant>,
 }
 
+/// Largest [`iteration_cost`] (in double-double multiply-adds) for which a double-double
+/// end game that stalls goes on in quad-double. A quad-double multiply-add costs about a
+/// hundred double-double ones here, so this keeps those iterations near a millisecond
+/// (hinf5: 9.6e3).
+const QUAD_MAX_COST: f64 = 3e4;
+
 /// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
-/// rounding ([`Verdict`]).
+/// rounding ([`Verdict`]); on small problems ([`QUAD_MAX_COST`]) a double-double phase that
+/// stalls or fails goes on in quad-double from its best iterate, the callback told so by
+/// its last argument (`true` on the first iterate of that phase).
 ///
-/// Runs at most `max_iter` iterations and returns the accepted iterate, or else the rounded
-/// iterate with the smallest measure seen (the starting point if none is better), and how
-/// many iterations ran.
+/// Why quad-double: near the optimum the error of a double-double Newton direction's
+/// primal part, `𝒜(ΔX) − (b − 𝒜(X))`, is about `ε_dd ‖X‖ ‖Z⁻¹‖ ‖Δy‖` (measured on hinf5:
+/// 1.8e-18 ‖Δy‖ with ‖X‖ ‖Z⁻¹‖ = 2.2e14 at the start of the end game, 2–3e-17 ‖Δy‖ with
+/// 3e15 at μ ≈ 2e-7), which there exceeds the primal residual the steps are removing.
+///
+/// Runs at most `max_iter` iterations in all and returns the accepted iterate, or else the
+/// rounded iterate with the smallest measure seen (the starting point if none is better),
+/// and how many iterations ran.
 pub(crate) fn run(
     eg: &EndGame<'_>,
     x0: &[BlockValue],
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
-    mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Verdict,
+    mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue], bool) -> Verdict,
 ) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
     let _ftz = FlushDenormals::new();
+    let start: Iterate<D> = (
+        to_dd(x0),
+        y0.iter().map(|&v| D::from_f64(v)).collect(),
+        to_dd(z0),
+    );
+    let dd = phase(eg, start, max_iter, &mut |x, y, z| judge(x, y, z, false));
+    let quad = iteration_cost(eg.red) <= QUAD_MAX_COST
+        && dd.iterations < max_iter
+        && matches!(dd.end, End::Stall | End::Failed);
+    let Some(((worst_d, rounded_d), _)) = dd.best.filter(|_| quad) else {
+        let (xr, yr, zr) = dd.rounded;
+        return (xr, yr, zr, dd.iterations);
+    };
+    if std::env::var_os("SDP_CORE_DEBUG").is_some() {
+        eprintln!("sdp-core: quad-double end game from the double-double one's start");
+    }
+    // From the end game's start, not from the double-double phase's best iterate: that one
+    // lies where the double-double Schur complement had lost the direction y diverges in
+    // (measured on hinf5 at 1e-7, the file and ten renumberings: 11 of 11 `optimal` from
+    // the start, 9 of 11 from the best iterate).
+    let start: Iterate<Q> = (
+        to_dd(x0),
+        y0.iter().map(|&v| Q::from_f64(v)).collect(),
+        to_dd(z0),
+    );
+    let mut first = true;
+    let qd = phase(eg, start, max_iter - dd.iterations, &mut |x, y, z| {
+        let v = judge(x, y, z, first);
+        first = false;
+        v
+    });
+    let iterations = dd.iterations + qd.iterations;
+    // Whichever phase's best is better; an accepted iterate is returned as is.
+    let better = match (&qd.end, &qd.best) {
+        (End::Accepted, _) => true,
+        (_, Some((w, _))) => w.0 <= worst_d,
+        (_, None) => false,
+    };
+    let (xr, yr, zr) = if better { qd.rounded } else { rounded_d };
+    (xr, yr, zr, iterations)
+}
+
+/// How a [`phase`] ended.
+enum End {
+    /// The callback accepted an iterate.
+    Accepted,
+    /// The callback said stop (time).
+    Stopped,
+    /// The callback said the iterates no longer improve.
+    Stall,
+    /// A factorisation failed or the step vanished.
+    Failed,
+    /// The iteration limit.
+    Limit,
+}
+
+/// What a [`phase`] returns.
+struct Phase<T> {
+    /// The accepted iterate, or the best rounded one.
+    rounded: Rounded,
+    /// The best iterate's measure and rounding with the iterate itself (unrounded), if any
+    /// was judged without being accepted.
+    best: Option<((f64, Rounded), Iterate<T>)>,
+    /// Iterations run.
+    iterations: usize,
+    /// Why it stopped.
+    end: End,
+}
+
+/// The callback judging a rounded iterate `(X, y, Z)`.
+type Judge<'a> = dyn FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Verdict + 'a;
+
+/// Iterations in the arithmetic `T` from `start`, judged by `judge` (see [`run`]).
+fn phase<T: Real>(
+    eg: &EndGame<'_>,
+    start: Iterate<T>,
+    max_iter: usize,
+    judge: &mut Judge<'_>,
+) -> Phase<T> {
     let (sf, red) = (eg.sf, eg.red);
-    let mut x = to_dd(x0);
-    let mut z = to_dd(z0);
-    let mut y: Vec<D> = y0.iter().map(|&v| d(v)).collect();
+    let (mut x, mut y, mut z) = start;
     let c = to_dd(eg.c);
-    let b: Vec<D> = red.b.iter().map(|&v| d(v)).collect();
-    let nn = d(eg.n);
-    let mut best: Option<(f64, Rounded)> = None;
+    let b: Vec<T> = red.b.iter().map(|&v| T::from_f64(v)).collect();
+    let nn = T::from_f64(eg.n);
+    let mut best: Option<((f64, Rounded), Iterate<T>)> = None;
     let mut iterations = 0;
-    loop {
-        // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in double-double):
-        // with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
-        let yr: Vec<f64> = y.iter().map(|v| v.0).collect();
-        let dy: Vec<D> = y.iter().zip(&yr).map(|(a, b)| *a - d(*b)).collect();
-        let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, D::ONE, &op_at(sf, &dy))));
+    let end = loop {
+        // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
+        // precision): with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
+        let yr: Vec<f64> = y.iter().map(|v| v.hi()).collect();
+        let dy: Vec<T> = y
+            .iter()
+            .zip(&yr)
+            .map(|(a, b)| *a - T::from_f64(*b))
+            .collect();
+        let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, T::ONE, &op_at(sf, &dy))));
         let worst = match judge(&xr, &yr, &zr) {
-            Verdict::Accept => return (xr, yr, zr, iterations),
-            Verdict::Stop => break,
+            Verdict::Accept => {
+                return Phase {
+                    rounded: (xr, yr, zr),
+                    best,
+                    iterations,
+                    end: End::Accepted,
+                }
+            }
+            Verdict::Stop => break End::Stopped,
+            Verdict::Stall => break End::Stall,
             Verdict::Continue(worst) => worst,
         };
-        if best.as_ref().is_none_or(|bst| worst < bst.0) {
-            best = Some((worst, (xr, yr, zr)));
+        if best.as_ref().is_none_or(|bst| worst < bst.0 .0) {
+            best = Some(((worst, (xr, yr, zr)), (x.clone(), y.clone(), z.clone())));
         }
         if iterations >= max_iter {
-            break;
+            break End::Limit;
         }
         iterations += 1;
         let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z) else {
-            break;
+            break End::Failed;
         };
         (x, y, z) = step;
+    };
+    let rounded = best.as_ref().expect("judged at least once").0 .1.clone();
+    Phase {
+        rounded,
+        best,
+        iterations,
+        end,
     }
-    let (_, (xr, yr, zr)) = best.expect("judged at least once");
-    (xr, yr, zr, iterations)
 }
 
 /// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
@@ -473,18 +704,18 @@ pub(crate) fn run(
 /// it is no preconditioner at all once `cond(M) ε ≥ 1`, which is where the end game runs
 /// (measured: refinement with an `f64` factor stalls on every hinf problem).
 #[allow(clippy::too_many_arguments)]
-fn iterate(
+fn iterate<T: Real>(
     eg: &EndGame<'_>,
-    c: &[DBlock],
-    b: &[D],
-    nn: D,
-    x: &[DBlock],
-    y: &[D],
-    z: &[DBlock],
-) -> Option<(DBlocks, Vec<D>, DBlocks)> {
+    c: &[DBlock<T>],
+    b: &[T],
+    nn: T,
+    x: &[DBlock<T>],
+    y: &[T],
+    z: &[DBlock<T>],
+) -> Option<(DBlocks<T>, Vec<T>, DBlocks<T>)> {
     let (sf, red, keep) = (eg.sf, eg.red, eg.keep);
     let mu = inner(x, z) / nn;
-    let rd = axpy(&axpy(c, -D::ONE, z), -D::ONE, &op_at(sf, y));
+    let rd = axpy(&axpy(c, -T::ONE, z), -T::ONE, &op_at(sf, y));
     let (Some(lx), Some(lz)) = (cholesky(x), cholesky(z)) else {
         debug("X or Z not positive definite");
         return None;
@@ -500,7 +731,7 @@ fn iterate(
     // complements reach cond(M) > 1e32), a growing multiple of the diagonal is added and
     // refinement against the unregularised `M` removes its effect.
     let dmax = (0..mmat.nrows())
-        .map(|i| mmat[(i, i)].0.abs())
+        .map(|i| mmat[(i, i)].hi().abs())
         .fold(0.0, f64::max);
     let mut factor = dd::cholesky(&mmat);
     for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
@@ -509,7 +740,7 @@ fn iterate(
         }
         let mut reg = mmat.clone();
         for i in 0..reg.nrows() {
-            reg[(i, i)] += d(k * dmax.max(1e-300));
+            reg[(i, i)] += T::from_f64(k * dmax.max(1e-300));
         }
         factor = dd::cholesky(&reg);
     }
@@ -518,17 +749,17 @@ fn iterate(
         return None;
     };
     let t_chol = t_iter.elapsed();
-    let solve = |rhs: &[D]| -> Vec<D> {
+    let solve = |rhs: &[T]| -> Vec<T> {
         let mut v = dd::llt_solve(&llt, rhs);
         // Refinement on the Schur system (it also undoes a regularisation).
-        let norm = rhs.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
+        let norm = rhs.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
         let mut last = f64::INFINITY;
         for _ in 0..4 {
             // r = rhs − M v, by columns of the symmetric M.
-            let r: Vec<D> = (0..rhs.len())
-                .map(|i| rhs[i] - kernel::dot(D::ZERO, mmat.col_as_slice(i), &v))
+            let r: Vec<T> = (0..rhs.len())
+                .map(|i| rhs[i] - T::dot(T::ZERO, mmat.col_as_slice(i), &v))
                 .collect();
-            let rn = r.iter().map(|v| v.0.abs()).fold(0.0, f64::max);
+            let rn = r.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
             if !(rn > 1e-30 * norm && rn < 0.5 * last) {
                 break;
             }
@@ -539,65 +770,94 @@ fn iterate(
         }
         v
     };
-    let xrdw: DBlocks = x
+    let xrdw: DBlocks<T> = x
         .iter()
         .zip(&rd)
         .zip(&w)
         .map(|((a, r), c)| triple(a, r, c))
         .collect();
-    let direction = |sigma_mu: D, corr: Option<&DBlocks>| -> (DBlocks, Vec<D>, DBlocks) {
-        let mut h = axpy(&scale(&w, sigma_mu), -D::ONE, &xrdw);
-        if let Some(cr) = corr {
-            h = axpy(&h, -D::ONE, cr);
-        }
-        let ah = op_a(red, &h);
-        let rhs: Vec<D> = b.iter().zip(&ah).map(|(b, a)| *b - *a).collect();
-        let dyv = solve(&rhs);
-        let dz = axpy(&rd, -D::ONE, &op_at(red, &dyv));
-        let mut base = axpy(&scale(&w, sigma_mu), -D::ONE, x);
-        if let Some(cr) = corr {
-            base = axpy(&base, -D::ONE, cr);
-        }
-        let xdzw: DBlocks = x
-            .iter()
-            .zip(&dz)
-            .zip(&w)
-            .map(|((a, r), c)| triple(a, r, c))
-            .collect();
-        let dx = sym(axpy(&base, -D::ONE, &xdzw));
-        (dx, dyv, dz)
-    };
-    let (dxa, _, dza) = direction(D::ZERO, None);
+    // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
+    // fraction of it (see the corrector below).
+    let ax = op_a(red, x);
+    let rp: Vec<T> = b.iter().zip(&ax).map(|(b, a)| *b - *a).collect();
+    let direction =
+        |sigma_mu: T, eta: T, corr: Option<&DBlocks<T>>| -> (DBlocks<T>, Vec<T>, DBlocks<T>) {
+            let mut h = axpy(&scale(&w, sigma_mu), -T::ONE, &xrdw);
+            if let Some(cr) = corr {
+                h = axpy(&h, -T::ONE, cr);
+            }
+            let ah = op_a(red, &h);
+            // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
+            let rhs: Vec<T> = b
+                .iter()
+                .zip(&ah)
+                .zip(&rp)
+                .map(|((b, a), r)| *b - eta * *r - *a)
+                .collect();
+            let dyv = solve(&rhs);
+            let dz = axpy(&rd, -T::ONE, &op_at(red, &dyv));
+            let mut base = axpy(&scale(&w, sigma_mu), -T::ONE, x);
+            if let Some(cr) = corr {
+                base = axpy(&base, -T::ONE, cr);
+            }
+            let xdzw: DBlocks<T> = x
+                .iter()
+                .zip(&dz)
+                .zip(&w)
+                .map(|((a, r), c)| triple(a, r, c))
+                .collect();
+            let dx = sym(axpy(&base, -T::ONE, &xdzw));
+            (dx, dyv, dz)
+        };
+    let (dxa, _, dza) = direction(T::ZERO, T::ZERO, None);
     let ap = max_step(x, &lx, &dxa).min(1.0);
     let ad = max_step(z, &lz, &dza).min(1.0);
-    let mu_aff = inner(&axpy(x, d(ap), &dxa), &axpy(z, d(ad), &dza)) / nn;
+    let mu_aff = inner(
+        &axpy(x, T::from_f64(ap), &dxa),
+        &axpy(z, T::from_f64(ad), &dza),
+    ) / nn;
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
-    let sigma = (mu_aff / mu).0.max(0.0).powf(expon).min(1.0);
-    let corr: DBlocks = dxa
+    let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
+    let corr: DBlocks<T> = dxa
         .iter()
         .zip(&dza)
         .zip(&w)
         .map(|((a, r), c)| triple(a, r, c))
         .collect();
-    let (dx, dy, dz) = direction(d(sigma) * mu, Some(&corr));
+    // The corrector removes only the fraction 1 − σ of the primal residual, the same
+    // fraction as it asks of μ, so that the iterates follow the infeasible central path
+    // (Kojima, Megiddo and Mizuno 1993; Potra and Sheng 1998: residuals falling at μ's
+    // rate) instead of making `𝒜(X) = b` first. Where the SDPA dual has no interior point
+    // near the optimum and the SDPA x diverges (SDPLIB's hinf5: |x| → 1e7), removing all of
+    // it each step made the primal residual fall about 3,000× faster than μ over the end
+    // game; the iterates then hug a feasible set without interior, |y| grows like μ^−1.9
+    // and the steps collapse at μ ≈ 2e-7 (α = 0.04) in double-double and quad-double
+    // alike. Keeping the fraction σ, |y| grows more slowly and the steps stay long
+    // (α ≈ 0.7–1) below that μ. Measured 2026-12-16 on hinf5 at tolerance 1e-7, the file
+    // and 30 renumberings of its variables: `optimal` 6 of 31 times without it, 23 with it
+    // in double-double alone, 28 with the quad-double phase of [`run`]. The dual residual
+    // is removed in full: it is at rounding level in the end game (hinf5: ‖R_d‖/μ = 1e-8 at
+    // its start), and keeping σ of it as well measured 27 of 31. The predictor still aims at
+    // full feasibility (it only sets σ and the second-order term).
+    let (dx, dy, dz) = direction(T::from_f64(sigma) * mu, T::from_f64(sigma), Some(&corr));
     let gamma = 0.9 + 0.09 * ap.min(ad);
     let ap = (gamma * max_step(x, &lx, &dx)).min(1.0);
     let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
             "sdp-core: double-double step: σ = {sigma:.3e}, α_p = {ap:.3}, α_d = {ad:.3}, μ = {:.3e}; {:.2} ms Schur, {:.2} ms to the Schur factor, {:.2} ms in all",
-            mu.0, 1e3 * t_schur.as_secs_f64(), 1e3 * t_chol.as_secs_f64(), 1e3 * t_iter.elapsed().as_secs_f64()
+            mu.hi(), 1e3 * t_schur.as_secs_f64(), 1e3 * t_chol.as_secs_f64(), 1e3 * t_iter.elapsed().as_secs_f64()
         );
     }
     if !(ap.is_finite() && ad.is_finite()) || ap.max(ad) < 1e-12 {
         debug("step vanished");
         return None;
     }
-    let xn = axpy(x, d(ap), &dx);
-    let zn = axpy(z, d(ad), &dz);
+    let xn = axpy(x, T::from_f64(ap), &dx);
+    let zn = axpy(z, T::from_f64(ad), &dz);
     let mut yn = y.to_vec();
     for (&i, v) in keep.iter().zip(&dy) {
-        yn[i] += d(ad) * *v;
+        yn[i] += T::from_f64(ad) * *v;
     }
     Some((xn, yn, zn))
 }
@@ -924,19 +1184,19 @@ mod kernel {
 /// panic"), and so does its Cholesky factorisation from order 130 on, where it turns
 /// blocked (both checked here). They are the textbook loops, in column order.
 mod dd {
-    use super::{kernel, D};
+    use super::Real;
     use faer::Mat;
 
     /// `A B`, column by column (`C[:, j] += B[l, j] A[:, l]`).
-    pub fn matmul(a: &Mat<D>, b: &Mat<D>) -> Mat<D> {
+    pub fn matmul<T: Real>(a: &Mat<T>, b: &Mat<T>) -> Mat<T> {
         let (n, k, p) = (a.nrows(), a.ncols(), b.ncols());
-        let mut c = Mat::from_fn(n, p, |_, _| D::ZERO);
+        let mut c = Mat::from_fn(n, p, |_, _| T::ZERO);
         for j in 0..p {
             let cj = c.col_as_slice_mut(j);
             for l in 0..k {
                 let blj = b[(l, j)];
-                if blj.0 != 0.0 {
-                    kernel::axpy(cj, blj, a.col_as_slice(l));
+                if blj.hi() != 0.0 {
+                    T::axpy(cj, blj, a.col_as_slice(l));
                 }
             }
         }
@@ -945,20 +1205,20 @@ mod dd {
 
     /// A lower Cholesky factor `L` and the reciprocals of its diagonal (the solves multiply:
     /// a double-double division costs several multiplications).
-    pub struct Llt {
-        pub l: Mat<D>,
-        inv: Vec<D>,
+    pub struct Llt<T> {
+        pub l: Mat<T>,
+        inv: Vec<T>,
     }
 
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
     /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
-    pub fn cholesky(a: &Mat<D>) -> Option<Llt> {
+    pub fn cholesky<T: Real>(a: &Mat<T>) -> Option<Llt<T>> {
         let n = a.nrows();
-        let mut buf: Vec<D> = Vec::with_capacity(n * n);
+        let mut buf: Vec<T> = Vec::with_capacity(n * n);
         let mut recip = Vec::with_capacity(n);
         for j in 0..n {
             let col = a.col_as_slice(j);
-            buf.extend((0..n).map(|i| if i >= j { col[i] } else { D::ZERO }));
+            buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
         }
         for j in 0..n {
             let (done, rest) = buf.split_at_mut(j * n);
@@ -967,16 +1227,16 @@ mod dd {
             for k in 0..j {
                 let ck = &done[k * n..(k + 1) * n];
                 let ljk = ck[j];
-                if ljk.0 != 0.0 {
-                    kernel::axpy(cj, -ljk, &ck[j..n]);
+                if ljk.hi() != 0.0 {
+                    T::axpy(cj, -ljk, &ck[j..n]);
                 }
             }
             let djj = cj[0];
-            if !(djj.0 > 0.0 && djj.0.is_finite()) {
+            if !(djj.hi() > 0.0 && djj.hi().is_finite()) {
                 return None;
             }
             let ljj = djj.sqrt();
-            let inv = D::ONE / ljj;
+            let inv = T::ONE / ljj;
             cj[0] = ljj;
             for v in &mut cj[1..] {
                 *v *= inv;
@@ -990,45 +1250,45 @@ mod dd {
     }
 
     /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
-    fn forward(f: &Llt, v: &mut [D]) {
+    fn forward<T: Real>(f: &Llt<T>, v: &mut [T]) {
         let (l, n) = (&f.l, f.l.nrows());
         for k in 0..n {
             let lk = l.col_as_slice(k);
             v[k] *= f.inv[k];
             let vk = v[k];
-            if vk.0 != 0.0 {
-                kernel::axpy(&mut v[k + 1..], -vk, &lk[k + 1..n]);
+            if vk.hi() != 0.0 {
+                T::axpy(&mut v[k + 1..], -vk, &lk[k + 1..n]);
             }
         }
     }
 
     /// `B ← L⁻¹ B` for lower-triangular `L`.
-    pub fn solve_lower_in_place(f: &Llt, b: &mut Mat<D>) {
+    pub fn solve_lower_in_place<T: Real>(f: &Llt<T>, b: &mut Mat<T>) {
         for c in 0..b.ncols() {
             forward(f, b.col_as_slice_mut(c));
         }
     }
 
     /// `(L Lᵀ)⁻¹ r`.
-    pub fn llt_solve(f: &Llt, r: &[D]) -> Vec<D> {
+    pub fn llt_solve<T: Real>(f: &Llt<T>, r: &[T]) -> Vec<T> {
         let n = f.l.nrows();
         let mut v = r.to_vec();
         forward(f, &mut v);
         for i in (0..n).rev() {
             let li = f.l.col_as_slice(i);
-            let s = kernel::dot(D::ZERO, &li[i + 1..n], &v[i + 1..]);
+            let s = T::dot(T::ZERO, &li[i + 1..n], &v[i + 1..]);
             v[i] = (v[i] - s) * f.inv[i];
         }
         v
     }
 
     /// `(L Lᵀ)⁻¹` from the factor.
-    pub fn spd_inverse(l: &Llt) -> Mat<D> {
+    pub fn spd_inverse<T: Real>(l: &Llt<T>) -> Mat<T> {
         let n = l.l.nrows();
-        let mut inv = Mat::from_fn(n, n, |_, _| D::ZERO);
+        let mut inv = Mat::from_fn(n, n, |_, _| T::ZERO);
         for c in 0..n {
-            let mut e = vec![D::ZERO; n];
-            e[c] = D::ONE;
+            let mut e = vec![T::ZERO; n];
+            e[c] = T::ONE;
             let col = llt_solve(l, &e);
             for (i, v) in col.into_iter().enumerate() {
                 inv[(i, c)] = v;
