@@ -548,13 +548,25 @@ const QUAD_MAX_COST: f64 = 3e4;
 
 /// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
 /// rounding ([`Verdict`]); on small problems ([`QUAD_MAX_COST`]) a double-double phase that
-/// stalls or fails goes on in quad-double from its best iterate, the callback told so by
-/// its last argument (`true` on the first iterate of that phase).
+/// stalls or fails is run again in quad-double from the same start, the callback told so by
+/// its last argument (`true` on the first iterate of that phase), and the better of the two
+/// phases' best iterates is returned.
 ///
-/// Why quad-double: near the optimum the error of a double-double Newton direction's
-/// primal part, `𝒜(ΔX) − (b − 𝒜(X))`, is about `ε_dd ‖X‖ ‖Z⁻¹‖ ‖Δy‖` (measured on hinf5:
-/// 1.8e-18 ‖Δy‖ with ‖X‖ ‖Z⁻¹‖ = 2.2e14 at the start of the end game, 2–3e-17 ‖Δy‖ with
-/// 3e15 at μ ≈ 2e-7), which there exceeds the primal residual the steps are removing.
+/// Why quad-double: where the SDPA x diverges (hinf5: |y| → 1e6–1e7 here), the Schur
+/// complement's eigenvalue along the direction y diverges in falls like `X_v / t` (the
+/// primal mass and the dual growth along it) while the largest grows like `‖X‖ ‖Z⁻¹‖`, and
+/// near μ ≈ 2e-7 its condition passes 1/ε_dd ≈ 1e32: the double-double Cholesky then
+/// needs the regularisation of [`iterate`] (hinf5, renumbering 11: at every second step
+/// from μ = 1.9e-7 on), which damps exactly that direction, and
+/// the primal residual along it stops falling (hinf5: yᵀR_p constant to four digits over
+/// the last ten iterations while μ fell to 1e-15). The error of a double-double direction's
+/// primal part, `𝒜(ΔX) − (b − 𝒜(X))`, is likewise about `ε_dd ‖X‖ ‖Z⁻¹‖ ‖Δy‖` (1.8e-18
+/// ‖Δy‖ at the end game's start, 2–3e-17 ‖Δy‖ at μ ≈ 2e-7). Quad-double alone does not
+/// help: with the full-residual corrector its steps collapse at the same μ ≈ 2e-7 (hinf5 at
+/// 1e-7: 4 of 11 orderings `optimal`); with the corrector of [`iterate`] (η = σ, one step
+/// length) it is what lets the iterates go on: hinf5 at 1e-7, the file and 80 renumberings
+/// of its variables, 80 of 81 `optimal` with the quad-double phase, 19 of 31 without.
+/// Measured 2026-12-16.
 ///
 /// Runs at most `max_iter` iterations in all and returns the accepted iterate, or else the
 /// rounded iterate with the smallest measure seen (the starting point if none is better),
@@ -843,6 +855,14 @@ fn iterate<T: Real>(
     let gamma = 0.9 + 0.09 * ap.min(ad);
     let ap = (gamma * max_step(x, &lx, &dx)).min(1.0);
     let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
+    // One step length for both sides, as on the infeasible central path: with η = σ both
+    // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
+    // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
+    // at 1e-7 (the file and 80 renumberings): `optimal` 80 of 81 times, against 72 of 81
+    // with separate lengths; every other SDPLIB problem stays `optimal` (hinf8 becomes
+    // `optimal` at 1e-8).
+    let ap = ap.min(ad);
+    let ad = ap;
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
             "sdp-core: double-double step: σ = {sigma:.3e}, α_p = {ap:.3}, α_d = {ad:.3}, μ = {:.3e}; {:.2} ms Schur, {:.2} ms to the Schur factor, {:.2} ms in all",
