@@ -780,7 +780,9 @@ pub(crate) fn run(
             // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
             // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
             // on to the iteration or time limit, so the iteration count depended on the
-            // machine's speed; the answer, the best iterate, does not change).
+            // machine's speed; the answer, the best iterate, does not change). On a small
+            // problem a double-double phase that stalls is run again in quad-double
+            // (`refine::run`), with the count reset above.
             let w = worst_measure(&me);
             if w < 0.9 * eg_best {
                 eg_best = w;

@@ -10,6 +10,10 @@
 //! satisfies it to the last bit of `f64`. (SDPA-DD and SDPA-GMP do this for the whole solve;
 //! here only the last iterations pay for it.)
 //!
+//! The corrector keeps the fraction σ of the primal residual and both sides take one step
+//! length, so the iterates follow the infeasible central path (see [`iterate`]); on small
+//! problems a double-double end game that stalls is run again in quad-double (see [`run`]).
+//!
 //! Everything is measured, as in the main loop, on the iterate rounded to `f64` in the
 //! user's units, so `optimal` means exactly what it means there.
 
