@@ -51,25 +51,37 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
     out
 }
 
-/// Problems on which the solver does not reach `optimal` at the default tolerance 1e-8.
-/// Everything else in SDPLIB does, the control, hinf and qap6 problems through the
-/// double-double end game (`Settings::extended_precision`). These three SDPLIB hinf problems
-/// have optima without strict complementarity; the end game takes them to 1e-8 … 2e-7
-/// (measured: worst DIMACS 1.7e-7 on hinf5, 1.7e-8 on hinf7, 1.2e-8 on hinf8) and stops there.
-/// For them the test demands the honest status `reduced_accuracy` (never a wrong `optimal`),
-/// every DIMACS error below [`SHORTFALL_DIMACS`], the objective by the README's rule, and —
-/// the criterion, all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at
-/// tolerance 1e-7 for the ones in [`OPTIMAL_AT_1E7`]. If one of them does reach `optimal`
-/// at 1e-8, every check applies and the test says so.
+/// Problems on which the solver does not always reach `optimal` at the default tolerance
+/// 1e-8. Everything else in SDPLIB does, the control, hinf and qap6 problems through the
+/// extended-precision end game (`Settings::extended_precision`). These three SDPLIB hinf
+/// problems have optima without strict complementarity; the end game takes them to about
+/// 1e-8 … 1e-7 (measured 2026-12-16 over the file and 30 renumberings of the variables:
+/// worst DIMACS 0.56–1.06e-7 on hinf5, 1.0–2.0e-8 on hinf7, `reduced_accuracy` both; hinf8
+/// `optimal` 30 of 31 times, 1.07e-8 on the other) and stops there. For them the test
+/// demands the honest status `reduced_accuracy` (never a wrong `optimal`), every DIMACS
+/// error below [`SHORTFALL_DIMACS`], the objective by the README's rule, and — the issue's
+/// criterion, all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at tolerance
+/// 1e-7 ([`OPTIMAL_AT_1E7`]), here and for renumberings in [`sdplib_permuted_variables`].
+/// If one of them does reach `optimal` at 1e-8 (hinf8 as given), every check applies and the
+/// test says so.
 const SHORTFALL: &[&str] = &["hinf5", "hinf7", "hinf8"];
 
-/// Largest DIMACS error accepted for a [`SHORTFALL`] problem: hinf5's worst error spreads
-/// over 1.0–2.0e-7 with the order of summation (six random renumberings of its variables,
-/// 2026-12-15), so the bound leaves that spread room rather than pass by luck.
-const SHORTFALL_DIMACS: f64 = 3e-7;
+/// Largest DIMACS error accepted for a [`SHORTFALL`] problem at 1e-8: hinf5's worst error
+/// spreads over 0.56–1.06e-7 with the order of summation (the file and 30 renumberings,
+/// 2026-12-16; it was 1.0–2.0e-7 before the end game followed the infeasible central path),
+/// so the bound leaves that spread room rather than pass by luck.
+const SHORTFALL_DIMACS: f64 = 2e-7;
 
-/// Problems of [`SHORTFALL`] that must be `optimal` when solved at tolerance 1e-7.
-const OPTIMAL_AT_1E7: &[&str] = &["hinf7", "hinf8"];
+/// Problems of [`SHORTFALL`] that must be `optimal` when solved at tolerance 1e-7, as given
+/// and with their variables renumbered ([`OPTIMAL_AT_1E7_PERMUTATIONS`]). hinf5 is on the list since the
+/// end game keeps the fraction σ of the primal residual, takes one step length for both
+/// sides and goes on in quad-double after a double-double stall (measured 2026-12-16: the
+/// file and 80 renumberings, 80 `optimal`; before, 2 of the file and six renumberings).
+const OPTIMAL_AT_1E7: &[&str] = &["hinf5", "hinf7", "hinf8"];
+
+/// The renumberings (seeds of [`permutation`]) each [`OPTIMAL_AT_1E7`] problem is also
+/// solved with at tolerance 1e-7.
+const OPTIMAL_AT_1E7_PERMUTATIONS: std::ops::RangeInclusive<u64> = 1..=6;
 
 /// One unit of the last printed digit of `text` (`5.69e+01` → 0.1, `23.0` → 0.1, `8` → 1).
 fn last_digit_unit(text: &str) -> f64 {
@@ -442,7 +454,8 @@ fn permutation(m: usize, seed: u64) -> Vec<usize> {
 /// The answers do not hang on the order the data is summed in: every feasible problem with
 /// its variables renumbered (two permutations) still ends `optimal` — or, for a
 /// [`SHORTFALL`] problem, `optimal` or `reduced_accuracy` within [`SHORTFALL_DIMACS`] — with
-/// the objective (mapped back) by the README's rule. Iteration counts do change (gpp100:
+/// the objective (mapped back) by the README's rule; and each [`OPTIMAL_AT_1E7`] problem,
+/// renumbered six ways and solved at 1e-7, ends `optimal` with all six DIMACS errors ≤ 1e-7. Iteration counts do change (gpp100:
 /// 13–32), which is why the speed figures are medians.
 #[test]
 fn sdplib_permuted_variables() {
@@ -480,6 +493,37 @@ fn sdplib_permuted_variables() {
                 failures.push(format!(
                     "{name}, permutation {seed}: objective {objective:.10e} vs {text}"
                 ));
+            }
+        }
+        // The criterion for the shortfall problems, under renumbering too.
+        if OPTIMAL_AT_1E7.contains(&name.as_str()) {
+            let loose = Settings::builder().tolerance(1e-7).build().unwrap();
+            for seed in OPTIMAL_AT_1E7_PERMUTATIONS {
+                let perm = permutation(problem.num_vars(), seed);
+                let sol = solve(&permuted(&problem, &perm), &loose).expect("solves");
+                checked += 1;
+                if sol.status != Status::Optimal {
+                    failures.push(format!(
+                        "{name} at 1e-7, permutation {seed}: status {} (expected optimal)",
+                        sol.status
+                    ));
+                }
+                for (k, d) in sol.info.dimacs.iter().enumerate() {
+                    if !(d.abs() <= 1e-7) {
+                        failures.push(format!(
+                            "{name} at 1e-7, permutation {seed}: DIMACS error {} = {d:e} > 1e-7",
+                            k + 1
+                        ));
+                    }
+                }
+                let x: Vec<f64> = perm.iter().map(|&j| sol.x[j]).collect();
+                let objective = dot_c(&problem, &x);
+                let tol = objective_tolerance(*value, text);
+                if !((objective - value).abs() <= tol) {
+                    failures.push(format!(
+                        "{name} at 1e-7, permutation {seed}: objective {objective:.10e} vs {text}"
+                    ));
+                }
             }
         }
     }
