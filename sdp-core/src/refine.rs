@@ -569,8 +569,8 @@ const QUAD_MAX_COST: f64 = 3e4;
 /// help: with the full-residual corrector its steps collapse at the same μ ≈ 2e-7 (hinf5 at
 /// 1e-7: 4 of 11 orderings `optimal`); with the corrector of [`iterate`] (η = σ, one step
 /// length) it is what lets the iterates go on: hinf5 at 1e-7, the file and 80 renumberings
-/// of its variables, 80 of 81 `optimal` with the quad-double phase, 19 of 31 without.
-/// Measured 2026-12-16.
+/// of its variables, 80 of 81 `optimal` with the quad-double phase, 19 of 31 without
+/// (measured 2026-12-16 at 810f1be).
 ///
 /// Runs at most `max_iter` iterations in all and returns the accepted iterate, or else the
 /// rounded iterate with the smallest measure seen (the starting point if none is better),
@@ -849,9 +849,10 @@ fn iterate<T: Real>(
     // game; the iterates then hug a feasible set without interior, |y| grows like μ^−1.9
     // and the steps collapse at μ ≈ 2e-7 (α = 0.04) in double-double and quad-double
     // alike. Keeping the fraction σ, |y| grows more slowly and the steps stay long
-    // (α ≈ 0.7–1) below that μ. Measured 2026-12-16 on hinf5 at tolerance 1e-7, the file
-    // and 30 renumberings of its variables: `optimal` 6 of 31 times without it, 23 with it
-    // in double-double alone, 28 with the quad-double phase of [`run`]. The dual residual
+    // (α ≈ 0.7–1) below that μ. Measured 2026-12-16 (on main at 810f1be) on hinf5 at
+    // tolerance 1e-7, the file and 30 renumberings of its variables: `optimal` 6 of 31
+    // times without it, 23 with it in double-double alone, 28 with the quad-double phase of
+    // [`run`]. The dual residual
     // is removed in full: it is at rounding level in the end game (hinf5: ‖R_d‖/μ = 1e-8 at
     // its start), and keeping σ of it as well measured 27 of 31. The predictor still aims at
     // full feasibility (it only sets σ and the second-order term).
@@ -862,9 +863,11 @@ fn iterate<T: Real>(
     // One step length for both sides, as on the infeasible central path: with η = σ both
     // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
     // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
-    // at 1e-7 (the file and 80 renumberings): `optimal` 80 of 81 times, against 72 of 81
-    // with separate lengths; every other SDPLIB problem stays `optimal` (hinf8 becomes
-    // `optimal` at 1e-8).
+    // at 1e-7 (the file and 80 renumberings, at 810f1be): `optimal` 80 of 81 times, against
+    // 72 of 81 with separate lengths. With the conjugate-gradient refinement of the double
+    // phase (9a1f4b7), all of this end game: 201 of 201 (the file and 200 renumberings),
+    // against 30 of 201 without it; every other SDPLIB problem keeps its status, and hinf8
+    // becomes `optimal` at 1e-8 (the file and 30 renumberings).
     let ap = ap.min(ad);
     let ad = ap;
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {

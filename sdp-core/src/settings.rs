@@ -61,7 +61,8 @@ pub struct Settings {
     /// whose end-game iteration is estimated below 3e4 multiply-adds (SDPLIB's hinf family),
     /// a double-double end game that stalls is run again in quad-double from the same start,
     /// within the same iteration limits: about 6 ms an iteration there, so such a solve can
-    /// take a few tenths of a second (hinf5, hinf7 and hinf8 at 1e-8: 0.2–0.45 s).
+    /// take a few tenths of a second (hinf5 and hinf7 at 1e-8: 0.3–0.8 s on a loaded 2-core
+    /// machine, against 0.01 s for the double-double end game alone).
     pub extended_time_factor: f64,
     /// Keep an interior iterate of the solve in [`Solution::warm_start`] (default false), to
     /// start the next solve of a problem with the same structure and nearby data from it

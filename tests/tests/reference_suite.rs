@@ -51,23 +51,23 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
     out
 }
 
-/// Problems on which the solver does not always reach `optimal` at the default tolerance
-/// 1e-8. Everything else in SDPLIB does, the control, hinf and qap6 problems through the
-/// extended-precision end game (`Settings::extended_precision`). These three SDPLIB hinf
+/// Problems on which the solver does not reach `optimal` at the default tolerance 1e-8.
+/// Everything else in SDPLIB does, the control, hinf and qap6 problems through the
+/// extended-precision end game (`Settings::extended_precision`). These two SDPLIB hinf
 /// problems have optima without strict complementarity; the end game takes them to about
 /// 1e-8 … 1e-7 (measured 2026-12-16 over the file and 30 renumberings of the variables:
-/// worst DIMACS 0.56–1.06e-7 on hinf5, 1.0–2.0e-8 on hinf7, `reduced_accuracy` both; hinf8
-/// `optimal` 30 of 31 times, 1.07e-8 on the other) and stops there. For them the test
-/// demands the honest status `reduced_accuracy` (never a wrong `optimal`), every DIMACS
-/// error below [`SHORTFALL_DIMACS`], the objective by the README's rule, and — the issue's
-/// criterion, all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at tolerance
-/// 1e-7 ([`OPTIMAL_AT_1E7`]), here and for renumberings in [`sdplib_permuted_variables`].
-/// If one of them does reach `optimal` at 1e-8 (hinf8 as given), every check applies and the
-/// test says so.
-const SHORTFALL: &[&str] = &["hinf5", "hinf7", "hinf8"];
+/// worst DIMACS 0.59–0.92e-7 on hinf5, 1.04–1.39e-8 on hinf7) and stops there. (hinf8 was
+/// one of them until the end game followed the infeasible central path: now `optimal` at
+/// 1e-8 for the file and all 30 renumberings.) For them the test demands the honest status
+/// `reduced_accuracy` (never a wrong `optimal`), every DIMACS error below
+/// [`SHORTFALL_DIMACS`], the objective by the README's rule, and — the criterion,
+/// all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at tolerance 1e-7
+/// ([`OPTIMAL_AT_1E7`]), here and for renumberings in [`sdplib_permuted_variables`]. If one
+/// of them does reach `optimal` at 1e-8, every check applies and the test says so.
+const SHORTFALL: &[&str] = &["hinf5", "hinf7"];
 
 /// Largest DIMACS error accepted for a [`SHORTFALL`] problem at 1e-8: hinf5's worst error
-/// spreads over 0.56–1.06e-7 with the order of summation (the file and 30 renumberings,
+/// spreads over 0.59–0.92e-7 with the order of summation (the file and 30 renumberings,
 /// 2026-12-16; it was 1.0–2.0e-7 before the end game followed the infeasible central path),
 /// so the bound leaves that spread room rather than pass by luck.
 const SHORTFALL_DIMACS: f64 = 2e-7;
@@ -76,8 +76,9 @@ const SHORTFALL_DIMACS: f64 = 2e-7;
 /// and with their variables renumbered ([`OPTIMAL_AT_1E7_PERMUTATIONS`]). hinf5 is on the list since the
 /// end game keeps the fraction σ of the primal residual, takes one step length for both
 /// sides and goes on in quad-double after a double-double stall (measured 2026-12-16: the
-/// file and 80 renumberings, 80 `optimal`; before, 2 of the file and six renumberings).
-const OPTIMAL_AT_1E7: &[&str] = &["hinf5", "hinf7", "hinf8"];
+/// file and 200 renumberings, all 201 `optimal`; before, 30 of 201 and 1 of the file and
+/// the six renumberings checked here).
+const OPTIMAL_AT_1E7: &[&str] = &["hinf5", "hinf7"];
 
 /// The renumberings (seeds of [`permutation`]) each [`OPTIMAL_AT_1E7`] problem is also
 /// solved with at tolerance 1e-7.
