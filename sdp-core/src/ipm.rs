@@ -764,7 +764,11 @@ pub(crate) fn run(
             .min(end_game_budget(dd_cost, phases.schur_flops, settings))
             .min(settings.max_iterations - iterations);
         let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
-        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z| {
+        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z, restart| {
+            if restart {
+                // A higher-precision phase starts: its stall count starts afresh.
+                (eg_best, eg_since) = (f64::INFINITY, 0);
+            }
             let me = ctx.measures(x, y, z);
             if verbose {
                 eprintln!(
@@ -797,7 +801,9 @@ pub(crate) fn run(
             // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
             // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
             // on to the iteration or time limit, so the iteration count depended on the
-            // machine's speed; the answer, the best iterate, does not change).
+            // machine's speed; the answer, the best iterate, does not change). On a small
+            // problem a double-double phase that stalls is run again in quad-double
+            // (`refine::run`), with the count reset above.
             let w = worst_measure(&me);
             if w < 0.9 * eg_best {
                 eg_best = w;
@@ -805,7 +811,7 @@ pub(crate) fn run(
             } else {
                 eg_since += 1;
                 if eg_since >= END_GAME_STALL {
-                    return refine::Verdict::Stop;
+                    return refine::Verdict::Stall;
                 }
             }
             refine::Verdict::Continue(w)
