@@ -302,6 +302,15 @@ fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
     s
 }
 
+/// [`triple`] block by block.
+fn triples<T: Real>(p: &[DBlock<T>], q: &[DBlock<T>], r: &[DBlock<T>]) -> DBlocks<T> {
+    p.iter()
+        .zip(q)
+        .zip(r)
+        .map(|((a, b), c)| triple(a, b, c))
+        .collect()
+}
+
 /// `P Q R` (dense) or elementwise (diagonal).
 fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
     match (p, q, r) {
@@ -786,12 +795,7 @@ fn iterate<T: Real>(
         }
         v
     };
-    let xrdw: DBlocks<T> = x
-        .iter()
-        .zip(&rd)
-        .zip(&w)
-        .map(|((a, r), c)| triple(a, r, c))
-        .collect();
+    let xrdw: DBlocks<T> = triples(x, &rd, &w);
     // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
     // fraction of it (see the corrector below).
     let ax = op_a(red, x);
@@ -816,12 +820,7 @@ fn iterate<T: Real>(
             if let Some(cr) = corr {
                 base = axpy(&base, -T::ONE, cr);
             }
-            let xdzw: DBlocks<T> = x
-                .iter()
-                .zip(&dz)
-                .zip(&w)
-                .map(|((a, r), c)| triple(a, r, c))
-                .collect();
+            let xdzw: DBlocks<T> = triples(x, &dz, &w);
             let dx = sym(axpy(&base, -T::ONE, &xdzw));
             (dx, dyv, dz)
         };
@@ -834,12 +833,7 @@ fn iterate<T: Real>(
     ) / nn;
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
     let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
-    let corr: DBlocks<T> = dxa
-        .iter()
-        .zip(&dza)
-        .zip(&w)
-        .map(|((a, r), c)| triple(a, r, c))
-        .collect();
+    let corr: DBlocks<T> = triples(&dxa, &dza, &w);
     // The corrector removes only the fraction 1 − σ of the primal residual, the same
     // fraction as it asks of μ, so that the iterates follow the infeasible central path
     // (Kojima, Megiddo and Mizuno 1993; Potra and Sheng 1998: residuals falling at μ's
