@@ -314,6 +314,17 @@ fn sdplib_all_problems() {
                                         ));
                                     }
                                 }
+                                let at_1e7 = dot_c(&problem, &s.x);
+                                if !((at_1e7 - value).abs() <= tol) {
+                                    failures.push(format!(
+                                        "{name} at 1e-7: objective {at_1e7:.10e} vs reference {text}"
+                                    ));
+                                }
+                                failures.extend(independent_dimacs(&problem, &s).into_iter().map(
+                                    |m| {
+                                        format!("{name} at 1e-7: recomputed from the raw data: {m}")
+                                    },
+                                ));
                             }
                             Ok(s) => failures.push(format!(
                                 "{name} at 1e-7: status {} (expected optimal)",
