@@ -169,25 +169,17 @@ impl Context<'_> {
         out
     }
 
-    /// [`Context::measures`] into `out`'s buffers (the iterations allocate nothing).
-    /// `‖R_p‖` in the user's units (the numerator of DIMACS error 1).
-    fn user_primal_residual(&self, rp: &[f64]) -> f64 {
+    /// `‖R_p‖` in the user's units (the numerator of DIMACS error 1), for `rp` over the
+    /// constraints `index` (all of them, or the independent ones, `keep`).
+    fn user_residual(&self, rp: &[f64], index: impl Iterator<Item = usize>) -> f64 {
         rp.iter()
-            .zip(&self.sc.s)
-            .map(|(r, s)| (self.sc.gamma / s * r).powi(2))
+            .zip(index)
+            .map(|(r, i)| (self.sc.gamma / self.sc.s[i] * r).powi(2))
             .sum::<f64>()
             .sqrt()
     }
 
-    /// `‖r‖` in the user's units for `r` over the independent constraints (`keep`).
-    fn user_reduced_residual(&self, r: &[f64]) -> f64 {
-        r.iter()
-            .zip(&self.keep)
-            .map(|(r, &i)| (self.sc.gamma / self.sc.s[i] * r).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    }
-
+    /// [`Context::measures`] into `out`'s buffers (the iterations allocate nothing).
     fn measures_into(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue], out: &mut Measures) {
         let sf = &self.sf;
         op_a_into(sf, x, &mut out.ax);
@@ -208,7 +200,7 @@ impl Context<'_> {
         let gb = self.sc.gamma * self.sc.beta;
         let user_pobj = -gb * dobj; // cᵀx
         let user_dobj = -gb * pobj; // ⟨F₀,Y⟩
-        let r_user = self.user_primal_residual(rp);
+        let r_user = self.user_residual(rp, 0..sf.m);
         let mut rd_user2 = 0.0;
         for ((b, d), bd) in rd.iter().zip(&self.sc.d).zip(&sf.blocks) {
             let _ = bd;
@@ -633,7 +625,7 @@ pub(crate) fn run(
         // to the end game now.
         if end_game_available
             && best_worst.is_some_and(|b| b <= near_tolerances)
-            && ctx.user_reduced_residual(&bufs.residual) / (1.0 + ctx.user_c_inf)
+            && ctx.user_residual(&bufs.residual, keep.iter().copied()) / (1.0 + ctx.user_c_inf)
                 > settings.tol_primal
         {
             status = Status::NumericalError;
@@ -676,7 +668,7 @@ pub(crate) fn run(
             for (r, b) in rp_after.iter_mut().zip(&sf.b) {
                 *r = b - *r;
             }
-            let infeasibility = ctx.user_primal_residual(&rp_after) / (1.0 + ctx.user_c_inf);
+            let infeasibility = ctx.user_residual(&rp_after, 0..m) / (1.0 + ctx.user_c_inf);
             if infeasibility > PROJECT_ABOVE * settings.tol_primal {
                 x_factored = false;
                 project_primal(
@@ -1292,6 +1284,8 @@ struct DirBuffers {
     sb: SolveBufs,
     /// `R_p − 𝒜(ΔX)` of the last direction, after its refinement.
     residual: Vec<f64>,
+    /// The refinement's trial residual.
+    trial: Vec<f64>,
 }
 
 impl DirBuffers {
@@ -1304,6 +1298,7 @@ impl DirBuffers {
             ah: vec![0.0; m],
             sb: SolveBufs::new(m),
             residual: vec![0.0; m],
+            trial: vec![0.0; m],
         }
     }
 }
@@ -1372,16 +1367,18 @@ impl Direction<'_> {
         // tenfold per pass on gpp100); conjugate gradients converge faster, and a step that
         // does not lower ‖r‖ is undone and ends the refinement.
         op_a_into(red, dx, &mut b.ah);
-        let mut r: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
-        let mut rn = norm2(&r);
+        for ((r, p), a) in b.residual.iter_mut().zip(self.rp_red).zip(&b.ah) {
+            *r = p - a;
+        }
+        let mut rn = norm2(&b.residual);
         let converged = |rn: f64| {
             !(rn > 1e-15 * (1.0 + self.norm_b + rp_norm)
                 && rn > self.refine_floor * (1.0 + self.norm_b))
         };
         if !converged(rn) {
-            let mut z = self.schur.solve(&r, &mut b.sb);
+            let mut z = self.schur.solve(&b.residual, &mut b.sb);
             let mut p = z.clone();
-            let mut rz = dot(&r, &z);
+            let mut rz = dot(&b.residual, &z);
             for _ in 0..self.passes {
                 // q = M p; the images of p kept for the update.
                 op_at_into(red, &p, &mut b.aty);
@@ -1403,26 +1400,28 @@ impl Direction<'_> {
                 axpy_in_place(dx, alpha, &b.tmp);
                 // The true residual, not the recurrence's.
                 op_a_into(red, dx, &mut b.ah);
-                let r_new: Vec<f64> = self.rp_red.iter().zip(&b.ah).map(|(a, b)| a - b).collect();
-                let rn_new = norm2(&r_new);
+                for ((r, p), a) in b.trial.iter_mut().zip(self.rp_red).zip(&b.ah) {
+                    *r = p - a;
+                }
+                let rn_new = norm2(&b.trial);
                 if !(rn_new < rn) {
                     dy.iter_mut().zip(&p).for_each(|(a, p)| *a -= alpha * p);
                     axpy_in_place(dz, alpha, &b.aty);
                     axpy_in_place(dx, -alpha, &b.tmp);
                     break;
                 }
-                (r, rn) = (r_new, rn_new);
+                std::mem::swap(&mut b.residual, &mut b.trial);
+                rn = rn_new;
                 if converged(rn) {
                     break;
                 }
-                z = self.schur.solve(&r, &mut b.sb);
-                let rz_new = dot(&r, &z);
+                z = self.schur.solve(&b.residual, &mut b.sb);
+                let rz_new = dot(&b.residual, &z);
                 let beta = rz_new / rz;
                 rz = rz_new;
                 p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
             }
         }
-        b.residual.copy_from_slice(&r);
         sym_in_place(dx);
         dy
     }
