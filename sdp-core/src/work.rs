@@ -426,9 +426,10 @@ impl Factor {
 
 /// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
 ///
-/// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`; a block whose `λmin` is above `−1/α` for
-/// the best `α` so far cannot lower it and is dismissed with one Sturm count (exact: the
-/// result is the same as computing every eigenvalue).
+/// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`. A block
+/// with `A + αΔA ≻ 0` for the best `α` so far (one Cholesky factorisation) cannot lower it
+/// and is dismissed before its `L⁻¹ ΔA L⁻ᵀ` is formed; so is, with one Sturm count, a block
+/// whose `λmin` is above `−1/α`.
 pub(crate) fn max_step(
     a: &[BlockValue],
     fac: &Factor,
@@ -439,32 +440,29 @@ pub(crate) fn max_step(
     let mut alpha = cap;
     for (k, (blk, d)) in a.iter().zip(da).enumerate() {
         match (blk, d) {
-            (BlockValue::Dense(_), BlockValue::Dense(dm)) => {
+            (BlockValue::Dense(am), BlockValue::Dense(dm)) => {
                 let l = fac.l[k].as_ref();
                 let n = l.nrows();
                 if n == 0 {
                     continue;
                 }
                 let (w, wt) = &mut ws.sq[k];
-                // W = L⁻¹ ΔA L⁻ᵀ
-                copy_mat(w, dm);
-                solve_lower_triangular_in_place(l, w.as_mut(), Par::Seq);
-                copy_transposed(wt, w);
-                solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
-                symmetrize_in_place(wt.as_mut());
-                // Only λ < −1/α matters.
-                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
-                // A block with I + αW ≻ 0 cannot lower α (to rounding: a successful Cholesky
-                // factorisation has a backward error of order n·ε·‖αW‖). The test costs a
-                // quarter of the tridiagonal reduction, and most blocks pass it.
-                let finite = all_finite(wt);
-                if alpha.is_finite() && finite {
+                // A block with A + αΔA ≻ 0 cannot lower α: one Cholesky factorisation of
+                // the trial point, before any triangular solve (three blocks in four pass
+                // it on Theorem 1). Its backward error, of order n·ε·‖A + αΔA‖, is what the
+                // step's own check (`step_inside`) accepts as well; the step taken is
+                // `γ α` with γ < 1, which keeps the fraction 1 − γ of `A` itself. A
+                // direction with a NaN or an infinity goes on to the eigenvalue (NaN: no step).
+                if alpha.is_finite() && all_finite(dm) {
                     for j in 0..n {
-                        let (wc, tc) = (w.col_as_slice_mut(j), wt.col_as_slice(j));
+                        let (wc, ac, dc) = (
+                            w.col_as_slice_mut(j),
+                            am.col_as_slice(j),
+                            dm.col_as_slice(j),
+                        );
                         for i in j..n {
-                            wc[i] = alpha * tc[i];
+                            wc[i] = ac[i] + alpha * dc[i];
                         }
-                        wc[j] += 1.0;
                     }
                     if llt::factor::cholesky_in_place(
                         w.as_mut(),
@@ -478,6 +476,15 @@ pub(crate) fn max_step(
                         continue;
                     }
                 }
+                // W = L⁻¹ ΔA L⁻ᵀ
+                copy_mat(w, dm);
+                solve_lower_triangular_in_place(l, w.as_mut(), Par::Seq);
+                copy_transposed(wt, w);
+                solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
+                symmetrize_in_place(wt.as_mut());
+                // Only λ < −1/α matters.
+                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                let finite = all_finite(wt);
                 let lam = min_eigenvalue_below(
                     wt.as_mut(),
                     finite,
