@@ -5,8 +5,9 @@
 #   scripts/peers-table.sh [-n N] [--timeout S] [--ours-cmd CMD] [-o FILE] [PROBLEM ...]
 #
 #   PROBLEM    SDPLIB names (looked up in ../shared/sdplib), paper-LMI names (looked up in
-#              ../shared/paper-lmis) or paths to .dat-s files. Default: control1-5 hinf1-4
-#              truss1-4 theta1-2 qap5-6 mcp100 gpp100 arch0 thm1_n4_R1 thm1_n4_R1_scaled.
+#              ../shared/paper-lmis) or paths to .dat-s files. Default: every file of
+#              ../shared/sdplib (26, all with m <= 500), then thm1_n4_R1 and
+#              thm1_n4_R1_scaled.
 #   -n N       runs per solver and problem, median reported (default 3)
 #   --timeout S  per-run limit in seconds (default 300); a timeout shows as "fail"
 #   --ours-cmd CMD  our solver; the file is appended, or substituted for {}. Default:
@@ -20,7 +21,9 @@
 # run interleaved, N times each, in the same run; times are process wall times
 # (python time.perf_counter around the subprocess). Prints the table (columns: problem, m,
 # ours, csdp, sdpa, ours/faster peer, our status, objectives) and the geometric mean of
-# ours/faster peer over the SDPLIB problems and over those with m <= 500. Progress goes to
+# ours/faster peer over the SDPLIB problems, over those with m <= 500 and over the 20 of the
+# tables before 2026-12-17 (which left out hinf5-8, infp1 and infd1). A peer's
+# infeasibility declaration counts as its answer (CSDP prints no objective then). Progress goes to
 # stderr. Needs python3; the work is done by scripts/peers_table.py.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)

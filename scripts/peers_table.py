@@ -25,7 +25,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SDPLIB = [
+# The tables before 2026-12-17 covered these 20 problems (hinf5–8, infp1 and infd1 left out);
+# their geometric mean is still printed, for comparison with those tables.
+EARLIER_20 = [
     "control1", "control2", "control3", "control4", "control5",
     "hinf1", "hinf2", "hinf3", "hinf4",
     "truss1", "truss2", "truss3", "truss4",
@@ -99,6 +101,10 @@ def run_csdp(path, timeout):
     m = re.search(r"^Primal objective value:\s*(\S+)", out, re.M)
     st = re.search(r"^(Success|Partial Success|Failure|Declared \w+ \w+)", out, re.M)
     status = st.group(1) if st else f"exit {cp.returncode}"
+    infeasible = re.search(r"^Success: SDP is (primal|dual) infeasible", out, re.M)
+    if infeasible:
+        # No objective is printed; the declaration is CSDP's answer.
+        return wall, INFEASIBLE, f"{infeasible.group(1)} infeasible"
     if m is None or status.startswith("Failure"):
         return wall, None, status
     return wall, float(m.group(1)), status
@@ -123,6 +129,10 @@ def run_sdpa(path, timeout, tmp):
     return wall, float(m.group(1)), status
 
 
+# Stands for the objective of a solver's infeasibility declaration (CSDP prints none).
+INFEASIBLE = float("nan")
+
+
 def fmt_t(res):
     return "fail" if res["fail"] else f"{res['t']:.3f}"
 
@@ -130,6 +140,8 @@ def fmt_t(res):
 def fmt_obj(res, ok_status):
     if res["obj"] is None:
         return "fail"
+    if math.isnan(res["obj"]):
+        return res["status"]
     s = f"{res['obj']:.7g}"
     if res["status"] not in ok_status:
         s += f" ({res['status']})"
@@ -173,7 +185,8 @@ def main():
     ensure_built(ours_cmd)
 
     sdplib, paper = Path(a.sdplib), Path(a.paper)
-    names = a.problems or DEFAULT_SDPLIB + DEFAULT_PAPER
+    default_sdplib = sorted(p.name[: -len(".dat-s")] for p in sdplib.glob("*.dat-s"))
+    names = a.problems or default_sdplib + DEFAULT_PAPER
     probs = []
     for n in names:
         p = Path(n)
@@ -227,6 +240,9 @@ def main():
               f"({len(sd)} problems)")
     md.append(f"Geometric mean of ours/faster peer over the SDPLIB problems with m ≤ 500: "
               f"{geomean([r[4] for r in small]):.3f} ({len(small)} problems)")
+    earlier = [r for r in sd if r[0] in EARLIER_20]
+    md.append(f"Geometric mean over the 20 problems of the earlier tables (without hinf5–8, infp1, "
+              f"infd1): {geomean([r[4] for r in earlier]):.3f} ({len(earlier)} problems)")
     md.append("")
     md.append(f"Median of {a.n} runs per solver, process wall time, timeout {a.timeout:g} s; "
               f"ours = `{' '.join(Path(x).name if i == 0 else x for i, x in enumerate(ours_cmd))}`.")

@@ -794,7 +794,7 @@ pub(crate) fn run(
             // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
             // on to the iteration or time limit, so the iteration count depended on the
             // machine's speed; the answer, the best iterate, does not change). On a small
-            // problem a double-double phase that stalls is run again in quad-double
+            // problem a double-double phase that stalls is run again in triple-double
             // (`refine::run`), with the count reset above.
             let w = worst_measure(&me);
             if w < 0.9 * eg_best {

@@ -12,7 +12,7 @@
 //!
 //! The corrector keeps the fraction σ of the primal residual and both sides take one step
 //! length, so the iterates follow the infeasible central path (see [`iterate`]); on small
-//! problems a double-double end game that stalls is run again in quad-double (see [`run`]).
+//! problems a double-double end game that stalls is run again in triple-double (see [`run`]).
 //!
 //! Everything is measured, as in the main loop, on the iterate rounded to `f64` in the
 //! user's units, so `optimal` means exactly what it means there.
@@ -28,11 +28,17 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 /// The double-double scalar.
 type D = faer::fx128;
 
-/// The quad-double scalar (four doubles, about 64 significant digits).
-type Q = multi::Multi<4>;
+/// The triple-double scalar (three doubles, about 48 significant digits) of the rerun on
+/// small problems ([`run`]). Quad-double (`Multi<4>`), which the rerun was written with,
+/// gave the same answers at 1.7× the cost (measured 2026-12-17: hinf5, hinf7 and hinf8 at
+/// 1e-7 and 1e-8, the file and 40 renumberings each, every status and worst DIMACS error
+/// the same; hinf5 at 1e-7 `optimal` for the file and 200 renumberings, 201 of 201; an
+/// iteration on hinf8 3.9 ms against 6.6 ms): what limits those problems is the `f64`
+/// rounding of the answer and the method, not the digits past the 48th.
+type Q = multi::Multi<3>;
 
 /// The arithmetic the end game runs in: double-double ([`D`], with the hand-vectorised
-/// [`kernel`]s) or, for small problems where double-double is not enough, quad-double
+/// [`kernel`]s) or, for small problems where double-double is not enough, triple-double
 /// ([`Q`]). The slice operations are the inner loops; their defaults are plain loops.
 pub(crate) trait Real:
     Copy
@@ -554,18 +560,18 @@ pub(crate) struct EndGame<'a> {
 }
 
 /// Largest [`iteration_cost`] (in double-double multiply-adds) for which a double-double
-/// end game that stalls goes on in quad-double. A quad-double multiply-add costs about a
-/// hundred double-double ones here, so this keeps those iterations near a millisecond
-/// (hinf5: 9.6e3).
-const QUAD_MAX_COST: f64 = 3e4;
+/// end game that stalls goes on in triple-double ([`Q`]). A triple-double iteration costs
+/// about twenty double-double ones here (hinf8: 3.9 ms against 0.2 ms), so this keeps those
+/// iterations at a few milliseconds (hinf5: 9.6e3).
+const TRIPLE_MAX_COST: f64 = 3e4;
 
 /// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
-/// rounding ([`Verdict`]); on small problems ([`QUAD_MAX_COST`]) a double-double phase that
-/// stalls or fails is run again in quad-double from the same start, the callback told so by
+/// rounding ([`Verdict`]); on small problems ([`TRIPLE_MAX_COST`]) a double-double phase that
+/// stalls or fails is run again in triple-double ([`Q`]) from the same start, the callback told so by
 /// its last argument (`true` on the first iterate of that phase), and the better of the two
 /// phases' best iterates is returned.
 ///
-/// Why quad-double: where the SDPA x diverges (hinf5: |y| → 1e6–1e7 here), the Schur
+/// Why more than double-double: where the SDPA x diverges (hinf5: |y| → 1e6–1e7 here), the Schur
 /// complement's eigenvalue along the direction y diverges in falls like `X_v / t` (the
 /// primal mass and the dual growth along it) while the largest grows like `‖X‖ ‖Z⁻¹‖`, and
 /// near μ ≈ 2e-7 its condition passes 1/ε_dd ≈ 1e32: the double-double Cholesky then
@@ -579,7 +585,8 @@ const QUAD_MAX_COST: f64 = 3e4;
 /// 1e-7: 4 of 11 orderings `optimal`); with the corrector of [`iterate`] (η = σ, one step
 /// length) it is what lets the iterates go on: hinf5 at 1e-7, the file and 80 renumberings
 /// of its variables, 80 of 81 `optimal` with the quad-double phase, 19 of 31 without
-/// (measured 2026-12-16 at 810f1be).
+/// (measured 2026-12-16 at 810f1be). The rerun is now in triple-double, which gives the
+/// same answers at less cost (see [`Q`]).
 ///
 /// Runs at most `max_iter` iterations in all and returns the accepted iterate, or else the
 /// rounded iterate with the smallest measure seen (the starting point if none is better),
@@ -599,15 +606,15 @@ pub(crate) fn run(
         to_dd(z0),
     );
     let dd = phase(eg, start, max_iter, &mut |x, y, z| judge(x, y, z, false));
-    let quad = iteration_cost(eg.red) <= QUAD_MAX_COST
+    let rerun = iteration_cost(eg.red) <= TRIPLE_MAX_COST
         && dd.iterations < max_iter
         && matches!(dd.end, End::Stall | End::Failed);
-    let Some(((worst_d, rounded_d), _)) = dd.best.filter(|_| quad) else {
+    let Some(((worst_d, rounded_d), _)) = dd.best.filter(|_| rerun) else {
         let (xr, yr, zr) = dd.rounded;
         return (xr, yr, zr, dd.iterations);
     };
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
-        eprintln!("sdp-core: quad-double end game from the double-double one's start");
+        eprintln!("sdp-core: triple-double end game from the double-double one's start");
     }
     // From the end game's start, not from the double-double phase's best iterate: that one
     // lies where the double-double Schur complement had lost the direction y diverges in

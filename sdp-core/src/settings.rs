@@ -59,10 +59,10 @@ pub struct Settings {
     /// estimated under 0.25 s is not limited by it, others get at least 40 iterations. It
     /// also stops after 15 iterations without a 10 % gain, and at the time limit. On problems
     /// whose end-game iteration is estimated below 3e4 multiply-adds (SDPLIB's hinf family),
-    /// a double-double end game that stalls is run again in quad-double from the same start,
-    /// within the same iteration limits: about 6 ms an iteration there, so such a solve can
-    /// take a few tenths of a second (hinf5 and hinf7 at 1e-8: 0.3–0.8 s on a loaded 2-core
-    /// machine, against 0.01 s for the double-double end game alone).
+    /// a double-double end game that stalls is run again in triple-double from the same
+    /// start, within the same iteration limits: about 4 ms an iteration there, so such a
+    /// solve can take a few tenths of a second (hinf5 and hinf7 at 1e-8: 0.2–0.3 s on a
+    /// loaded 2-core machine, against 0.01 s for the double-double end game alone).
     pub extended_time_factor: f64,
     /// Keep an interior iterate of the solve in [`Solution::warm_start`] (default false), to
     /// start the next solve of a problem with the same structure and nearby data from it

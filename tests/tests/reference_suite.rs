@@ -75,7 +75,7 @@ const SHORTFALL_DIMACS: f64 = 2e-7;
 /// Problems of [`SHORTFALL`] that must be `optimal` when solved at tolerance 1e-7, as given
 /// and with their variables renumbered ([`OPTIMAL_AT_1E7_PERMUTATIONS`]). hinf5 is on the list since the
 /// end game keeps the fraction σ of the primal residual, takes one step length for both
-/// sides and goes on in quad-double after a double-double stall (measured 2026-12-16: the
+/// sides and goes on in higher precision after a double-double stall (measured 2026-12-16: the
 /// file and 200 renumberings, all 201 `optimal`; before, 30 of 201 and 1 of the file and
 /// the six renumberings checked here).
 const OPTIMAL_AT_1E7: &[&str] = &["hinf5", "hinf7"];
