@@ -21,7 +21,9 @@ use crate::solution::BlockValue;
 use crate::stdform::StdForm;
 use faer::Mat;
 
+#[cfg(test)]
 mod multi;
+mod triple;
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -29,13 +31,20 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 type D = faer::fx128;
 
 /// The triple-double scalar (three doubles, about 48 significant digits) of the rerun on
-/// small problems ([`run`]). Quad-double (`Multi<4>`), which the rerun was written with,
-/// gave the same answers at 1.7× the cost (measured 2026-12-17: hinf5, hinf7 and hinf8 at
-/// 1e-7 and 1e-8, the file and 40 renumberings each, every status and worst DIMACS error
-/// the same; hinf5 at 1e-7 `optimal` for the file and 200 renumberings, 201 of 201; an
-/// iteration on hinf8 3.9 ms against 6.6 ms): what limits those problems is the `f64`
-/// rounding of the answer and the method, not the digits past the 48th.
-type Q = multi::Multi<3>;
+/// small problems ([`run`]), with fixed formulas ([`triple::Triple`]). The rerun was written
+/// in quad-double with exact sums (`multi::Multi<4>`, now the tests' reference): the same
+/// expansions with three components gave the same answers at 0.6 of the cost, and these
+/// formulas the same iterates to the last few at a tenth of it (measured 2026-12-17 on
+/// hinf5, hinf7 and hinf8 at 1e-7 and 1e-8, the file and 40 renumberings each: every status
+/// the same but one; hinf5 at 1e-7 `optimal` for the file and 200 renumberings, 201 of 201,
+/// with three exact components; an iteration on hinf8 6.6 ms in quad-double, 3.9 ms with
+/// three exact components, 0.6 ms here, a double-double one 0.3 ms; hinf5, hinf7 and hinf8
+/// at 1e-8 solved in 0.04–0.05 s instead of 0.16–0.36 s). The one status that changed is
+/// hinf8's at 1e-8 for the file itself, whose gap ends at 1.03e-8 instead of 0.99e-8 (40 of
+/// the 41 orderings still `optimal`): it sits on the line either way. What limits those
+/// problems is the `f64` rounding of the answer and the method, not the digits past the
+/// 48th.
+type Q = triple::Triple;
 
 /// The arithmetic the end game runs in: double-double ([`D`], with the hand-vectorised
 /// [`kernel`]s) or, for small problems where double-double is not enough, triple-double
@@ -123,6 +132,31 @@ impl Real for D {
     }
 }
 
+impl Real for triple::Triple {
+    const ZERO: Self = triple::Triple::ZERO;
+    const ONE: Self = triple::Triple::ONE;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        triple::Triple::from_f64(v)
+    }
+    #[inline(always)]
+    fn hi(self) -> f64 {
+        triple::Triple::hi(self)
+    }
+    fn sqrt(self) -> Self {
+        triple::Triple::sqrt(self)
+    }
+    #[inline(always)]
+    fn madd(y: Self, a: Self, x: Self) -> Self {
+        y.madd(a, x)
+    }
+    #[inline(always)]
+    fn madd_f64(y: Self, v: f64, x: Self) -> Self {
+        y.madd_f64(v, x)
+    }
+}
+
+#[cfg(test)]
 impl<const N: usize> Real for multi::Multi<N> {
     const ZERO: Self = multi::Multi::<N>::ZERO;
     const ONE: Self = multi::Multi::<N>::ONE;

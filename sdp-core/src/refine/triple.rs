@@ -1,0 +1,278 @@
+//! Triple-double arithmetic with fixed formulas: a value is the unevaluated sum of three
+//! doubles, about 159 significant bits.
+//!
+//! [`super::multi::Multi`] forms the exact sum of every partial product and rounds it
+//! (correct by construction, error relative to the result); here each operation sums its
+//! terms by order of magnitude with error-free transformations (`two_sum`, `two_prod`) and
+//! drops what lies below the third component, as the QD library does for its quad-double
+//! "sloppy" operations. The error of `y + a·x` is then of order `ε³ (|y| + |a| |x|)`
+//! (ε = 2⁻⁵³), relative to the terms rather than to the result — the error model of any
+//! fixed-precision arithmetic, and what the end game's analysis assumes (its direction
+//! errors are `ε_T ‖X‖ ‖Z⁻¹‖ ‖Δy‖`). About ten times fewer operations than the exact sums
+//! (measured against them in the tests below).
+
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A triple-double `hi + mid + lo`, `hi` the value rounded to a double (within an ulp).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Triple(pub [f64; 3]);
+
+/// `a + b` exactly, as `(s, e)` with `s = fl(a + b)`.
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a · b` exactly, as `(p, e)` with `p = fl(a · b)` (a fused multiply-add).
+#[inline(always)]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// The terms of orders 1, ε and ε² (`s0`, the ε terms, the ε² sum) as a normalised
+/// triple: the ε terms are summed with their errors carried to the ε² sum, then two
+/// renormalising sweeps from the bottom, so that the leading component is the value
+/// rounded to a double even after cancellation among the leading terms.
+#[inline(always)]
+fn finish(s0: f64, r0: f64, eps: [f64; 3], mut eps2: f64) -> Triple {
+    let (mut s1, q) = two_sum(r0, eps[0]);
+    eps2 += q;
+    let (t, q) = two_sum(s1, eps[1]);
+    s1 = t;
+    eps2 += q;
+    let (t, q) = two_sum(s1, eps[2]);
+    s1 = t;
+    eps2 += q;
+    renormalise(s0, s1, eps2)
+}
+
+/// Two sweeps of `two_sum` from the smallest component up.
+#[inline(always)]
+fn renormalise(a: f64, b: f64, c: f64) -> Triple {
+    let (b, c) = two_sum(b, c);
+    let (a, b) = two_sum(a, b);
+    let (b, c) = two_sum(b, c);
+    let (a, b) = two_sum(a, b);
+    Triple([a, b, c])
+}
+
+impl Triple {
+    /// Zero.
+    pub const ZERO: Self = Triple([0.0; 3]);
+
+    /// One.
+    pub const ONE: Self = Triple([1.0, 0.0, 0.0]);
+
+    /// The value of one double.
+    #[inline(always)]
+    pub fn from_f64(v: f64) -> Self {
+        Triple([v, 0.0, 0.0])
+    }
+
+    /// The leading component.
+    #[inline(always)]
+    pub fn hi(self) -> f64 {
+        self.0[0]
+    }
+
+    /// `self + a · b`.
+    #[inline(always)]
+    pub fn madd(self, a: Self, b: Self) -> Self {
+        let ([y0, y1, y2], [a0, a1, a2], [b0, b1, b2]) = (self.0, a.0, b.0);
+        let (p00, e00) = two_prod(a0, b0);
+        let (p01, e01) = two_prod(a0, b1);
+        let (p10, e10) = two_prod(a1, b0);
+        let t2 = a0.mul_add(b2, a1.mul_add(b1, a2 * b0));
+        let (s0, r0) = two_sum(y0, p00);
+        let (s1, q) = two_sum(y1, e00);
+        finish(s0, r0, [s1, p01, p10], q + y2 + e01 + e10 + t2)
+    }
+
+    /// `self + v · b` for a double `v`.
+    #[inline(always)]
+    pub fn madd_f64(self, v: f64, b: Self) -> Self {
+        let ([y0, y1, y2], [b0, b1, b2]) = (self.0, b.0);
+        let (p0, e0) = two_prod(v, b0);
+        let (p1, e1) = two_prod(v, b1);
+        let (s0, r0) = two_sum(y0, p0);
+        finish(s0, r0, [y1, e0, p1], y2 + e1 + v * b2)
+    }
+
+    /// `1 / self` by Newton's method from the double reciprocal (53, 106, 212 bits).
+    fn recip(self) -> Self {
+        let mut r = Self::from_f64(1.0 / self.0[0]);
+        for _ in 0..2 {
+            // r ← r + r (1 − self · r)
+            let res = Self::ONE.madd(-self, r);
+            r = r.madd(r, res);
+        }
+        r
+    }
+
+    /// The square root, by Newton's method on `1/√a` from the double value.
+    pub fn sqrt(self) -> Self {
+        if self.0[0] <= 0.0 {
+            return Self::from_f64(if self.0[0] == 0.0 { 0.0 } else { f64::NAN });
+        }
+        let half = Self::from_f64(0.5);
+        let mut x = Self::from_f64(1.0 / self.0[0].sqrt());
+        for _ in 0..2 {
+            let res = Self::ONE - self * x * x;
+            x = x.madd(x * half, res);
+        }
+        let s = self * x;
+        // s + (a − s²) x / 2
+        let res = self.madd(-s, s);
+        s.madd(res * x, half)
+    }
+}
+
+impl Add for Triple {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, b: Self) -> Self {
+        let ([a0, a1, a2], [b0, b1, b2]) = (self.0, b.0);
+        let (s0, r0) = two_sum(a0, b0);
+        let (s1, q) = two_sum(a1, b1);
+        finish(s0, r0, [s1, 0.0, 0.0], q + a2 + b2)
+    }
+}
+
+impl Neg for Triple {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Triple(self.0.map(|v| -v))
+    }
+}
+
+impl Sub for Triple {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, b: Self) -> Self {
+        self + (-b)
+    }
+}
+
+impl Mul for Triple {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        Self::ZERO.madd(self, b)
+    }
+}
+
+impl Div for Triple {
+    type Output = Self;
+    /// `a / b = a · (1/b)`, corrected once: `q + (a − b q) / b`.
+    fn div(self, b: Self) -> Self {
+        let r = b.recip();
+        let q = self * r;
+        let res = self.madd(-b, q);
+        q.madd(res, r)
+    }
+}
+
+impl AddAssign for Triple {
+    #[inline(always)]
+    fn add_assign(&mut self, b: Self) {
+        *self = *self + b;
+    }
+}
+
+impl SubAssign for Triple {
+    #[inline(always)]
+    fn sub_assign(&mut self, b: Self) {
+        *self = *self - b;
+    }
+}
+
+impl MulAssign for Triple {
+    #[inline(always)]
+    fn mul_assign(&mut self, b: Self) {
+        *self = *self * b;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::multi::Multi;
+    use super::Triple;
+
+    /// The exact reference (quad-double with exact sums).
+    type Q = Multi<4>;
+
+    fn exact(t: Triple) -> Q {
+        Q::from_f64(t.0[0]) + Q::from_f64(t.0[1]) + Q::from_f64(t.0[2])
+    }
+
+    /// A reproducible triple with a full tail; every seventh has its leading part made to
+    /// cancel against `partner` (the hard case for sums).
+    fn sample(k: u64) -> Triple {
+        let mut s = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = next() * 10f64.powi((k % 7) as i32 - 3);
+        let (b, c) = (a * next() * 2e-16, a * next() * 4e-32);
+        let t = Triple::from_f64(a) + Triple::from_f64(b) + Triple::from_f64(c);
+        Triple(t.0)
+    }
+
+    /// `|t − r|` over `scale`, computed exactly enough in quad-double.
+    fn err(t: Triple, r: Q, scale: f64) -> f64 {
+        let d = exact(t) - r;
+        d.0.iter().sum::<f64>().abs() / scale
+    }
+
+    /// Each operation against the exact sums, relative to the size of its terms, with
+    /// the leading component the value rounded to a double; cancellation included.
+    #[test]
+    fn operations_match_exact_sums_to_triple_double_precision() {
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            let (a, b, mut c) = (sample(k), sample(k + 5000), sample(k + 9000));
+            if k % 3 == 0 {
+                // c ≈ −a·b: the product cancels the leading terms of c.
+                let p = exact(a) * exact(b);
+                c = Triple([-p.0[0], -p.0[1] * (1.0 + 1e-9), 0.0]);
+            }
+            let (qa, qb, qc) = (exact(a), exact(b), exact(c));
+            let scale = c.hi().abs() + a.hi().abs() * b.hi().abs();
+            let m = c.madd(a, b);
+            let e = err(m, qc + qa * qb, scale);
+            worst = worst.max(e);
+            assert!(e < 1e-46, "madd {k}: {e:e}");
+            // The leading component is the result rounded to a double (within an ulp).
+            let r = (qc + qa * qb).0.iter().sum::<f64>();
+            assert!(
+                (m.hi() - r).abs() <= 2.0 * f64::EPSILON * r.abs(),
+                "madd {k}: hi"
+            );
+            let e = err(a + c, qa + qc, a.hi().abs() + c.hi().abs());
+            assert!(e < 1e-46, "add {k}: {e:e}");
+            let e = err(c.madd_f64(a.hi(), b), qc + Q::from_f64(a.hi()) * qb, scale);
+            assert!(e < 1e-46, "madd_f64 {k}: {e:e}");
+            let q = a / b;
+            assert!(err(q * b, qa, a.hi().abs()) < 1e-45, "div {k}");
+            let s = (a * a).sqrt();
+            let abs = if a.hi() < 0.0 { -a } else { a };
+            assert!(err(s, exact(abs), a.hi().abs()) < 1e-45, "sqrt {k}");
+        }
+        assert!(worst > 0.0, "the reference sees the rounding");
+    }
+
+    #[test]
+    fn one_third_has_about_159_bits() {
+        let third = Triple::ONE / Triple::from_f64(3.0);
+        let back = third * Triple::from_f64(3.0) - Triple::ONE;
+        assert!(back.0.iter().sum::<f64>().abs() < 1e-47);
+        assert_eq!(Triple::from_f64(2.0).sqrt().hi(), 2f64.sqrt());
+    }
+}
