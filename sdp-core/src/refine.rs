@@ -37,11 +37,11 @@ type D = faer::fx128;
 /// formulas the same iterates to the last few at a tenth of it (measured 2026-12-17 on
 /// hinf5, hinf7 and hinf8 at 1e-7 and 1e-8, the file and 40 renumberings each: every status
 /// the same but one; hinf5 at 1e-7 `optimal` for the file and 200 renumberings, 201 of 201,
-/// with three exact components; an iteration on hinf8 6.6 ms in quad-double, 3.9 ms with
+/// with both, in 0.008 s median and 0.028 s at most with these formulas; an iteration on hinf8 6.6 ms in quad-double, 3.9 ms with
 /// three exact components, 0.6 ms here, a double-double one 0.3 ms; hinf5, hinf7 and hinf8
 /// at 1e-8 solved in 0.04–0.05 s instead of 0.16–0.36 s). The one status that changed is
-/// hinf8's at 1e-8 for the file itself, whose gap ends at 1.03e-8 instead of 0.99e-8 (40 of
-/// the 41 orderings still `optimal`): it sits on the line either way. What limits those
+/// hinf8's at 1e-8 for the file itself, whose gap ends at 1.03e-8 instead of 0.99e-8 (100
+/// of its 101 orderings, the file and 100 renumberings, still `optimal`): it sits on the line either way. What limits those
 /// problems is the `f64` rounding of the answer and the method, not the digits past the
 /// 48th.
 type Q = triple::Triple;

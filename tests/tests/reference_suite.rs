@@ -60,8 +60,8 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
 /// on the line: its worst error, the gap (dominated by `yᵀR_p` with |y| ≈ 1e7), ends within
 /// a few per cent of 1e-8 either side depending on the rounding (2026-12-17, the file and 40
 /// renumberings: 41 of 41 `optimal` with the triple-double rerun in exact sums, 40 of 41
-/// with its fixed formulas — the file itself at 1.03e-8 — and identical iterates up to the
-/// last few). So it is listed here, and must be `optimal` at 1e-7. For them the test demands the honest status
+/// with its fixed formulas — the file itself at 1.03e-8; 100 of 101 with 100 renumberings —
+/// and identical iterates up to the last few). So it is listed here, and must be `optimal` at 1e-7. For them the test demands the honest status
 /// `reduced_accuracy` (never a wrong `optimal`), every DIMACS error below
 /// [`SHORTFALL_DIMACS`], the objective by the README's rule, and — the criterion,
 /// all six DIMACS errors ≤ 1e-7 with status `optimal` — a solve at tolerance 1e-7
