@@ -41,15 +41,22 @@ pub fn is_positive_definite(a: MatRef<'_, f64>) -> bool {
 /// to full precision. Only one eigenvalue is needed for a step length, and this costs about
 /// half of a full eigenvalue decomposition.
 pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
+    min_eigenvalue_below(a, f64::INFINITY).unwrap_or(f64::INFINITY)
+}
+
+/// As [`min_eigenvalue`], but `None` when the smallest eigenvalue is not below `threshold`
+/// (NaN on non-finite input).
+pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option<f64> {
     let n = a.nrows();
     if n == 0 {
-        return f64::INFINITY;
+        return None;
     }
     if n == 1 {
-        return a[(0, 0)];
+        let v = a[(0, 0)];
+        return (v.is_nan() || v < threshold).then_some(v);
     }
     if !a.norm_max().is_finite() {
-        return f64::NAN;
+        return Some(f64::NAN);
     }
     let mut t = Mat::<f64>::zeros(n, n);
     t.copy_from_triangular_lower(a);
@@ -69,18 +76,13 @@ pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
     );
     let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
     let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
-    tridiagonal_min_eigenvalue(&d, &e)
+    tridiagonal_min_eigenvalue_below(&d, &e, threshold)
 }
 
 /// The smallest eigenvalue of the symmetric tridiagonal matrix with diagonal `d` and
-/// off-diagonal `e`, by bisection on the Sturm count inside the Gershgorin interval.
-fn tridiagonal_min_eigenvalue(d: &[f64], e: &[f64]) -> f64 {
-    tridiagonal_min_eigenvalue_below(d, e, f64::INFINITY).unwrap_or(f64::NAN)
-}
-
-/// As `tridiagonal_min_eigenvalue`, but `None` when the smallest eigenvalue is not below
-/// `threshold` (found with one Sturm count, so a block that cannot limit a step costs
-/// `O(n)` instead of a bisection).
+/// off-diagonal `e`, by bisection on the Sturm count inside the Gershgorin interval; `None`
+/// when it is not below `threshold` (found with one Sturm count, so a block that cannot
+/// limit a step costs `O(n)` instead of a bisection).
 pub(crate) fn tridiagonal_min_eigenvalue_below(
     d: &[f64],
     e: &[f64],

@@ -40,7 +40,7 @@ type D = faer::fx128;
 /// with both, in 0.008 s median and 0.028 s at most with these formulas; an iteration on hinf8 6.6 ms in quad-double, 3.9 ms with
 /// three exact components, 0.6 ms here, a double-double one 0.3 ms; hinf5, hinf7 and hinf8
 /// at 1e-8 solved in 0.04–0.05 s instead of 0.16–0.36 s). The one status that changed is
-/// hinf8's at 1e-8 for the file itself, whose gap ends at 1.03e-8 instead of 0.99e-8 (100
+/// hinf8's at 1e-8 for the file itself, whose gap ends at 1.03e-8 instead of 0.99e-8 (99–100
 /// of its 101 orderings, the file and 100 renumberings, still `optimal`): it sits on the line either way. What limits those
 /// problems is the `f64` rounding of the answer and the method, not the digits past the
 /// 48th.
@@ -411,10 +411,12 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
         .collect()
 }
 
-/// Largest `α` with `A + α ΔA ⪰ 0`: `λmin(L⁻¹ ΔA L⁻ᵀ)` formed in double-double, its
-/// eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them).
-fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>]) -> f64 {
-    let mut alpha = f64::INFINITY;
+/// `min(cap, largest α with A + α ΔA ⪰ 0)`: `λmin(L⁻¹ ΔA L⁻ᵀ)` formed in double-double,
+/// its eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them), and
+/// only for blocks that can lower the step below `cap` and the other blocks' (as in the
+/// `f64` phase's `max_step`; on hinf1 three blocks in four were dismissed that way).
+fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>], cap: f64) -> f64 {
+    let mut alpha = cap;
     for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
         match (blk, dblk) {
             (DBlock::Dense(_), DBlock::Dense(dm)) => {
@@ -425,12 +427,22 @@ fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>]
                 dd::solve_lower_in_place(l, &mut wt);
                 let n = wt.nrows();
                 let s = Mat::from_fn(n, n, |i, j| 0.5 * (wt[(i, j)].hi() + wt[(j, i)].hi()));
-                let lam = crate::linalg::min_eigenvalue(s.as_ref());
-                if lam.is_nan() {
-                    return 0.0;
+                // Only λ < −1/α can lower α: a block with I + αS ≻ 0 (one Cholesky
+                // factorisation) or λmin above −1/α (one Sturm count) is dismissed.
+                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                if alpha.is_finite() {
+                    let shifted = Mat::from_fn(n, n, |i, j| {
+                        alpha * s[(i, j)] + if i == j { 1.0 } else { 0.0 }
+                    });
+                    if crate::linalg::is_positive_definite(shifted.as_ref()) {
+                        continue;
+                    }
                 }
-                if lam < 0.0 {
-                    alpha = alpha.min(-1.0 / lam);
+                match crate::linalg::min_eigenvalue_below(s.as_ref(), threshold) {
+                    None => {}
+                    Some(lam) if lam.is_nan() => return 0.0,
+                    Some(lam) if lam < 0.0 => alpha = alpha.min(-1.0 / lam),
+                    Some(_) => {}
                 }
             }
             (DBlock::Diag(x), DBlock::Diag(dx)) => {
@@ -866,8 +878,8 @@ fn iterate<T: Real>(
             (dx, dyv, dz)
         };
     let (dxa, _, dza) = direction(T::ZERO, T::ZERO, None);
-    let ap = max_step(x, &lx, &dxa).min(1.0);
-    let ad = max_step(z, &lz, &dza).min(1.0);
+    let ap = max_step(x, &lx, &dxa, 1.0);
+    let ad = max_step(z, &lz, &dza, 1.0);
     let mu_aff = inner(
         &axpy(x, T::from_f64(ap), &dxa),
         &axpy(z, T::from_f64(ad), &dza),
@@ -893,8 +905,8 @@ fn iterate<T: Real>(
     // full feasibility (it only sets σ and the second-order term).
     let (dx, dy, dz) = direction(T::from_f64(sigma) * mu, T::from_f64(sigma), Some(&corr));
     let gamma = 0.9 + 0.09 * ap.min(ad);
-    let ap = (gamma * max_step(x, &lx, &dx)).min(1.0);
-    let ad = (gamma * max_step(z, &lz, &dz)).min(1.0);
+    let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma)).min(1.0);
+    let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma)).min(1.0);
     // One step length for both sides, as on the infeasible central path: with η = σ both
     // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
     // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
