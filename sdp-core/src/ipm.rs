@@ -375,6 +375,7 @@ pub(crate) fn run(
     let mut stall = 0usize;
     let (mut x_factored, mut z_factored) = (false, false);
     let mut since_best = 0usize;
+    let mut mu_at_best = f64::INFINITY;
     let mut best_worst: Option<f64> = None;
     let mut previous_tick = start.elapsed().as_secs_f64();
     let mut dependent_cert = if keep.len() < m {
@@ -467,6 +468,7 @@ pub(crate) fn run(
                 }
             }
             since_best = 0;
+            mu_at_best = meas.mu;
         } else {
             since_best += 1;
         }
@@ -503,7 +505,14 @@ pub(crate) fn run(
         // Or, with the end game available, the first iterate that does not improve on a best
         // one within NEAR_TOLERANCE of the tolerances: there the double phase has reached
         // the accuracy of its directions.
+        // Or, with the end game available, STALL_MU_ITERATIONS iterates without progress
+        // while μ fell STALL_MU_FALL times below the best one's: the gap is then not
+        // ⟨X, Z⟩ but yᵀR_p, which double precision does not lower.
         if (since_best >= 5 && best_worst.is_some_and(|b| b <= stalled_below))
+            || (end_game_available
+                && since_best >= STALL_MU_ITERATIONS
+                && best_worst.is_some_and(|b| b <= stalled_below)
+                && meas.mu * STALL_MU_FALL <= mu_at_best)
             || (end_game_available
                 && best_worst.is_some_and(|b| b <= BLOWUP_BELOW && worst > BLOWUP_FACTOR * b))
             || (end_game_available
@@ -904,6 +913,26 @@ const BLOWUP_FACTOR: f64 = 100.0;
 /// primal feasibility (2.7e-8 after 9.5e-11) and the following ones are 0.01–0.02 long,
 /// until the five-iteration rule handed over.
 const NEAR_TOLERANCE: f64 = 3.0;
+
+/// See the stall test in [`run`]: with the end game available, this many iterates in a
+/// row without a 10 % gain on the best one's worst measure, the last with μ
+/// [`STALL_MU_FALL`] times below the best one's, hand over to the end game (instead of
+/// five). The relative gap then stalls while μ falls: the gap is made by `yᵀR_p`, the
+/// primal residual at double precision's rounding level times a large `y`, and the
+/// iterates that follow never replace the end game's start (the best or the last
+/// feasible, centred iterate), so they were wasted. Measured 2026-12-17 on the SDPLIB
+/// problems and the paper's files: the end game starts from the same iterate and takes
+/// the same steps on every one, three double iterations fewer on hinf1–4, hinf6, hinf8,
+/// qap6 and control3–5 (hinf1: iterations 18–22 at a relative gap of 1.07e-5 while μ
+/// fell from 3.1e-7 to 2e-10), 30 in all; hinf5 and hinf7 unchanged. Without the μ test
+/// hinf5 and hinf7 also hand over earlier (3 and 2 iterations); after one iterate
+/// instead of two, hinf5's double phase stops at its iteration 18 (μ 26 times below
+/// iteration 17's, the primal infeasibility at 5.7e-3) before its best iterate 19, so
+/// its end game would start from iteration 17 or earlier.
+const STALL_MU_ITERATIONS: usize = 2;
+
+/// See [`STALL_MU_ITERATIONS`].
+const STALL_MU_FALL: f64 = 10.0;
 
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
 /// worst DIMACS measure.
