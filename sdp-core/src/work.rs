@@ -9,9 +9,11 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
 use faer::linalg::evd::tridiag;
 use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::reborrow::ReborrowMut;
-use faer::{Accum, Mat, MatMut, Par};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Block orders from which the dense kernels of one block use both cores (when the solve
 /// runs in parallel at all): below this, waking the pool costs more than it saves.
@@ -476,14 +478,24 @@ pub(crate) fn max_step(
                         continue;
                     }
                 }
+                // Only λ < −1/α matters.
+                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
+                if n >= LANCZOS_MIN_ORDER && all_finite(dm) {
+                    if let Some(lam) =
+                        lanczos_min_eigenvalue(l, dm.as_ref(), w, wt, &mut ws.d, &mut ws.e)
+                    {
+                        if lam < threshold {
+                            alpha = alpha.min(-1.0 / lam);
+                        }
+                        continue;
+                    }
+                }
                 // W = L⁻¹ ΔA L⁻ᵀ
                 copy_mat(w, dm);
                 solve_lower_triangular_in_place(l, w.as_mut(), Par::Seq);
                 copy_transposed(wt, w);
                 solve_lower_triangular_in_place(l, wt.as_mut(), Par::Seq);
                 symmetrize_in_place(wt.as_mut());
-                // Only λ < −1/α matters.
-                let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
                 let finite = all_finite(wt);
                 let lam = min_eigenvalue_below(
                     wt.as_mut(),
@@ -512,6 +524,103 @@ pub(crate) fn max_step(
         }
     }
     alpha
+}
+
+/// Dense blocks of at least this order take a limiting block's eigenvalue by Lanczos
+/// ([`lanczos_min_eigenvalue`]) rather than by forming `L⁻¹ ΔA L⁻ᵀ` (two triangular solves
+/// with `n` right-hand sides, `2n³`) and reducing it to tridiagonal form (`4n³/3`).
+const LANCZOS_MIN_ORDER: usize = 64;
+
+/// At most this many Lanczos steps; a block whose Ritz value has not settled by then
+/// falls back on the dense computation.
+const LANCZOS_MAX_STEPS: usize = 60;
+
+/// `λmin(L⁻¹ ΔA L⁻ᵀ)` by Lanczos with full reorthogonalisation, the operator applied as
+/// `v ↦ L⁻¹ (ΔA (L⁻ᵀ v))` (two triangular solves and a product, `3n²` a step), from a fixed
+/// pseudo-random start (so the result repeats). The smallest Ritz value is returned once it
+/// has changed by less than `1e-10` of itself twice running, or when the Krylov space is
+/// invariant; `None` after [`LANCZOS_MAX_STEPS`] (or `n`) steps. A Ritz value is never below
+/// `λmin`, so the step it gives is longer than the boundary's by that relative error at most
+/// — far inside the fraction `1 − γ ≥ 0.01` the steps keep from the boundary, and every new
+/// point must still pass its Cholesky factorisation (`step_inside`). `q` (Lanczos vectors)
+/// and `tmp` (two work columns) are `n × n` scratch; `d`, `e` hold the tridiagonal matrix.
+fn lanczos_min_eigenvalue(
+    l: MatRef<'_, f64>,
+    da: MatRef<'_, f64>,
+    q: &mut Mat<f64>,
+    tmp: &mut Mat<f64>,
+    d: &mut Vec<f64>,
+    e: &mut Vec<f64>,
+) -> Option<f64> {
+    let n = l.nrows();
+    let steps = LANCZOS_MAX_STEPS.min(n);
+    {
+        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+        let c = q.col_as_slice_mut(0);
+        for v in c.iter_mut() {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            *v = (s >> 11) as f64 / (1u64 << 53) as f64 + 0.5;
+        }
+        let norm = c.iter().map(|v| v * v).sum::<f64>().sqrt();
+        c.iter_mut().for_each(|v| *v /= norm);
+    }
+    d.clear();
+    e.clear();
+    let mut previous = f64::NAN;
+    let mut settled = 0;
+    for j in 0..steps {
+        let (mut t, mut u) = tmp.as_mut().split_at_col_mut(1);
+        let mut t = t.rb_mut().col_mut(0);
+        let mut u = u.rb_mut().col_mut(0);
+        // u = L⁻¹ ΔA L⁻ᵀ q_j
+        t.copy_from(q.col(j));
+        solve_upper_triangular_in_place(l.transpose(), t.rb_mut().as_mat_mut(), Par::Seq);
+        matmul(
+            u.rb_mut().as_mat_mut(),
+            Accum::Replace,
+            da,
+            t.rb().as_mat(),
+            1.0,
+            Par::Seq,
+        );
+        solve_lower_triangular_in_place(l, u.rb_mut().as_mat_mut(), Par::Seq);
+        let u = u.try_as_col_major_mut().expect("contiguous").as_slice_mut();
+        let qj = q.col_as_slice(j);
+        let a: f64 = qj.iter().zip(u.iter()).map(|(x, y)| x * y).sum();
+        if !a.is_finite() {
+            return None;
+        }
+        d.push(a);
+        // Full reorthogonalisation, twice ("twice is enough").
+        for _ in 0..2 {
+            for i in 0..=j {
+                let qi = q.col_as_slice(i);
+                let c: f64 = qi.iter().zip(u.iter()).map(|(x, y)| x * y).sum();
+                u.iter_mut().zip(qi).for_each(|(y, x)| *y -= c * x);
+            }
+        }
+        let b = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let theta = crate::linalg::tridiagonal_min_eigenvalue_below(d, e, f64::INFINITY)?;
+        let scale = d.iter().chain(e.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
+        if (theta - previous).abs() <= 1e-10 * theta.abs() {
+            settled += 1;
+        } else {
+            settled = 0;
+        }
+        if settled >= 2 || b <= 1e-13 * scale {
+            return Some(theta);
+        }
+        previous = theta;
+        if j + 1 == steps {
+            break;
+        }
+        e.push(b);
+        let next = q.col_as_slice_mut(j + 1);
+        next.iter_mut().zip(u.iter()).for_each(|(x, y)| *x = y / b);
+    }
+    None
 }
 
 /// The smallest eigenvalue of the symmetric `a` (lower triangle read, `a` destroyed) if it
@@ -717,7 +826,8 @@ mod tests {
     /// for a dense block, a diagonal block, with and without a binding cap.
     #[test]
     fn max_step_is_the_boundary_of_the_cone() {
-        for n in [1usize, 2, 3, 6, 11] {
+        // 70 and 100 take the Lanczos path (LANCZOS_MIN_ORDER).
+        for n in [1usize, 2, 3, 6, 11, 70, 100] {
             let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5) % 9) as f64 - 4.0);
             let a = &b * b.transpose() + Mat::<f64>::identity(n, n);
             let d = Mat::<f64>::from_fn(n, n, |i, j| ((i + 2 * j) % 5) as f64 - 3.0);
@@ -748,6 +858,42 @@ mod tests {
             ];
             let a2 = max_step(&blocks, &fac, &dirs2, f64::INFINITY, &mut ws);
             assert!((a2 - 0.125 * alpha).abs() <= 1e-14 * alpha, "n = {n}: {a2}");
+        }
+    }
+
+    /// Lanczos converges to `λmin(L⁻¹ ΔA L⁻ᵀ)` of the dense computation (faer's full
+    /// eigendecomposition of the formed matrix), for orders where it is used and for a
+    /// direction with a cluster of negative eigenvalues.
+    #[test]
+    fn lanczos_matches_the_formed_matrix() {
+        for (n, clustered) in [(64usize, false), (100, false), (100, true), (150, false)] {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5) % 9) as f64 - 4.0);
+            let a = &b * b.transpose() + Mat::<f64>::identity(n, n);
+            let d = Mat::<f64>::from_fn(n, n, |i, j| {
+                let v = ((i + 2 * j) % 5) as f64 - 3.0;
+                if clustered && i == j && i < 5 {
+                    v - 50.0
+                } else {
+                    v
+                }
+            });
+            let d = &d + d.transpose();
+            let llt = a.llt(faer::Side::Lower).expect("positive definite");
+            let l = llt.L().to_owned();
+            let (mut q, mut tmp) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+            let (mut dd, mut ee) = (Vec::new(), Vec::new());
+            let lam =
+                lanczos_min_eigenvalue(l.as_ref(), d.as_ref(), &mut q, &mut tmp, &mut dd, &mut ee)
+                    .expect("converges");
+            let mut w = d.clone();
+            solve_lower_triangular_in_place(l.as_ref(), w.as_mut(), Par::Seq);
+            let mut wt = w.transpose().to_owned();
+            solve_lower_triangular_in_place(l.as_ref(), wt.as_mut(), Par::Seq);
+            let formed = lam_min(&wt);
+            assert!(
+                (lam - formed).abs() <= 1e-9 * formed.abs(),
+                "n = {n}: Lanczos {lam} against {formed}"
+            );
         }
     }
 
