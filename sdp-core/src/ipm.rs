@@ -935,8 +935,12 @@ const STALL_MU_ITERATIONS: usize = 2;
 const STALL_MU_FALL: f64 = 10.0;
 
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
-/// worst DIMACS measure.
-const END_GAME_STALL: usize = 15;
+/// worst DIMACS measure (in each of its phases, see `refine::run`). It was 15; with 8 the
+/// answers are the same and hinf5, hinf7 and hinf8 take 14 iterations fewer at 1e-8
+/// (measured 2026-12-17: every other SDPLIB iteration count unchanged; over the file and
+/// 100 renumberings, hinf5 at 1e-7 101 of 101 `optimal` with both, 5,162 → 4,977
+/// iterations; hinf8 at 1e-8 99 of 101 with both, 7,004 → 6,395).
+const END_GAME_STALL: usize = 8;
 
 /// The end game's iteration budget from estimated costs, not from the clock, so that a
 /// solve repeats exactly on a loaded machine (with a wall-clock budget, hinf1–4 ended
