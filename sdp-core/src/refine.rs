@@ -156,31 +156,6 @@ impl Real for triple::Triple {
     }
 }
 
-#[cfg(test)]
-impl<const N: usize> Real for multi::Multi<N> {
-    const ZERO: Self = multi::Multi::<N>::ZERO;
-    const ONE: Self = multi::Multi::<N>::ONE;
-    #[inline(always)]
-    fn from_f64(v: f64) -> Self {
-        multi::Multi::from_f64(v)
-    }
-    #[inline(always)]
-    fn hi(self) -> f64 {
-        multi::Multi::hi(self)
-    }
-    fn sqrt(self) -> Self {
-        multi::Multi::sqrt(self)
-    }
-    #[inline(always)]
-    fn madd(y: Self, a: Self, x: Self) -> Self {
-        y.madd(a, x)
-    }
-    #[inline(always)]
-    fn madd_f64(y: Self, v: f64, x: Self) -> Self {
-        y.madd_f64(v, x)
-    }
-}
-
 /// One block in extended precision.
 #[derive(Clone)]
 enum DBlock<T> {

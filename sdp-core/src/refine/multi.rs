@@ -3,30 +3,16 @@
 //!
 //! Every operation forms the exact sum of its terms (error-free `two_sum` / `two_prod`) as
 //! a nonoverlapping expansion (Shewchuk's grow-expansion with zero elimination) and rounds
-//! that to `N` components by repeated approximation and exact subtraction. This is slower
-//! than the QD library's hand-scheduled formulas but correct by construction, which is what
-//! the end game on small problems needs: its cost is negligible there.
+//! that to `N` components by repeated approximation and exact subtraction: slow, but correct
+//! by construction. The end game's rerun was written with it (quad-double); it now runs in
+//! [`super::triple::Triple`], and this is the tests' exact reference for those formulas.
 
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use super::triple::{two_prod, two_sum};
+use std::ops::{Add, Mul, Neg, Sub};
 
 /// An `N`-component expansion, largest component first.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Multi<const N: usize>(pub [f64; N]);
-
-/// `a + b` exactly, as `(s, e)` with `s = fl(a + b)`.
-#[inline(always)]
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
-    let s = a + b;
-    let bb = s - a;
-    (s, (a - (s - bb)) + (b - bb))
-}
-
-/// `a · b` exactly, as `(p, e)` with `p = fl(a · b)` (needs a fused multiply-add).
-#[inline(always)]
-fn two_prod(a: f64, b: f64) -> (f64, f64) {
-    let p = a * b;
-    (p, a.mul_add(b, -p))
-}
 
 /// Most terms one operation adds up (a multiply-add of two 4-expansions onto a third, and
 /// the subtractions of the rounding): the expansion never has more components than terms.
@@ -121,16 +107,6 @@ impl Expansion {
 }
 
 impl<const N: usize> Multi<N> {
-    /// Zero.
-    pub const ZERO: Self = Multi([0.0; N]);
-
-    /// One.
-    pub const ONE: Self = {
-        let mut a = [0.0; N];
-        a[0] = 1.0;
-        Multi(a)
-    };
-
     /// The expansion of one double.
     #[inline(always)]
     pub fn from_f64(v: f64) -> Self {
@@ -154,56 +130,6 @@ impl<const N: usize> Multi<N> {
         }
         e.add_product(&a, &b);
         e.round()
-    }
-
-    /// `self + v · b` for a double `v`, with a single rounding.
-    #[inline(always)]
-    pub fn madd_f64(self, v: f64, b: Self) -> Self {
-        let mut e = Expansion::new();
-        for &c in self.0.iter().rev() {
-            e.grow(c);
-        }
-        for (k, &c) in b.0.iter().enumerate() {
-            if k + 1 < N {
-                let (p, q) = two_prod(v, c);
-                e.grow(p);
-                e.grow(q);
-            } else {
-                e.grow(v * c);
-            }
-        }
-        e.round()
-    }
-
-    /// `1 / self` by Newton's method from the double reciprocal (each step doubles the
-    /// digits: 53, 106, 212).
-    fn recip(self) -> Self {
-        let mut r = Self::from_f64(1.0 / self.0[0]);
-        for _ in 0..N.div_ceil(2) + 1 {
-            // r ← r + r (1 − self · r)
-            let res = Self::ONE.madd(-self, r);
-            r = r.madd(r, res);
-        }
-        r
-    }
-
-    /// The square root, by Newton's method on `1/√a` from the double value.
-    pub fn sqrt(self) -> Self {
-        if self.0[0] <= 0.0 {
-            return Self::from_f64(if self.0[0] == 0.0 { 0.0 } else { f64::NAN });
-        }
-        // x ← x + x (1 − a x²) / 2 converges to 1/√a; √a = a x, corrected once.
-        let half = Self::from_f64(0.5);
-        let mut x = Self::from_f64(1.0 / self.0[0].sqrt());
-        for _ in 0..N.div_ceil(2) + 1 {
-            let ax2 = self * x * x;
-            let res = Self::ONE - ax2;
-            x = x.madd(x * half, res);
-        }
-        let s = self * x;
-        // s + (a − s²) x / 2
-        let res = self.madd(-s, s);
-        s.madd(res * x, half)
     }
 }
 
@@ -248,46 +174,15 @@ impl<const N: usize> Mul for Multi<N> {
     }
 }
 
-impl<const N: usize> Div for Multi<N> {
-    type Output = Self;
-    /// `a / b = a · (1/b)`, corrected once: `q + (a − b q) / b`.
-    fn div(self, b: Self) -> Self {
-        let r = b.recip();
-        let q = self * r;
-        let res = self.madd(-b, q);
-        q.madd(res, r)
-    }
-}
-
-impl<const N: usize> AddAssign for Multi<N> {
-    #[inline(always)]
-    fn add_assign(&mut self, b: Self) {
-        *self = *self + b;
-    }
-}
-
-impl<const N: usize> SubAssign for Multi<N> {
-    #[inline(always)]
-    fn sub_assign(&mut self, b: Self) {
-        *self = *self - b;
-    }
-}
-
-impl<const N: usize> MulAssign for Multi<N> {
-    #[inline(always)]
-    fn mul_assign(&mut self, b: Self) {
-        *self = *self * b;
-    }
-}
-
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::Multi;
 
     type Q = Multi<4>;
 
-    /// A reproducible value with a full quad-double tail.
-    fn sample(k: u64) -> Q {
+    /// Reproducible draws for test values: a magnitude `a` between 1e-3 and 1e3 (by `k`) and
+    /// three uniform numbers in (−½, ½) to scale its tail with.
+    pub(in crate::refine) fn draws(k: u64) -> (f64, [f64; 3]) {
         let mut s = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
         let mut next = || {
             s ^= s << 13;
@@ -296,10 +191,16 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let a = next() * 10f64.powi((k % 7) as i32 - 3);
+        (a, [next(), next(), next()])
+    }
+
+    /// A reproducible value with a full quad-double tail.
+    fn sample(k: u64) -> Q {
+        let (a, t) = draws(k);
         Q::from_f64(a)
-            + Q::from_f64(a * next() * 1e-16)
-            + Q::from_f64(a * next() * 1e-33)
-            + Q::from_f64(a * next() * 1e-49)
+            + Q::from_f64(a * t[0] * 1e-16)
+            + Q::from_f64(a * t[1] * 1e-33)
+            + Q::from_f64(a * t[2] * 1e-49)
     }
 
     /// `|a − b|` relative to `|b|`, in doubles (the difference is exact enough).
@@ -319,25 +220,16 @@ mod tests {
             let (a, b, c) = (sample(k), sample(k + 1000), sample(k + 2000));
             let ab = a.hi().abs() + b.hi().abs();
             assert!(rel_to((a + b) - b, a, ab) < 1e-62, "add {k}");
-            assert!(rel((a * b) / b, a) < 1e-60, "div {k}");
             let abc = a.hi().abs() * (b.hi().abs() + c.hi().abs());
             assert!(
                 rel_to(a * (b + c), a * b + a * c, abc) < 1e-62,
                 "distributive {k}"
             );
-            let s = (a * a).sqrt();
-            let abs = if a.hi() < 0.0 { -a } else { a };
-            assert!(rel(s, abs) < 1e-60, "sqrt {k}");
+            // (a + b)·(a − b) = a² − b², exactly enough.
+            let sq = (a + b) * (a - b);
+            assert!(rel(sq, a * a - b * b) < 1e-60, "product {k}");
             let scale = a.hi().abs() + (b.hi() * c.hi()).abs();
             assert!(rel_to(a.madd(b, c), a + b * c, scale) < 1e-62, "madd {k}");
         }
-    }
-
-    #[test]
-    fn one_third_has_212_bits() {
-        let third = Q::ONE / Q::from_f64(3.0);
-        let back = third * Q::from_f64(3.0) - Q::ONE;
-        assert!(back.0.iter().sum::<f64>().abs() < 1e-63);
-        assert_eq!(Q::from_f64(2.0).sqrt().hi(), 2f64.sqrt());
     }
 }

@@ -19,7 +19,7 @@ pub(crate) struct Triple(pub [f64; 3]);
 
 /// `a + b` exactly, as `(s, e)` with `s = fl(a + b)`.
 #[inline(always)]
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
+pub(super) fn two_sum(a: f64, b: f64) -> (f64, f64) {
     let s = a + b;
     let bb = s - a;
     (s, (a - (s - bb)) + (b - bb))
@@ -27,7 +27,7 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
 
 /// `a · b` exactly, as `(p, e)` with `p = fl(a · b)` (a fused multiply-add).
 #[inline(always)]
-fn two_prod(a: f64, b: f64) -> (f64, f64) {
+pub(super) fn two_prod(a: f64, b: f64) -> (f64, f64) {
     let p = a * b;
     (p, a.mul_add(b, -p))
 }
@@ -209,20 +209,12 @@ mod tests {
         Q::from_f64(t.0[0]) + Q::from_f64(t.0[1]) + Q::from_f64(t.0[2])
     }
 
-    /// A reproducible triple with a full tail; every seventh has its leading part made to
-    /// cancel against `partner` (the hard case for sums).
+    /// A reproducible triple with a full tail (the cancelling cases are made in the tests).
     fn sample(k: u64) -> Triple {
-        let mut s = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let a = next() * 10f64.powi((k % 7) as i32 - 3);
-        let (b, c) = (a * next() * 2e-16, a * next() * 4e-32);
-        let t = Triple::from_f64(a) + Triple::from_f64(b) + Triple::from_f64(c);
-        Triple(t.0)
+        let (a, t) = super::super::multi::tests::draws(k);
+        Triple::from_f64(a)
+            + Triple::from_f64(a * t[0] * 2e-16)
+            + Triple::from_f64(a * t[1] * 4e-32)
     }
 
     /// `|t − r|` over `scale`, computed exactly enough in quad-double.
