@@ -22,7 +22,7 @@
 # (python time.perf_counter around the subprocess). Prints the table (columns: problem, m,
 # ours, csdp, sdpa, ours/faster peer, our status, objectives) and the geometric mean of
 # ours/faster peer over the SDPLIB problems, over those with m <= 500 and over the 20 of the
-# tables before 2026-12-17 (which left out hinf5-8, infp1 and infd1). A peer's
+# tables up to 311b33f (which left out hinf5-8, infp1 and infd1). A peer's
 # infeasibility declaration counts as its answer (CSDP prints no objective then). Progress goes to
 # stderr. Needs python3; the work is done by scripts/peers_table.py.
 set -euo pipefail

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-# The tables before 2026-12-17 covered these 20 problems (hinf5–8, infp1 and infd1 left out);
+# The tables up to 311b33f covered these 20 problems (hinf5–8, infp1 and infd1 left out);
 # their geometric mean is still printed, for comparison with those tables.
 EARLIER_20 = [
     "control1", "control2", "control3", "control4", "control5",

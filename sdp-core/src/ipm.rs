@@ -920,7 +920,7 @@ const NEAR_TOLERANCE: f64 = 3.0;
 /// five). The relative gap then stalls while μ falls: the gap is made by `yᵀR_p`, the
 /// primal residual at double precision's rounding level times a large `y`, and the
 /// iterates that follow never replace the end game's start (the best or the last
-/// feasible, centred iterate), so they were wasted. Measured 2026-12-17 on the SDPLIB
+/// feasible, centred iterate), so they were wasted. Measured 2026-12-16 on the SDPLIB
 /// problems and the paper's files: the end game starts from the same iterate and takes
 /// the same steps on every one, three double iterations fewer on hinf1–4, hinf6, hinf8,
 /// qap6 and control3–5 (hinf1: iterations 18–22 at a relative gap of 1.07e-5 while μ
@@ -937,7 +937,7 @@ const STALL_MU_FALL: f64 = 10.0;
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
 /// worst DIMACS measure (in each of its phases, see `refine::run`). It was 15; with 8 the
 /// answers are the same and hinf5, hinf7 and hinf8 take 14 iterations fewer at 1e-8
-/// (measured 2026-12-17: every other SDPLIB iteration count unchanged; over the file and
+/// (measured 2026-12-16: every other SDPLIB iteration count unchanged; over the file and
 /// 100 renumberings, hinf5 at 1e-7 101 of 101 `optimal` with both, 5,162 → 4,977
 /// iterations; hinf8 at 1e-8 99 of 101 with both, 7,004 → 6,395).
 const END_GAME_STALL: usize = 8;

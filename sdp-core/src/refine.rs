@@ -34,7 +34,7 @@ type D = faer::fx128;
 /// small problems ([`run`]), with fixed formulas ([`triple::Triple`]). The rerun was written
 /// in quad-double with exact sums (`multi::Multi<4>`, now the tests' reference): the same
 /// expansions with three components gave the same answers at 0.6 of the cost, and these
-/// formulas the same iterates to the last few at a tenth of it (measured 2026-12-17 on
+/// formulas the same iterates to the last few at a tenth of it (measured 2026-12-16 on
 /// hinf5, hinf7 and hinf8 at 1e-7 and 1e-8, the file and 40 renumberings each: every status
 /// the same but one; hinf5 at 1e-7 `optimal` for the file and 200 renumberings, 201 of 201,
 /// with both, in 0.008 s median and 0.028 s at most with these formulas; an iteration on hinf8 6.6 ms in quad-double, 3.9 ms with

@@ -58,7 +58,7 @@ fn reference_table(readme: &str) -> BTreeMap<String, Reference> {
 /// 1e-8 … 1e-7 (measured 2026-12-16 over the file and 30 renumberings of the variables:
 /// worst DIMACS 0.59–0.92e-7 on hinf5, 1.04–1.39e-8 on hinf7) and stops there. hinf8 sits
 /// on the line: its worst error, the gap (dominated by `yᵀR_p` with |y| ≈ 1e7), ends within
-/// a few per cent of 1e-8 either side depending on the rounding (2026-12-17, the file and 40
+/// a few per cent of 1e-8 either side depending on the rounding (2026-12-16, the file and 40
 /// renumberings: 41 of 41 `optimal` with the triple-double rerun in exact sums, 40 of 41
 /// with its fixed formulas — the file itself at 1.03e-8; 100 of 101 with 100 renumberings —
 /// and identical iterates up to the last few). So it is listed here, and must be `optimal` at 1e-7. For them the test demands the honest status
