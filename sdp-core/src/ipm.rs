@@ -1380,7 +1380,7 @@ impl Direction<'_> {
         if let Some(c) = corr {
             axpy_in_place(&mut b.base, -1.0, c);
         }
-        let rp_norm = self.rp_red.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let rp_norm = norm2(self.rp_red);
         op_at_into(red, &dy, &mut b.aty);
         axpy_into(dz, self.rd, -1.0, &b.aty);
         triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);

@@ -621,19 +621,16 @@ pub(crate) fn run(
     mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue], bool) -> Verdict,
 ) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
     let _ftz = FlushDenormals::new();
-    let start: Iterate<D> = (
-        to_dd(x0),
-        y0.iter().map(|&v| D::from_f64(v)).collect(),
-        to_dd(z0),
-    );
-    let dd = phase(eg, start, max_iter, &mut |x, y, z| judge(x, y, z, false));
+    let dd = phase::<D>(eg, x0, y0, z0, max_iter, &mut |x, y, z| {
+        judge(x, y, z, false)
+    });
     let rerun = iteration_cost(eg.red) <= TRIPLE_MAX_COST
         && dd.iterations < max_iter
         && matches!(dd.end, End::Stall | End::Failed);
-    let Some(((worst_d, rounded_d), _)) = dd.best.filter(|_| rerun) else {
+    if !rerun {
         let (xr, yr, zr) = dd.rounded;
         return (xr, yr, zr, dd.iterations);
-    };
+    }
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!("sdp-core: triple-double end game from the double-double one's start");
     }
@@ -641,25 +638,16 @@ pub(crate) fn run(
     // lies where the double-double Schur complement had lost the direction y diverges in
     // (measured on hinf5 at 1e-7, the file and ten renumberings: 11 of 11 `optimal` from
     // the start, 9 of 11 from the best iterate).
-    let start: Iterate<Q> = (
-        to_dd(x0),
-        y0.iter().map(|&v| Q::from_f64(v)).collect(),
-        to_dd(z0),
-    );
     let mut first = true;
-    let qd = phase(eg, start, max_iter - dd.iterations, &mut |x, y, z| {
+    let td = phase::<Q>(eg, x0, y0, z0, max_iter - dd.iterations, &mut |x, y, z| {
         let v = judge(x, y, z, first);
         first = false;
         v
     });
-    let iterations = dd.iterations + qd.iterations;
+    let iterations = dd.iterations + td.iterations;
     // Whichever phase's best is better; an accepted iterate is returned as is.
-    let better = match (&qd.end, &qd.best) {
-        (End::Accepted, _) => true,
-        (_, Some((w, _))) => w.0 <= worst_d,
-        (_, None) => false,
-    };
-    let (xr, yr, zr) = if better { qd.rounded } else { rounded_d };
+    let better = matches!(td.end, End::Accepted) || td.worst <= dd.worst;
+    let (xr, yr, zr) = if better { td.rounded } else { dd.rounded };
     (xr, yr, zr, iterations)
 }
 
@@ -678,12 +666,11 @@ enum End {
 }
 
 /// What a [`phase`] returns.
-struct Phase<T> {
+struct Phase {
     /// The accepted iterate, or the best rounded one.
     rounded: Rounded,
-    /// The best iterate's measure and rounding with the iterate itself (unrounded), if any
-    /// was judged without being accepted.
-    best: Option<((f64, Rounded), Iterate<T>)>,
+    /// The measure of `rounded` (0 if it was accepted).
+    worst: f64,
     /// Iterations run.
     iterations: usize,
     /// Why it stopped.
@@ -693,19 +680,25 @@ struct Phase<T> {
 /// The callback judging a rounded iterate `(X, y, Z)`.
 type Judge<'a> = dyn FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Verdict + 'a;
 
-/// Iterations in the arithmetic `T` from `start`, judged by `judge` (see [`run`]).
+/// Iterations in the arithmetic `T` from `(x0, y0, z0)`, judged by `judge` (see [`run`]).
 fn phase<T: Real>(
     eg: &EndGame<'_>,
-    start: Iterate<T>,
+    x0: &[BlockValue],
+    y0: &[f64],
+    z0: &[BlockValue],
     max_iter: usize,
     judge: &mut Judge<'_>,
-) -> Phase<T> {
+) -> Phase {
     let (sf, red) = (eg.sf, eg.red);
-    let (mut x, mut y, mut z) = start;
+    let (mut x, mut y, mut z): Iterate<T> = (
+        to_dd(x0),
+        y0.iter().map(|&v| T::from_f64(v)).collect(),
+        to_dd(z0),
+    );
     let c = to_dd(eg.c);
     let b: Vec<T> = red.b.iter().map(|&v| T::from_f64(v)).collect();
     let nn = T::from_f64(eg.n);
-    let mut best: Option<((f64, Rounded), Iterate<T>)> = None;
+    let mut best: Option<(f64, Rounded)> = None;
     let mut iterations = 0;
     let end = loop {
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
@@ -721,7 +714,7 @@ fn phase<T: Real>(
             Verdict::Accept => {
                 return Phase {
                     rounded: (xr, yr, zr),
-                    best,
+                    worst: 0.0,
                     iterations,
                     end: End::Accepted,
                 }
@@ -730,8 +723,8 @@ fn phase<T: Real>(
             Verdict::Stall => break End::Stall,
             Verdict::Continue(worst) => worst,
         };
-        if best.as_ref().is_none_or(|bst| worst < bst.0 .0) {
-            best = Some(((worst, (xr, yr, zr)), (x.clone(), y.clone(), z.clone())));
+        if best.as_ref().is_none_or(|bst| worst < bst.0) {
+            best = Some((worst, (xr, yr, zr)));
         }
         if iterations >= max_iter {
             break End::Limit;
@@ -742,10 +735,10 @@ fn phase<T: Real>(
         };
         (x, y, z) = step;
     };
-    let rounded = best.as_ref().expect("judged at least once").0 .1.clone();
+    let (worst, rounded) = best.expect("judged at least once");
     Phase {
         rounded,
-        best,
+        worst,
         iterations,
         end,
     }

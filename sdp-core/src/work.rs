@@ -455,7 +455,8 @@ pub(crate) fn max_step(
                 // step's own check (`step_inside`) accepts as well; the step taken is
                 // `γ α` with γ < 1, which keeps the fraction 1 − γ of `A` itself. A
                 // direction with a NaN or an infinity goes on to the eigenvalue (NaN: no step).
-                if alpha.is_finite() && all_finite(dm) {
+                let direction_finite = all_finite(dm);
+                if alpha.is_finite() && direction_finite {
                     for j in 0..n {
                         let (wc, ac, dc) = (
                             w.col_as_slice_mut(j),
@@ -480,7 +481,7 @@ pub(crate) fn max_step(
                 }
                 // Only λ < −1/α matters.
                 let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
-                if n >= LANCZOS_MIN_ORDER && all_finite(dm) {
+                if n >= LANCZOS_MIN_ORDER && direction_finite {
                     if let Some(lam) =
                         lanczos_min_eigenvalue(l, dm.as_ref(), w, wt, &mut ws.d, &mut ws.e)
                     {
