@@ -83,11 +83,80 @@ pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option
 /// off-diagonal `e`, by bisection on the Sturm count inside the Gershgorin interval; `None`
 /// when it is not below `threshold` (found with one Sturm count, so a block that cannot
 /// limit a step costs `O(n)` instead of a bisection).
+///
+/// The bisection runs three levels per pass over the matrix ([`any_below`] at the seven
+/// points of the next three levels' tree, one lane each): a Sturm count is a chain of
+/// dependent divisions, so seven independent chains cost about what one does, and the pass
+/// then takes the same three decisions, with the same points and the same stopping tests,
+/// as three single bisection steps (the result is bit for bit that of plain bisection, which
+/// [`tests::multisection_is_bisection`] checks). On Theorem 1 the bisection was 10 % of a
+/// solve (blocks of order 4 to 9, about 50 steps each).
 pub(crate) fn tridiagonal_min_eigenvalue_below(
     d: &[f64],
     e: &[f64],
     threshold: f64,
 ) -> Option<f64> {
+    let (lo, hi, scale) = gershgorin(d, e);
+    if lo >= threshold {
+        return None;
+    }
+    let (mut lo, mut hi) = (lo, hi);
+    if threshold < hi {
+        if !any_below(d, e, scale, [threshold])[0] {
+            return None;
+        }
+        hi = threshold;
+    }
+    let tol = 2.0 * f64::EPSILON * scale;
+    // Whether bisection would stop before evaluating `mid` on `[lo, hi]`.
+    let stops = |mid: f64, lo: f64, hi: f64| mid <= lo || mid >= hi || hi - lo <= tol;
+    let mut steps = 0;
+    'passes: while steps < BISECTION_STEPS {
+        let m1 = 0.5 * (lo + hi);
+        if stops(m1, lo, hi) {
+            break;
+        }
+        let (a, b) = (0.5 * (lo + m1), 0.5 * (m1 + hi));
+        let points = [
+            m1,
+            a,
+            b,
+            0.5 * (lo + a),
+            0.5 * (a + m1),
+            0.5 * (m1 + b),
+            0.5 * (b + hi),
+            // (an eighth lane, unused, so that the lanes pair up in vector registers)
+            m1,
+        ];
+        let below = any_below_8(d, e, scale, points);
+        // The tree: point k's children are 2k + 1 and 2k + 2.
+        let mut k = 0;
+        for level in 0..3 {
+            if level > 0 && stops(points[k], lo, hi) {
+                break 'passes;
+            }
+            if below[k] {
+                hi = points[k];
+                k = 2 * k + 1;
+            } else {
+                lo = points[k];
+                k = 2 * k + 2;
+            }
+            steps += 1;
+            if steps == BISECTION_STEPS {
+                break 'passes;
+            }
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// Bisection steps at most (each halves the interval: 53 reach the rounding level).
+const BISECTION_STEPS: usize = 200;
+
+/// The Gershgorin interval `[lo, hi]` of the tridiagonal `(d, e)` and the scale of the
+/// bisection's stopping test.
+fn gershgorin(d: &[f64], e: &[f64]) -> (f64, f64, f64) {
     let n = d.len();
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -96,44 +165,54 @@ pub(crate) fn tridiagonal_min_eigenvalue_below(
         lo = lo.min(d[i] - r);
         hi = hi.max(d[i] + r);
     }
-    if lo >= threshold {
-        return None;
-    }
     let scale = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
-    // Number of eigenvalues below x (LDLᵀ pivots of T − xI that are negative).
-    let count_below = |x: f64| -> usize {
-        let mut count = 0;
-        let mut q = d[0] - x;
-        if q < 0.0 {
-            count += 1;
-        }
-        for i in 1..n {
-            let qq = if q == 0.0 { f64::EPSILON * scale } else { q };
-            q = d[i] - x - e[i - 1] * e[i - 1] / qq;
-            if q < 0.0 {
-                count += 1;
-            }
-        }
-        count
-    };
-    if threshold < hi {
-        if count_below(threshold) == 0 {
-            return None;
-        }
-        hi = threshold;
+    (lo, hi, scale)
+}
+
+/// [`any_below`] in eight lanes, in 256-bit registers where the CPU has AVX (checked at run
+/// time): the pass is bound by the divisions' throughput, two lanes at a time with SSE2.
+fn any_below_8(d: &[f64], e: &[f64], scale: f64, xs: [f64; 8]) -> [bool; 8] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { any_below_8_avx(d, e, scale, xs) };
     }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi || hi - lo <= 2.0 * f64::EPSILON * scale {
-            break;
-        }
-        if count_below(mid) >= 1 {
-            hi = mid;
-        } else {
-            lo = mid;
+    any_below(d, e, scale, xs)
+}
+
+/// [`any_below`] compiled with AVX (the same operations, IEEE-exact in any width).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn any_below_8_avx(d: &[f64], e: &[f64], scale: f64, xs: [f64; 8]) -> [bool; 8] {
+    any_below(d, e, scale, xs)
+}
+
+/// For each shift `x` of `xs`, whether the tridiagonal `(d, e)` has an eigenvalue below it:
+/// whether a pivot of the `LDLᵀ` factorisation of `T − xI` is negative (Sturm), a zero
+/// pivot replaced by `ε · scale`. The shifts run in lanes through one pass over the matrix.
+#[inline(always)]
+fn any_below<const L: usize>(d: &[f64], e: &[f64], scale: f64, xs: [f64; L]) -> [bool; L] {
+    let mut q = [0.0f64; L];
+    // Negative pivots per lane, as integers: a compare and a subtract per lane, which
+    // vectorise (a `bool` or-reduction did not).
+    let mut negative = [0u64; L];
+    for l in 0..L {
+        q[l] = d[0] - xs[l];
+        negative[l] = (q[l] < 0.0) as u64;
+    }
+    for i in 1..d.len() {
+        let e2 = e[i - 1] * e[i - 1];
+        for l in 0..L {
+            let qq = if q[l] == 0.0 {
+                f64::EPSILON * scale
+            } else {
+                q[l]
+            };
+            q[l] = d[i] - xs[l] - e2 / qq;
+            negative[l] += (q[l] < 0.0) as u64;
         }
     }
-    Some(0.5 * (lo + hi))
+    negative.map(|c| c > 0)
 }
 
 #[cfg(test)]
@@ -158,6 +237,78 @@ mod tests {
         );
         let diag = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { i as f64 - 2.5 } else { 0.0 });
         assert!((min_eigenvalue(diag.as_ref()) + 2.5).abs() < 1e-14);
+    }
+
+    /// Plain bisection on the Sturm count, one step per pass (the reference).
+    fn bisection(d: &[f64], e: &[f64], threshold: f64) -> Option<f64> {
+        let (mut lo, mut hi, scale) = gershgorin(d, e);
+        if lo >= threshold {
+            return None;
+        }
+        if threshold < hi {
+            if !any_below(d, e, scale, [threshold])[0] {
+                return None;
+            }
+            hi = threshold;
+        }
+        for _ in 0..BISECTION_STEPS {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi || hi - lo <= 2.0 * f64::EPSILON * scale {
+                break;
+            }
+            if any_below(d, e, scale, [mid])[0] {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
+    }
+
+    #[test]
+    fn multisection_is_bisection() {
+        let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut checked = 0;
+        for n in 1..=12usize {
+            for trial in 0..200 {
+                let mag = 10f64.powi(trial % 13 - 6);
+                let d: Vec<f64> = (0..n).map(|_| mag * next()).collect();
+                let mut e: Vec<f64> = (0..n.saturating_sub(1)).map(|_| mag * next()).collect();
+                if trial % 7 == 0 && n > 2 {
+                    e[n / 2 - 1] = 0.0; // a split matrix
+                }
+                for threshold in [f64::INFINITY, 0.0, mag * next()] {
+                    let ours = tridiagonal_min_eigenvalue_below(&d, &e, threshold);
+                    let plain = bisection(&d, &e, threshold);
+                    assert_eq!(
+                        ours.map(f64::to_bits),
+                        plain.map(f64::to_bits),
+                        "n = {n}, trial {trial}, threshold {threshold}"
+                    );
+                    checked += ours.is_some() as usize;
+                }
+            }
+        }
+        assert!(checked > 2000, "{checked}");
+        // Against the full decomposition of the same tridiagonal matrix.
+        let (d, e) = ([2.0, -1.0, 3.0, 0.5], [1.0, 0.25, -2.0]);
+        let t = Mat::<f64>::from_fn(4, 4, |i, j| match i.abs_diff(j) {
+            0 => d[i],
+            1 => e[i.min(j)],
+            _ => 0.0,
+        });
+        let full = t.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0];
+        let ours = tridiagonal_min_eigenvalue_below(&d, &e, f64::INFINITY).unwrap();
+        assert!(
+            (ours - full).abs() <= 1e-14 * full.abs().max(1.0),
+            "{ours} vs {full}"
+        );
     }
 
     #[test]
