@@ -1,5 +1,5 @@
 //! The extended-precision end game: HKM predictor-corrector iterations in double-double
-//! arithmetic (faer's [`faer::fx128`], about 32 significant digits), started from the
+//! arithmetic (faer's `fx128` formulas, about 32 significant digits, [`double`]), started from the
 //! iterate where double precision stalled.
 //!
 //! Why it is needed: near the optimum the rounding error of a double-precision HKM step
@@ -21,14 +21,15 @@ use crate::solution::BlockValue;
 use crate::stdform::StdForm;
 use faer::Mat;
 
+mod double;
 #[cfg(test)]
 mod multi;
 mod triple;
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// The double-double scalar.
-type D = faer::fx128;
+/// The double-double scalar (faer's `fx128`, operation for operation, inlined).
+type D = double::Double;
 
 /// The triple-double scalar (three doubles, about 48 significant digits) of the rerun on
 /// small problems ([`run`]), with fixed formulas ([`triple::Triple`]). The rerun was written
@@ -81,12 +82,14 @@ pub(crate) trait Real:
         y + Self::from_f64(v) * x
     }
     /// `y ← y + a x`.
+    #[inline(always)]
     fn axpy(y: &mut [Self], a: Self, x: &[Self]) {
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi = Self::madd(*yi, a, *xi);
         }
     }
     /// `s + Σ aᵢ bᵢ`.
+    #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
         a.iter()
             .zip(b)
@@ -94,6 +97,7 @@ pub(crate) trait Real:
     }
     /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
     /// nonzeros `(a, b, v)`, `G` column-major of order `n`.
+    #[inline(always)]
     fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
         let mut acc = Self::ZERO;
         for &(a, b, v) in upper {
@@ -121,12 +125,15 @@ impl Real for D {
     fn sqrt(self) -> Self {
         D::sqrt(self)
     }
+    #[inline(always)]
     fn axpy(y: &mut [Self], a: Self, x: &[Self]) {
         kernel::axpy(y, a, x)
     }
+    #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
         kernel::dot(s, a, b)
     }
+    #[inline(always)]
     fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
         kernel::gather(upper, g, n)
     }
@@ -143,6 +150,7 @@ impl Real for triple::Triple {
     fn hi(self) -> f64 {
         triple::Triple::hi(self)
     }
+    #[inline(always)]
     fn sqrt(self) -> Self {
         triple::Triple::sqrt(self)
     }
@@ -167,6 +175,7 @@ enum DBlock<T> {
 type DBlocks<T> = Vec<DBlock<T>>;
 
 /// Blocks of doubles in extended precision.
+#[inline(always)]
 fn to_dd<T: Real>(a: &[BlockValue]) -> DBlocks<T> {
     a.iter()
         .map(|b| match b {
@@ -178,6 +187,7 @@ fn to_dd<T: Real>(a: &[BlockValue]) -> DBlocks<T> {
         .collect()
 }
 
+#[inline(always)]
 fn to_f64<T: Real>(a: &[DBlock<T>]) -> Vec<BlockValue> {
     a.iter()
         .map(|b| match b {
@@ -189,6 +199,7 @@ fn to_f64<T: Real>(a: &[DBlock<T>]) -> Vec<BlockValue> {
         .collect()
 }
 
+#[inline(always)]
 fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
     sf.blocks
         .iter()
@@ -204,6 +215,7 @@ fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
 }
 
 /// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
+#[inline(always)]
 fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
     (0..sf.m)
         .map(|i| {
@@ -233,6 +245,7 @@ fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
         .collect()
 }
 
+#[inline(always)]
 fn add_sparse<T: Real>(target: &mut DBlock<T>, upper: &[(usize, usize, f64)], alpha: T) {
     match target {
         DBlock::Dense(g) => {
@@ -253,6 +266,7 @@ fn add_sparse<T: Real>(target: &mut DBlock<T>, upper: &[(usize, usize, f64)], al
 }
 
 /// `𝒜*(y) = Σ yᵢ Aᵢ`.
+#[inline(always)]
 fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
     let mut out = zeros(sf);
     for (blk, bd) in sf.blocks.iter().enumerate() {
@@ -267,6 +281,7 @@ fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
 }
 
 /// `a + α b`.
+#[inline(always)]
 fn axpy<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>]) -> DBlocks<T> {
     a.iter()
         .zip(b)
@@ -284,6 +299,7 @@ fn axpy<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>]) -> DBlocks<T> {
         .collect()
 }
 
+#[inline(always)]
 fn scale<T: Real>(a: &[DBlock<T>], s: T) -> DBlocks<T> {
     a.iter()
         .map(|x| match x {
@@ -295,6 +311,7 @@ fn scale<T: Real>(a: &[DBlock<T>], s: T) -> DBlocks<T> {
         .collect()
 }
 
+#[inline(always)]
 fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
     let mut s = T::ZERO;
     for (x, y) in a.iter().zip(b) {
@@ -318,6 +335,7 @@ fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
 }
 
 /// [`triple`] block by block.
+#[inline(always)]
 fn triples<T: Real>(p: &[DBlock<T>], q: &[DBlock<T>], r: &[DBlock<T>]) -> DBlocks<T> {
     p.iter()
         .zip(q)
@@ -327,6 +345,7 @@ fn triples<T: Real>(p: &[DBlock<T>], q: &[DBlock<T>], r: &[DBlock<T>]) -> DBlock
 }
 
 /// `P Q R` (dense) or elementwise (diagonal).
+#[inline(always)]
 fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
     match (p, q, r) {
         (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r)) => {
@@ -343,6 +362,7 @@ fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
     }
 }
 
+#[inline(always)]
 fn sym<T: Real>(a: DBlocks<T>) -> DBlocks<T> {
     let half = T::from_f64(0.5);
     a.into_iter()
@@ -356,6 +376,7 @@ fn sym<T: Real>(a: DBlocks<T>) -> DBlocks<T> {
 }
 
 /// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
+#[inline(always)]
 fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
     a.iter()
         .map(|b| match b {
@@ -369,6 +390,7 @@ fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
 }
 
 /// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
+#[inline(always)]
 fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
     a.iter()
         .zip(l)
@@ -390,6 +412,7 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
 /// its eigenvalue taken in `f64` (the step needs a few digits, the matrix all of them), and
 /// only for blocks that can lower the step below `cap` and the other blocks' (as in the
 /// `f64` phase's `max_step`; on hinf1 three blocks in four were dismissed that way).
+#[inline(always)]
 fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>], cap: f64) -> f64 {
     let mut alpha = cap;
     for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
@@ -438,6 +461,7 @@ fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>]
 /// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. Sequential: the same loop over columns with rayon ran
 /// forty times slower on control5 (measured; two threads each doing double-double work
 /// through `fma` calls), so the threads are left to the `f64` phase.
+#[inline(always)]
 fn schur<T: Real>(
     sf: &StdForm,
     x: &[DBlock<T>],
@@ -445,73 +469,12 @@ fn schur<T: Real>(
     deadline: Option<std::time::Instant>,
 ) -> Option<Mat<T>> {
     let m = sf.m;
-    let column = |j: usize| -> Vec<T> {
-        let mut col = vec![T::ZERO; m];
-        for &(blk, idx) in &sf.var_blocks[j] {
-            let bd = &sf.blocks[blk];
-            let cj = &bd.cons[idx];
-            match (&x[blk], &w[blk]) {
-                (DBlock::Dense(xb), DBlock::Dense(wb)) => {
-                    let n = xb.nrows();
-                    // With a cover R (stdform::Cover): G = X[:, R] (Aⱼ W)[R, :] + (X B) W[R, :];
-                    // else R = the nonzero rows and the second term vanishes.
-                    let (rows, row_start, part, rest): (&[usize], &[usize], &[_], &[_]) =
-                        match &cj.cover {
-                            Some(cv) => (&cv.rows, &cv.row_start, &cv.part, &cv.rest),
-                            None => (&cj.rows, &cj.row_start, &cj.full, &[]),
-                        };
-                    // Row k of T = (Aⱼ W)[R, :] is Σ v W[:, c] over row R[k]'s nonzeros.
-                    let mut t = vec![T::ZERO; rows.len() * n];
-                    for (k, tk) in t.chunks_mut(n).enumerate() {
-                        for &(_, c, v) in &part[row_start[k]..row_start[k + 1]] {
-                            T::axpy(tk, T::from_f64(v), wb.col_as_slice(c));
-                        }
-                    }
-                    // Column k of X B is Σ v X[:, a] over B's entries (a, k, v).
-                    let mut xbm = vec![T::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
-                    for &(a, k, v) in rest {
-                        T::axpy(
-                            &mut xbm[k * n..(k + 1) * n],
-                            T::from_f64(v),
-                            xb.col_as_slice(a),
-                        );
-                    }
-                    // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
-                    let mut g = vec![T::ZERO; n * n];
-                    for (c, gc) in g.chunks_mut(n).enumerate() {
-                        for (k, &r) in rows.iter().enumerate() {
-                            T::axpy(gc, t[k * n + c], xb.col_as_slice(r));
-                        }
-                        if !xbm.is_empty() {
-                            let wc = wb.col_as_slice(c);
-                            for (k, &r) in rows.iter().enumerate() {
-                                T::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
-                            }
-                        }
-                    }
-                    for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
-                        col[ci.var] += T::gather(&ci.upper, &g, n);
-                    }
-                }
-                (DBlock::Diag(xb), DBlock::Diag(wb)) => {
-                    for &(a, _, v) in &cj.upper {
-                        let xw = xb[a] * wb[a] * T::from_f64(v);
-                        for &(i, u) in bd.diag_at[a].iter().filter(|e| e.0 >= j) {
-                            col[i] += xw * T::from_f64(u);
-                        }
-                    }
-                }
-                _ => unreachable!("same structure"),
-            }
-        }
-        col
-    };
     let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
     for j in 0..m {
         if deadline.is_some_and(|t| std::time::Instant::now() > t) {
             return None;
         }
-        cols.push(column(j));
+        cols.push(schur_column(sf, x, w, j));
     }
     Some(Mat::from_fn(m, m, |i, j| {
         if i >= j {
@@ -520,6 +483,71 @@ fn schur<T: Real>(
             cols[i][j]
         }
     }))
+}
+
+/// Column `j` of [`schur`] (its entries `i ≥ j`).
+#[inline(always)]
+fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize) -> Vec<T> {
+    let m = sf.m;
+    let mut col = vec![T::ZERO; m];
+    for &(blk, idx) in &sf.var_blocks[j] {
+        let bd = &sf.blocks[blk];
+        let cj = &bd.cons[idx];
+        match (&x[blk], &w[blk]) {
+            (DBlock::Dense(xb), DBlock::Dense(wb)) => {
+                let n = xb.nrows();
+                // With a cover R (stdform::Cover): G = X[:, R] (Aⱼ W)[R, :] + (X B) W[R, :];
+                // else R = the nonzero rows and the second term vanishes.
+                let (rows, row_start, part, rest): (&[usize], &[usize], &[_], &[_]) =
+                    match &cj.cover {
+                        Some(cv) => (&cv.rows, &cv.row_start, &cv.part, &cv.rest),
+                        None => (&cj.rows, &cj.row_start, &cj.full, &[]),
+                    };
+                // Row k of T = (Aⱼ W)[R, :] is Σ v W[:, c] over row R[k]'s nonzeros.
+                let mut t = vec![T::ZERO; rows.len() * n];
+                for (k, tk) in t.chunks_mut(n).enumerate() {
+                    for &(_, c, v) in &part[row_start[k]..row_start[k + 1]] {
+                        T::axpy(tk, T::from_f64(v), wb.col_as_slice(c));
+                    }
+                }
+                // Column k of X B is Σ v X[:, a] over B's entries (a, k, v).
+                let mut xbm = vec![T::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
+                for &(a, k, v) in rest {
+                    T::axpy(
+                        &mut xbm[k * n..(k + 1) * n],
+                        T::from_f64(v),
+                        xb.col_as_slice(a),
+                    );
+                }
+                // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
+                let mut g = vec![T::ZERO; n * n];
+                for (c, gc) in g.chunks_mut(n).enumerate() {
+                    for (k, &r) in rows.iter().enumerate() {
+                        T::axpy(gc, t[k * n + c], xb.col_as_slice(r));
+                    }
+                    if !xbm.is_empty() {
+                        let wc = wb.col_as_slice(c);
+                        for (k, &r) in rows.iter().enumerate() {
+                            T::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
+                        }
+                    }
+                }
+                for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
+                    col[ci.var] += T::gather(&ci.upper, &g, n);
+                }
+            }
+            (DBlock::Diag(xb), DBlock::Diag(wb)) => {
+                for &(a, _, v) in &cj.upper {
+                    let xw = xb[a] * wb[a] * T::from_f64(v);
+                    for &(i, u) in bd.diag_at[a].iter().filter(|e| e.0 >= j) {
+                        col[i] += xw * T::from_f64(u);
+                    }
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+    col
 }
 
 /// Rough cost of one double-double iteration in double-double multiply-adds (Schur
@@ -680,8 +708,48 @@ struct Phase {
 /// The callback judging a rounded iterate `(X, y, Z)`.
 type Judge<'a> = dyn FnMut(&[BlockValue], &[f64], &[BlockValue]) -> Verdict + 'a;
 
-/// Iterations in the arithmetic `T` from `(x0, y0, z0)`, judged by `judge` (see [`run`]).
+/// Iterations in the arithmetic `T` from `(x0, y0, z0)`, judged by `judge` (see [`run`]),
+/// compiled with FMA and AVX2 where the CPU has them ([`with_fma`]).
 fn phase<T: Real>(
+    eg: &EndGame<'_>,
+    x0: &[BlockValue],
+    y0: &[f64],
+    z0: &[BlockValue],
+    max_iter: usize,
+    judge: &mut Judge<'_>,
+) -> Phase {
+    #[cfg(target_arch = "x86_64")]
+    if kernel::has_avx2() {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        return unsafe { with_fma::<T>(eg, x0, y0, z0, max_iter, judge) };
+    }
+    phase_body::<T>(eg, x0, y0, z0, max_iter, judge)
+}
+
+/// [`phase_body`] compiled with AVX2 and FMA: the end game's helpers are `#[inline(always)]`
+/// so that all of it, the double-double and triple-double operations ([`double::Double`],
+/// [`triple::Triple`]) included, is compiled here, where `mul_add` is one `vfmadd` instead
+/// of a library call (code compiled without the target feature calls `fma`). Same
+/// operations, same results: `fma` is exactly rounded either way, and nothing is
+/// reassociated. Measured 2026-12-17 (AMD EPYC, 2 cores), side by side with `fx128` and
+/// no target feature: hinf1..8 solved in 68.0 ms instead of 74.2 (hinf5, hinf7, hinf8 with
+/// their triple-double reruns 10 % faster), identical answers on all 28 files.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn with_fma<T: Real>(
+    eg: &EndGame<'_>,
+    x0: &[BlockValue],
+    y0: &[f64],
+    z0: &[BlockValue],
+    max_iter: usize,
+    judge: &mut Judge<'_>,
+) -> Phase {
+    phase_body::<T>(eg, x0, y0, z0, max_iter, judge)
+}
+
+/// The body of [`phase`].
+#[inline(always)]
+fn phase_body<T: Real>(
     eg: &EndGame<'_>,
     x0: &[BlockValue],
     y0: &[f64],
@@ -750,6 +818,7 @@ fn phase<T: Real>(
 /// it is no preconditioner at all once `cond(M) ε ≥ 1`, which is where the end game runs
 /// (measured: refinement with an `f64` factor stalls on every hinf problem).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn iterate<T: Real>(
     eg: &EndGame<'_>,
     c: &[DBlock<T>],
@@ -795,57 +864,23 @@ fn iterate<T: Real>(
         return None;
     };
     let t_chol = t_iter.elapsed();
-    let solve = |rhs: &[T]| -> Vec<T> {
-        let mut v = dd::llt_solve(&llt, rhs);
-        // Refinement on the Schur system (it also undoes a regularisation).
-        let norm = rhs.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
-        let mut last = f64::INFINITY;
-        for _ in 0..4 {
-            // r = rhs − M v, by columns of the symmetric M.
-            let r: Vec<T> = (0..rhs.len())
-                .map(|i| rhs[i] - T::dot(T::ZERO, mmat.col_as_slice(i), &v))
-                .collect();
-            let rn = r.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
-            if !(rn > 1e-30 * norm && rn < 0.5 * last) {
-                break;
-            }
-            last = rn;
-            for (a, b) in v.iter_mut().zip(dd::llt_solve(&llt, &r)) {
-                *a += b;
-            }
-        }
-        v
-    };
     let xrdw: DBlocks<T> = triples(x, &rd, &w);
     // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
     // fraction of it (see the corrector below).
     let ax = op_a(red, x);
     let rp: Vec<T> = b.iter().zip(&ax).map(|(b, a)| *b - *a).collect();
-    let direction =
-        |sigma_mu: T, eta: T, corr: Option<&DBlocks<T>>| -> (DBlocks<T>, Vec<T>, DBlocks<T>) {
-            let mut h = axpy(&scale(&w, sigma_mu), -T::ONE, &xrdw);
-            if let Some(cr) = corr {
-                h = axpy(&h, -T::ONE, cr);
-            }
-            let ah = op_a(red, &h);
-            // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
-            let rhs: Vec<T> = b
-                .iter()
-                .zip(&ah)
-                .zip(&rp)
-                .map(|((b, a), r)| *b - eta * *r - *a)
-                .collect();
-            let dyv = solve(&rhs);
-            let dz = axpy(&rd, -T::ONE, &op_at(red, &dyv));
-            let mut base = axpy(&scale(&w, sigma_mu), -T::ONE, x);
-            if let Some(cr) = corr {
-                base = axpy(&base, -T::ONE, cr);
-            }
-            let xdzw: DBlocks<T> = triples(x, &dz, &w);
-            let dx = sym(axpy(&base, -T::ONE, &xdzw));
-            (dx, dyv, dz)
-        };
-    let (dxa, _, dza) = direction(T::ZERO, T::ZERO, None);
+    let newton = Newton {
+        red,
+        b,
+        rp: &rp,
+        x,
+        w: &w,
+        rd: &rd,
+        xrdw: &xrdw,
+        llt: &llt,
+        mmat: &mmat,
+    };
+    let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None);
     let ap = max_step(x, &lx, &dxa, 1.0);
     let ad = max_step(z, &lz, &dza, 1.0);
     let mu_aff = inner(
@@ -871,7 +906,7 @@ fn iterate<T: Real>(
     // is removed in full: it is at rounding level in the end game (hinf5: ‖R_d‖/μ = 1e-8 at
     // its start), and keeping σ of it as well measured 27 of 31. The predictor still aims at
     // full feasibility (it only sets σ and the second-order term).
-    let (dx, dy, dz) = direction(T::from_f64(sigma) * mu, T::from_f64(sigma), Some(&corr));
+    let (dx, dy, dz) = newton.direction(T::from_f64(sigma) * mu, T::from_f64(sigma), Some(&corr));
     let gamma = 0.9 + 0.09 * ap.min(ad);
     let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma)).min(1.0);
     let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma)).min(1.0);
@@ -902,6 +937,82 @@ fn iterate<T: Real>(
         yn[i] += T::from_f64(ad) * *v;
     }
     Some((xn, yn, zn))
+}
+
+/// What the two Newton directions of an [`iterate`] share (functions rather than closures,
+/// so that they are inlined into the FMA-enabled end game, see [`with_fma`]).
+struct Newton<'a, T> {
+    red: &'a StdForm,
+    b: &'a [T],
+    rp: &'a [T],
+    x: &'a [DBlock<T>],
+    w: &'a [DBlock<T>],
+    rd: &'a [DBlock<T>],
+    xrdw: &'a [DBlock<T>],
+    llt: &'a dd::Llt<T>,
+    mmat: &'a Mat<T>,
+}
+
+impl<T: Real> Newton<'_, T> {
+    /// `M⁻¹ rhs` by the factor, refined against `M` itself.
+    #[inline(always)]
+    fn solve(&self, rhs: &[T]) -> Vec<T> {
+        let (llt, mmat) = (self.llt, self.mmat);
+        let mut v = dd::llt_solve(llt, rhs);
+        // Refinement on the Schur system (it also undoes a regularisation).
+        let norm = rhs.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
+        let mut last = f64::INFINITY;
+        for _ in 0..4 {
+            // r = rhs − M v, by columns of the symmetric M.
+            let r: Vec<T> = (0..rhs.len())
+                .map(|i| rhs[i] - T::dot(T::ZERO, mmat.col_as_slice(i), &v))
+                .collect();
+            let rn = r.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
+            if !(rn > 1e-30 * norm && rn < 0.5 * last) {
+                break;
+            }
+            last = rn;
+            for (a, b) in v.iter_mut().zip(dd::llt_solve(llt, &r)) {
+                *a += b;
+            }
+        }
+        v
+    }
+
+    /// The direction `(ΔX, Δy, ΔZ)` for the target `σμ`, keeping the fraction `eta` of the
+    /// primal residual, with the second-order term `corr` if any.
+    #[inline(always)]
+    fn direction(
+        &self,
+        sigma_mu: T,
+        eta: T,
+        corr: Option<&DBlocks<T>>,
+    ) -> (DBlocks<T>, Vec<T>, DBlocks<T>) {
+        let (red, b, rp, x, w, rd, xrdw) = (
+            self.red, self.b, self.rp, self.x, self.w, self.rd, self.xrdw,
+        );
+        let mut h = axpy(&scale(w, sigma_mu), -T::ONE, xrdw);
+        if let Some(cr) = corr {
+            h = axpy(&h, -T::ONE, cr);
+        }
+        let ah = op_a(red, &h);
+        // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
+        let rhs: Vec<T> = b
+            .iter()
+            .zip(&ah)
+            .zip(rp)
+            .map(|((b, a), r)| *b - eta * *r - *a)
+            .collect();
+        let dyv = self.solve(&rhs);
+        let dz = axpy(rd, -T::ONE, &op_at(red, &dyv));
+        let mut base = axpy(&scale(w, sigma_mu), -T::ONE, x);
+        if let Some(cr) = corr {
+            base = axpy(&base, -T::ONE, cr);
+        }
+        let xdzw: DBlocks<T> = triples(x, &dz, w);
+        let dx = sym(axpy(&base, -T::ONE, &xdzw));
+        (dx, dyv, dz)
+    }
 }
 
 /// Why the end game stopped, printed when `SDP_CORE_DEBUG` is set.
@@ -1150,7 +1261,7 @@ mod kernel {
 
     /// Whether the CPU has AVX2 and FMA.
     #[inline(always)]
-    fn has_avx2() -> bool {
+    pub fn has_avx2() -> bool {
         #[cfg(target_arch = "x86_64")]
         {
             std::arch::is_x86_feature_detected!("avx2")
@@ -1230,6 +1341,7 @@ mod dd {
     use faer::Mat;
 
     /// `A B`, column by column (`C[:, j] += B[l, j] A[:, l]`).
+    #[inline(always)]
     pub fn matmul<T: Real>(a: &Mat<T>, b: &Mat<T>) -> Mat<T> {
         let (n, k, p) = (a.nrows(), a.ncols(), b.ncols());
         let mut c = Mat::from_fn(n, p, |_, _| T::ZERO);
@@ -1254,6 +1366,7 @@ mod dd {
 
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
     /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
+    #[inline(always)]
     pub fn cholesky<T: Real>(a: &Mat<T>) -> Option<Llt<T>> {
         let n = a.nrows();
         let mut buf: Vec<T> = Vec::with_capacity(n * n);
@@ -1292,6 +1405,7 @@ mod dd {
     }
 
     /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
+    #[inline(always)]
     fn forward<T: Real>(f: &Llt<T>, v: &mut [T]) {
         let (l, n) = (&f.l, f.l.nrows());
         for k in 0..n {
@@ -1305,6 +1419,7 @@ mod dd {
     }
 
     /// `B ← L⁻¹ B` for lower-triangular `L`.
+    #[inline(always)]
     pub fn solve_lower_in_place<T: Real>(f: &Llt<T>, b: &mut Mat<T>) {
         for c in 0..b.ncols() {
             forward(f, b.col_as_slice_mut(c));
@@ -1312,6 +1427,7 @@ mod dd {
     }
 
     /// `(L Lᵀ)⁻¹ r`.
+    #[inline(always)]
     pub fn llt_solve<T: Real>(f: &Llt<T>, r: &[T]) -> Vec<T> {
         let n = f.l.nrows();
         let mut v = r.to_vec();
@@ -1325,6 +1441,7 @@ mod dd {
     }
 
     /// `(L Lᵀ)⁻¹` from the factor.
+    #[inline(always)]
     pub fn spd_inverse<T: Real>(l: &Llt<T>) -> Mat<T> {
         let n = l.l.nrows();
         let mut inv = Mat::from_fn(n, n, |_, _| T::ZERO);

@@ -102,6 +102,7 @@ impl Triple {
     }
 
     /// `1 / self` by Newton's method from the double reciprocal (53, 106, 212 bits).
+    #[inline(always)]
     fn recip(self) -> Self {
         let mut r = Self::from_f64(1.0 / self.0[0]);
         for _ in 0..2 {
@@ -113,6 +114,7 @@ impl Triple {
     }
 
     /// The square root, by Newton's method on `1/√a` from the double value.
+    #[inline(always)]
     pub fn sqrt(self) -> Self {
         if self.0[0] <= 0.0 {
             return Self::from_f64(if self.0[0] == 0.0 { 0.0 } else { f64::NAN });
@@ -168,6 +170,7 @@ impl Mul for Triple {
 impl Div for Triple {
     type Output = Self;
     /// `a / b = a · (1/b)`, corrected once: `q + (a − b q) / b`.
+    #[inline(always)]
     fn div(self, b: Self) -> Self {
         let r = b.recip();
         let q = self * r;
