@@ -167,8 +167,27 @@ impl Real for triple::Triple {
 /// One block in extended precision.
 #[derive(Clone)]
 enum DBlock<T> {
-    Dense(Mat<T>),
+    Dense(dd::Sq<T>),
     Diag(Vec<T>),
+}
+
+impl<T> DBlock<T> {
+    /// The entries (column-major for a dense block): what elementwise operations run over.
+    #[inline(always)]
+    fn elems(&self) -> &[T] {
+        match self {
+            DBlock::Dense(g) => &g.a,
+            DBlock::Diag(v) => v,
+        }
+    }
+
+    #[inline(always)]
+    fn elems_mut(&mut self) -> &mut [T] {
+        match self {
+            DBlock::Dense(g) => &mut g.a,
+            DBlock::Diag(v) => v,
+        }
+    }
 }
 
 /// A block matrix in extended precision.
@@ -179,9 +198,9 @@ type DBlocks<T> = Vec<DBlock<T>>;
 fn to_dd<T: Real>(a: &[BlockValue]) -> DBlocks<T> {
     a.iter()
         .map(|b| match b {
-            BlockValue::Dense(g) => DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
-                T::from_f64(g[(i, j)])
-            })),
+            BlockValue::Dense(g) => {
+                DBlock::Dense(dd::Sq::from_fn(g.nrows(), |i, j| T::from_f64(g[(i, j)])))
+            }
             BlockValue::Diag(v) => DBlock::Diag(v.iter().map(|&x| T::from_f64(x)).collect()),
         })
         .collect()
@@ -208,7 +227,7 @@ fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
             if bd.block.is_diag() {
                 DBlock::Diag(vec![T::ZERO; n])
             } else {
-                DBlock::Dense(Mat::from_fn(n, n, |_, _| T::ZERO))
+                DBlock::Dense(dd::Sq::zeros(n))
             }
         })
         .collect()
@@ -283,73 +302,98 @@ fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
 /// `a + α b`.
 #[inline(always)]
 fn axpy<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>]) -> DBlocks<T> {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| match (x, y) {
-            (DBlock::Dense(x), DBlock::Dense(y)) => {
-                DBlock::Dense(Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
-                    x[(i, j)] + alpha * y[(i, j)]
-                }))
-            }
-            (DBlock::Diag(x), DBlock::Diag(y)) => {
-                DBlock::Diag(x.iter().zip(y).map(|(p, q)| *p + alpha * *q).collect())
-            }
-            _ => unreachable!("same structure"),
-        })
-        .collect()
+    let mut out = a.to_vec();
+    for (o, y) in out.iter_mut().zip(b) {
+        for (p, q) in o.elems_mut().iter_mut().zip(y.elems()) {
+            *p += alpha * *q;
+        }
+    }
+    out
 }
 
+/// `(a + α b) + β c`, as two [`axpy`]s would form it, in one pass.
 #[inline(always)]
-fn scale<T: Real>(a: &[DBlock<T>], s: T) -> DBlocks<T> {
-    a.iter()
-        .map(|x| match x {
-            DBlock::Dense(x) => {
-                DBlock::Dense(Mat::from_fn(x.nrows(), x.ncols(), |i, j| s * x[(i, j)]))
-            }
-            DBlock::Diag(x) => DBlock::Diag(x.iter().map(|p| s * *p).collect()),
-        })
-        .collect()
+fn axpy2<T: Real>(
+    a: &[DBlock<T>],
+    alpha: T,
+    b: &[DBlock<T>],
+    beta: T,
+    c: &[DBlock<T>],
+) -> DBlocks<T> {
+    let mut out = a.to_vec();
+    for ((o, y), v) in out.iter_mut().zip(b).zip(c) {
+        for ((p, q), r) in o.elems_mut().iter_mut().zip(y.elems()).zip(v.elems()) {
+            *p = (*p + alpha * *q) + beta * *r;
+        }
+    }
+    out
 }
 
+/// `Σ aᵢⱼ bᵢⱼ` over all blocks, in entry order.
 #[inline(always)]
 fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
     let mut s = T::ZERO;
     for (x, y) in a.iter().zip(b) {
-        match (x, y) {
-            (DBlock::Dense(x), DBlock::Dense(y)) => {
-                for j in 0..x.ncols() {
-                    for i in 0..x.nrows() {
-                        s += x[(i, j)] * y[(i, j)];
-                    }
-                }
-            }
-            (DBlock::Diag(x), DBlock::Diag(y)) => {
-                for (p, q) in x.iter().zip(y) {
-                    s += *p * *q;
-                }
-            }
-            _ => unreachable!("same structure"),
+        for (p, q) in x.elems().iter().zip(y.elems()) {
+            s += *p * *q;
         }
     }
     s
 }
 
-/// [`triple`] block by block.
+/// `⟨X + α ΔX, Z + β ΔZ⟩` without forming either sum (the same operations as [`axpy`]
+/// then [`inner`]).
 #[inline(always)]
-fn triples<T: Real>(p: &[DBlock<T>], q: &[DBlock<T>], r: &[DBlock<T>]) -> DBlocks<T> {
+fn inner_of_steps<T: Real>(
+    x: &[DBlock<T>],
+    alpha: T,
+    dx: &[DBlock<T>],
+    z: &[DBlock<T>],
+    beta: T,
+    dz: &[DBlock<T>],
+) -> T {
+    let mut s = T::ZERO;
+    for (((x, dx), z), dz) in x.iter().zip(dx).zip(z).zip(dz) {
+        for (((p, dp), q), dq) in x
+            .elems()
+            .iter()
+            .zip(dx.elems())
+            .zip(z.elems())
+            .zip(dz.elems())
+        {
+            s += (*p + alpha * *dp) * (*q + beta * *dq);
+        }
+    }
+    s
+}
+
+/// [`triple`] block by block; `tmp` holds `Q R` of a dense block.
+#[inline(always)]
+fn triples<T: Real>(
+    p: &[DBlock<T>],
+    q: &[DBlock<T>],
+    r: &[DBlock<T>],
+    tmp: &mut Vec<T>,
+) -> DBlocks<T> {
     p.iter()
         .zip(q)
         .zip(r)
-        .map(|((a, b), c)| triple(a, b, c))
+        .map(|((a, b), c)| triple(a, b, c, tmp))
         .collect()
 }
 
 /// `P Q R` (dense) or elementwise (diagonal).
 #[inline(always)]
-fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
+fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>, tmp: &mut Vec<T>) -> DBlock<T> {
     match (p, q, r) {
         (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r)) => {
-            DBlock::Dense(dd::matmul(p, &dd::matmul(q, r)))
+            let n = p.nrows();
+            tmp.clear();
+            tmp.resize(n * n, T::ZERO);
+            dd::matmul_into(tmp, &q.a, &r.a, n);
+            let mut out = dd::Sq::zeros(n);
+            dd::matmul_into(&mut out.a, &p.a, tmp, n);
+            DBlock::Dense(out)
         }
         (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r)) => DBlock::Diag(
             p.iter()
@@ -362,31 +406,43 @@ fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>) -> DBlock<T> {
     }
 }
 
+/// `½ (G + Gᵀ)` in place (the entry `(i, j)` and `(j, i)` are the same sum: the
+/// double-double addition is commutative bit for bit).
 #[inline(always)]
-fn sym<T: Real>(a: DBlocks<T>) -> DBlocks<T> {
+fn sym_in_place<T: Real>(a: &mut [DBlock<T>]) {
     let half = T::from_f64(0.5);
-    a.into_iter()
-        .map(|b| match b {
-            DBlock::Dense(g) => DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
-                half * (g[(i, j)] + g[(j, i)])
-            })),
-            x => x,
-        })
-        .collect()
+    for b in a {
+        if let DBlock::Dense(g) = b {
+            let n = g.nrows();
+            for j in 0..n {
+                for i in j..n {
+                    let v = half * (g.a[j * n + i] + g.a[i * n + j]);
+                    g.a[j * n + i] = v;
+                    g.a[i * n + j] = v;
+                }
+            }
+        }
+    }
 }
 
 /// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
 #[inline(always)]
 fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
-    a.iter()
-        .map(|b| match b {
-            DBlock::Dense(g) => Some(Some(dd::cholesky(g)?)),
-            DBlock::Diag(v) => v
-                .iter()
-                .all(|x| x.hi() > 0.0 && x.hi().is_finite())
-                .then_some(None),
-        })
-        .collect()
+    let mut out = Vec::with_capacity(a.len());
+    for b in a {
+        match b {
+            DBlock::Dense(g) => out.push(Some(dd::cholesky(g)?)),
+            DBlock::Diag(v) => {
+                for x in v {
+                    if !(x.hi() > 0.0 && x.hi().is_finite()) {
+                        return None;
+                    }
+                }
+                out.push(None);
+            }
+        }
+    }
+    Some(out)
 }
 
 /// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
@@ -395,15 +451,102 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
     a.iter()
         .zip(l)
         .map(|(b, l)| match (b, l) {
-            (DBlock::Dense(g), Some(l)) => {
-                let inv = dd::spd_inverse(l);
+            (DBlock::Dense(_), Some(l)) => {
+                let mut inv = dd::spd_inverse(l);
+                let n = inv.nrows();
                 let half = T::from_f64(0.5);
-                DBlock::Dense(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
-                    half * (inv[(i, j)] + inv[(j, i)])
-                }))
+                for j in 0..n {
+                    for i in j..n {
+                        let v = half * (inv.a[j * n + i] + inv.a[i * n + j]);
+                        inv.a[j * n + i] = v;
+                        inv.a[i * n + j] = v;
+                    }
+                }
+                DBlock::Dense(inv)
             }
             (DBlock::Diag(v), _) => DBlock::Diag(v.iter().map(|x| T::ONE / *x).collect()),
             (DBlock::Dense(_), None) => unreachable!("dense block has a factor"),
+        })
+        .collect()
+}
+
+/// Scratch of [`max_step`] for one dense block of order `n`, kept across iterations: the
+/// double-double `L⁻¹ ΔA L⁻ᵀ`, the `f64` matrices and faer's workspace of the definiteness
+/// test and the tridiagonal reduction ([`crate::linalg`]'s, with the same faer calls on
+/// the same matrices, so the same step).
+struct StepScratch<T> {
+    w: dd::Sq<T>,
+    wt: dd::Sq<T>,
+    s: Mat<f64>,
+    l: Mat<f64>,
+    householder: Mat<f64>,
+    buf: faer::dyn_stack::MemBuffer,
+}
+
+impl<T: Real> StepScratch<T> {
+    fn new(n: usize) -> Self {
+        use faer::linalg::{cholesky::llt, evd::tridiag};
+        let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
+        let req =
+            llt::factor::cholesky_in_place_scratch::<f64>(n, faer::Par::Seq, Default::default())
+                .or(tridiag::tridiag_in_place_scratch::<f64>(
+                    n,
+                    faer::Par::Seq,
+                    Default::default(),
+                ));
+        StepScratch {
+            w: dd::Sq::zeros(n),
+            wt: dd::Sq::zeros(n),
+            s: Mat::zeros(n, n),
+            l: Mat::zeros(n, n),
+            householder: Mat::zeros(bs, n.saturating_sub(1)),
+            buf: faer::dyn_stack::MemBuffer::new(req),
+        }
+    }
+
+    /// [`crate::linalg::is_positive_definite`] of `self.l`'s lower triangle as set.
+    fn positive_definite(&mut self) -> bool {
+        faer::linalg::cholesky::llt::factor::cholesky_in_place(
+            self.l.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut self.buf),
+            Default::default(),
+        )
+        .is_ok()
+    }
+
+    /// [`crate::linalg::min_eigenvalue_below`] of `self.s`.
+    fn min_eigenvalue_below(&mut self, threshold: f64) -> Option<f64> {
+        let n = self.s.nrows();
+        if n < 2 || !self.s.norm_max().is_finite() {
+            return crate::linalg::min_eigenvalue_below(self.s.as_ref(), threshold);
+        }
+        let t = &mut self.l;
+        t.fill(0.0);
+        t.copy_from_triangular_lower(self.s.as_ref());
+        self.householder.fill(0.0);
+        faer::linalg::evd::tridiag::tridiag_in_place(
+            t.as_mut(),
+            self.householder.as_mut(),
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut self.buf),
+            Default::default(),
+        );
+        let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
+        let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
+        crate::linalg::tridiagonal_min_eigenvalue_below(&d, &e, threshold)
+    }
+}
+
+/// One [`StepScratch`] per dense block (`None` for diagonal ones).
+type StepScratches<T> = Vec<Option<StepScratch<T>>>;
+
+fn step_scratches<T: Real>(a: &[DBlock<T>]) -> StepScratches<T> {
+    a.iter()
+        .map(|b| match b {
+            DBlock::Dense(g) => Some(StepScratch::new(g.nrows())),
+            DBlock::Diag(_) => None,
         })
         .collect()
 }
@@ -413,30 +556,49 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
 /// only for blocks that can lower the step below `cap` and the other blocks' (as in the
 /// `f64` phase's `max_step`; on hinf1 three blocks in four were dismissed that way).
 #[inline(always)]
-fn max_step<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], da: &[DBlock<T>], cap: f64) -> f64 {
+fn max_step<T: Real>(
+    a: &[DBlock<T>],
+    l: &[Option<dd::Llt<T>>],
+    da: &[DBlock<T>],
+    cap: f64,
+    scratch: &mut StepScratches<T>,
+) -> f64 {
     let mut alpha = cap;
-    for ((blk, l), dblk) in a.iter().zip(l).zip(da) {
+    for (((blk, l), dblk), sc) in a.iter().zip(l).zip(da).zip(scratch.iter_mut()) {
         match (blk, dblk) {
             (DBlock::Dense(_), DBlock::Dense(dm)) => {
                 let l = l.as_ref().expect("dense block has a factor");
-                let mut w = dm.clone();
-                dd::solve_lower_in_place(l, &mut w);
-                let mut wt = Mat::from_fn(w.ncols(), w.nrows(), |i, j| w[(j, i)]);
-                dd::solve_lower_in_place(l, &mut wt);
-                let n = wt.nrows();
-                let s = Mat::from_fn(n, n, |i, j| 0.5 * (wt[(i, j)].hi() + wt[(j, i)].hi()));
+                let sc = sc.as_mut().expect("dense block has a scratch");
+                let n = dm.nrows();
+                sc.w.a.copy_from_slice(&dm.a);
+                dd::solve_lower_in_place(l, &mut sc.w);
+                for j in 0..n {
+                    for i in 0..n {
+                        sc.wt.a[j * n + i] = sc.w.a[i * n + j];
+                    }
+                }
+                dd::solve_lower_in_place(l, &mut sc.wt);
+                let wt = &sc.wt;
+                for j in 0..n {
+                    for i in 0..n {
+                        sc.s[(i, j)] = 0.5 * (wt[(i, j)].hi() + wt[(j, i)].hi());
+                    }
+                }
                 // Only λ < −1/α can lower α: a block with I + αS ≻ 0 (one Cholesky
                 // factorisation) or λmin above −1/α (one Sturm count) is dismissed.
                 let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
                 if alpha.is_finite() {
-                    let shifted = Mat::from_fn(n, n, |i, j| {
-                        alpha * s[(i, j)] + if i == j { 1.0 } else { 0.0 }
-                    });
-                    if crate::linalg::is_positive_definite(shifted.as_ref()) {
+                    sc.l.fill(0.0);
+                    for j in 0..n {
+                        for i in j..n {
+                            sc.l[(i, j)] = alpha * sc.s[(i, j)] + if i == j { 1.0 } else { 0.0 };
+                        }
+                    }
+                    if sc.positive_definite() {
                         continue;
                     }
                 }
-                match crate::linalg::min_eigenvalue_below(s.as_ref(), threshold) {
+                match sc.min_eigenvalue_below(threshold) {
                     None => {}
                     Some(lam) if lam.is_nan() => return 0.0,
                     Some(lam) if lam < 0.0 => alpha = alpha.min(-1.0 / lam),
@@ -467,7 +629,7 @@ fn schur<T: Real>(
     x: &[DBlock<T>],
     w: &[DBlock<T>],
     deadline: Option<std::time::Instant>,
-) -> Option<Mat<T>> {
+) -> Option<dd::Sq<T>> {
     let m = sf.m;
     let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
     for j in 0..m {
@@ -476,7 +638,7 @@ fn schur<T: Real>(
         }
         cols.push(schur_column(sf, x, w, j));
     }
-    Some(Mat::from_fn(m, m, |i, j| {
+    Some(dd::Sq::from_fn(m, |i, j| {
         if i >= j {
             cols[j][i]
         } else {
@@ -768,6 +930,11 @@ fn phase_body<T: Real>(
     let nn = T::from_f64(eg.n);
     let mut best: Option<(f64, Rounded)> = None;
     let mut iterations = 0;
+    let mut work = Work {
+        sx: step_scratches(&x),
+        sz: step_scratches(&z),
+        tmp: Vec::new(),
+    };
     let end = loop {
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
         // precision): with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
@@ -798,7 +965,7 @@ fn phase_body<T: Real>(
             break End::Limit;
         }
         iterations += 1;
-        let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z) else {
+        let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z, &mut work) else {
             break End::Failed;
         };
         (x, y, z) = step;
@@ -810,6 +977,16 @@ fn phase_body<T: Real>(
         iterations,
         end,
     }
+}
+
+/// Buffers an [`iterate`] reuses from one iteration to the next (measured 2026-12-17 on
+/// hinf1: allocation was a tenth of a double-double iteration).
+struct Work<T> {
+    /// [`max_step`]'s scratch for `X` and for `Z`.
+    sx: StepScratches<T>,
+    sz: StepScratches<T>,
+    /// The inner product of [`triple`].
+    tmp: Vec<T>,
 }
 
 /// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
@@ -827,10 +1004,11 @@ fn iterate<T: Real>(
     x: &[DBlock<T>],
     y: &[T],
     z: &[DBlock<T>],
+    work: &mut Work<T>,
 ) -> Option<(DBlocks<T>, Vec<T>, DBlocks<T>)> {
     let (sf, red, keep) = (eg.sf, eg.red, eg.keep);
     let mu = inner(x, z) / nn;
-    let rd = axpy(&axpy(c, -T::ONE, z), -T::ONE, &op_at(sf, y));
+    let rd = axpy2(c, -T::ONE, z, -T::ONE, &op_at(sf, y));
     let (Some(lx), Some(lz)) = (cholesky(x), cholesky(z)) else {
         debug("X or Z not positive definite");
         return None;
@@ -864,7 +1042,8 @@ fn iterate<T: Real>(
         return None;
     };
     let t_chol = t_iter.elapsed();
-    let xrdw: DBlocks<T> = triples(x, &rd, &w);
+    let tmp = &mut work.tmp;
+    let xrdw: DBlocks<T> = triples(x, &rd, &w, tmp);
     // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
     // fraction of it (see the corrector below).
     let ax = op_a(red, x);
@@ -880,16 +1059,14 @@ fn iterate<T: Real>(
         llt: &llt,
         mmat: &mmat,
     };
-    let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None);
-    let ap = max_step(x, &lx, &dxa, 1.0);
-    let ad = max_step(z, &lz, &dza, 1.0);
-    let mu_aff = inner(
-        &axpy(x, T::from_f64(ap), &dxa),
-        &axpy(z, T::from_f64(ad), &dza),
-    ) / nn;
+    let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None, tmp);
+    let ap = max_step(x, &lx, &dxa, 1.0, &mut work.sx);
+    let ad = max_step(z, &lz, &dza, 1.0, &mut work.sz);
+    let mu_aff = inner_of_steps(x, T::from_f64(ap), &dxa, z, T::from_f64(ad), &dza) / nn;
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
     let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
-    let corr: DBlocks<T> = triples(&dxa, &dza, &w);
+    let tmp = &mut work.tmp;
+    let corr: DBlocks<T> = triples(&dxa, &dza, &w, tmp);
     // The corrector removes only the fraction 1 − σ of the primal residual, the same
     // fraction as it asks of μ, so that the iterates follow the infeasible central path
     // (Kojima, Megiddo and Mizuno 1993; Potra and Sheng 1998: residuals falling at μ's
@@ -906,10 +1083,15 @@ fn iterate<T: Real>(
     // is removed in full: it is at rounding level in the end game (hinf5: ‖R_d‖/μ = 1e-8 at
     // its start), and keeping σ of it as well measured 27 of 31. The predictor still aims at
     // full feasibility (it only sets σ and the second-order term).
-    let (dx, dy, dz) = newton.direction(T::from_f64(sigma) * mu, T::from_f64(sigma), Some(&corr));
+    let (dx, dy, dz) = newton.direction(
+        T::from_f64(sigma) * mu,
+        T::from_f64(sigma),
+        Some(&corr),
+        tmp,
+    );
     let gamma = 0.9 + 0.09 * ap.min(ad);
-    let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma)).min(1.0);
-    let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma)).min(1.0);
+    let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma, &mut work.sx)).min(1.0);
+    let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma, &mut work.sz)).min(1.0);
     // One step length for both sides, as on the infeasible central path: with η = σ both
     // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
     // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
@@ -950,7 +1132,7 @@ struct Newton<'a, T> {
     rd: &'a [DBlock<T>],
     xrdw: &'a [DBlock<T>],
     llt: &'a dd::Llt<T>,
-    mmat: &'a Mat<T>,
+    mmat: &'a dd::Sq<T>,
 }
 
 impl<T: Real> Newton<'_, T> {
@@ -987,13 +1169,28 @@ impl<T: Real> Newton<'_, T> {
         sigma_mu: T,
         eta: T,
         corr: Option<&DBlocks<T>>,
+        tmp: &mut Vec<T>,
     ) -> (DBlocks<T>, Vec<T>, DBlocks<T>) {
         let (red, b, rp, x, w, rd, xrdw) = (
             self.red, self.b, self.rp, self.x, self.w, self.rd, self.xrdw,
         );
-        let mut h = axpy(&scale(w, sigma_mu), -T::ONE, xrdw);
-        if let Some(cr) = corr {
-            h = axpy(&h, -T::ONE, cr);
+        // H = σμ W − X R_d W − corr and the base σμ W − X − corr of ΔX, in one pass (the
+        // operations of `axpy(scale(W, σμ), −1, ·)` and `axpy(·, −1, corr)`).
+        let m1 = -T::ONE;
+        let mut h = w.to_vec();
+        let mut base = w.to_vec();
+        for (blk, (hb, bb)) in h.iter_mut().zip(base.iter_mut()).enumerate() {
+            let (xr, xe) = (xrdw[blk].elems(), x[blk].elems());
+            let cr = corr.map(|c| c[blk].elems());
+            for (k, (hv, bv)) in hb.elems_mut().iter_mut().zip(bb.elems_mut()).enumerate() {
+                let sw = sigma_mu * *hv;
+                *hv = sw + m1 * xr[k];
+                *bv = sw + m1 * xe[k];
+                if let Some(cr) = cr {
+                    *hv += m1 * cr[k];
+                    *bv += m1 * cr[k];
+                }
+            }
         }
         let ah = op_a(red, &h);
         // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
@@ -1004,13 +1201,16 @@ impl<T: Real> Newton<'_, T> {
             .map(|((b, a), r)| *b - eta * *r - *a)
             .collect();
         let dyv = self.solve(&rhs);
-        let dz = axpy(rd, -T::ONE, &op_at(red, &dyv));
-        let mut base = axpy(&scale(w, sigma_mu), -T::ONE, x);
-        if let Some(cr) = corr {
-            base = axpy(&base, -T::ONE, cr);
+        let dz = axpy(rd, m1, &op_at(red, &dyv));
+        let xdzw: DBlocks<T> = triples(x, &dz, w, tmp);
+        // ΔX = sym(base − X ΔZ W), in place.
+        let mut dx = base;
+        for (d, t) in dx.iter_mut().zip(&xdzw) {
+            for (p, q) in d.elems_mut().iter_mut().zip(t.elems()) {
+                *p += m1 * *q;
+            }
         }
-        let xdzw: DBlocks<T> = triples(x, &dz, w);
-        let dx = sym(axpy(&base, -T::ONE, &xdzw));
+        sym_in_place(&mut dx);
         (dx, dyv, dz)
     }
 }
@@ -1338,36 +1538,102 @@ mod kernel {
 /// blocked (both checked here). They are the textbook loops, in column order.
 mod dd {
     use super::Real;
-    use faer::Mat;
+    use std::ops::{Index, IndexMut};
 
-    /// `A B`, column by column (`C[:, j] += B[l, j] A[:, l]`).
+    /// A square matrix, column-major in one `Vec` (no faer matrix: its allocation and
+    /// column padding cost more than the arithmetic at the orders of the hinf blocks).
+    #[derive(Clone)]
+    pub struct Sq<T> {
+        n: usize,
+        pub a: Vec<T>,
+    }
+
+    impl<T: Real> Sq<T> {
+        /// The zero matrix of order `n`.
+        #[inline(always)]
+        pub fn zeros(n: usize) -> Self {
+            Sq {
+                n,
+                a: vec![T::ZERO; n * n],
+            }
+        }
+
+        /// The matrix of entries `f(i, j)`, formed column by column.
+        #[inline(always)]
+        pub fn from_fn(n: usize, mut f: impl FnMut(usize, usize) -> T) -> Self {
+            let mut a = Vec::with_capacity(n * n);
+            for j in 0..n {
+                for i in 0..n {
+                    a.push(f(i, j));
+                }
+            }
+            Sq { n, a }
+        }
+    }
+
+    impl<T> Sq<T> {
+        #[inline(always)]
+        pub fn nrows(&self) -> usize {
+            self.n
+        }
+
+        #[inline(always)]
+        pub fn ncols(&self) -> usize {
+            self.n
+        }
+
+        #[inline(always)]
+        pub fn col_as_slice(&self, j: usize) -> &[T] {
+            &self.a[j * self.n..(j + 1) * self.n]
+        }
+
+        #[inline(always)]
+        pub fn col_as_slice_mut(&mut self, j: usize) -> &mut [T] {
+            &mut self.a[j * self.n..(j + 1) * self.n]
+        }
+    }
+
+    impl<T> Index<(usize, usize)> for Sq<T> {
+        type Output = T;
+        #[inline(always)]
+        fn index(&self, (i, j): (usize, usize)) -> &T {
+            &self.a[j * self.n + i]
+        }
+    }
+
+    impl<T> IndexMut<(usize, usize)> for Sq<T> {
+        #[inline(always)]
+        fn index_mut(&mut self, (i, j): (usize, usize)) -> &mut T {
+            &mut self.a[j * self.n + i]
+        }
+    }
+
+    /// `C ← C + A B` for column-major `A`, `B`, `C` of order `n`, column by column
+    /// (`C[:, j] += B[l, j] A[:, l]`); `C` starts at zero for the product.
     #[inline(always)]
-    pub fn matmul<T: Real>(a: &Mat<T>, b: &Mat<T>) -> Mat<T> {
-        let (n, k, p) = (a.nrows(), a.ncols(), b.ncols());
-        let mut c = Mat::from_fn(n, p, |_, _| T::ZERO);
-        for j in 0..p {
-            let cj = c.col_as_slice_mut(j);
-            for l in 0..k {
-                let blj = b[(l, j)];
+    pub fn matmul_into<T: Real>(c: &mut [T], a: &[T], b: &[T], n: usize) {
+        for j in 0..n {
+            let cj = &mut c[j * n..(j + 1) * n];
+            for l in 0..n {
+                let blj = b[j * n + l];
                 if blj.hi() != 0.0 {
-                    T::axpy(cj, blj, a.col_as_slice(l));
+                    T::axpy(cj, blj, &a[l * n..(l + 1) * n]);
                 }
             }
         }
-        c
     }
 
     /// A lower Cholesky factor `L` and the reciprocals of its diagonal (the solves multiply:
     /// a double-double division costs several multiplications).
     pub struct Llt<T> {
-        pub l: Mat<T>,
+        pub l: Sq<T>,
         inv: Vec<T>,
     }
 
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
     /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
     #[inline(always)]
-    pub fn cholesky<T: Real>(a: &Mat<T>) -> Option<Llt<T>> {
+    pub fn cholesky<T: Real>(a: &Sq<T>) -> Option<Llt<T>> {
         let n = a.nrows();
         let mut buf: Vec<T> = Vec::with_capacity(n * n);
         let mut recip = Vec::with_capacity(n);
@@ -1398,8 +1664,9 @@ mod dd {
             }
             recip.push(inv);
         }
+        // The entries above the diagonal were never written: `buf` is `L`.
         Some(Llt {
-            l: Mat::from_fn(n, n, |i, j| buf[j * n + i]),
+            l: Sq { n, a: buf },
             inv: recip,
         })
     }
@@ -1420,38 +1687,41 @@ mod dd {
 
     /// `B ← L⁻¹ B` for lower-triangular `L`.
     #[inline(always)]
-    pub fn solve_lower_in_place<T: Real>(f: &Llt<T>, b: &mut Mat<T>) {
+    pub fn solve_lower_in_place<T: Real>(f: &Llt<T>, b: &mut Sq<T>) {
         for c in 0..b.ncols() {
             forward(f, b.col_as_slice_mut(c));
+        }
+    }
+
+    /// `v ← (L Lᵀ)⁻¹ v`.
+    #[inline(always)]
+    fn llt_solve_in_place<T: Real>(f: &Llt<T>, v: &mut [T]) {
+        let n = f.l.nrows();
+        forward(f, v);
+        for i in (0..n).rev() {
+            let li = f.l.col_as_slice(i);
+            let s = T::dot(T::ZERO, &li[i + 1..n], &v[i + 1..]);
+            v[i] = (v[i] - s) * f.inv[i];
         }
     }
 
     /// `(L Lᵀ)⁻¹ r`.
     #[inline(always)]
     pub fn llt_solve<T: Real>(f: &Llt<T>, r: &[T]) -> Vec<T> {
-        let n = f.l.nrows();
         let mut v = r.to_vec();
-        forward(f, &mut v);
-        for i in (0..n).rev() {
-            let li = f.l.col_as_slice(i);
-            let s = T::dot(T::ZERO, &li[i + 1..n], &v[i + 1..]);
-            v[i] = (v[i] - s) * f.inv[i];
-        }
+        llt_solve_in_place(f, &mut v);
         v
     }
 
-    /// `(L Lᵀ)⁻¹` from the factor.
+    /// `(L Lᵀ)⁻¹` from the factor, column by column in place.
     #[inline(always)]
-    pub fn spd_inverse<T: Real>(l: &Llt<T>) -> Mat<T> {
+    pub fn spd_inverse<T: Real>(l: &Llt<T>) -> Sq<T> {
         let n = l.l.nrows();
-        let mut inv = Mat::from_fn(n, n, |_, _| T::ZERO);
+        let mut inv = Sq::zeros(n);
         for c in 0..n {
-            let mut e = vec![T::ZERO; n];
-            e[c] = T::ONE;
-            let col = llt_solve(l, &e);
-            for (i, v) in col.into_iter().enumerate() {
-                inv[(i, c)] = v;
-            }
+            let col = inv.col_as_slice_mut(c);
+            col[c] = T::ONE;
+            llt_solve_in_place(l, col);
         }
         inv
     }
