@@ -236,8 +236,10 @@ fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
 /// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
 #[inline(always)]
 fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
-    (0..sf.m)
-        .map(|i| {
+    // Loops, not iterator adaptors: those are not always inlined into `with_fma`.
+    let mut out = Vec::with_capacity(sf.m);
+    for i in 0..sf.m {
+        out.push({
             let mut s = T::ZERO;
             for &(blk, idx) in &sf.var_blocks[i] {
                 let cb = &sf.blocks[blk].cons[idx];
@@ -260,8 +262,9 @@ fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
                 }
             }
             s
-        })
-        .collect()
+        });
+    }
+    out
 }
 
 #[inline(always)]
@@ -375,11 +378,11 @@ fn triples<T: Real>(
     r: &[DBlock<T>],
     tmp: &mut Vec<T>,
 ) -> DBlocks<T> {
-    p.iter()
-        .zip(q)
-        .zip(r)
-        .map(|((a, b), c)| triple(a, b, c, tmp))
-        .collect()
+    let mut out = Vec::with_capacity(p.len());
+    for ((a, b), c) in p.iter().zip(q).zip(r) {
+        out.push(triple(a, b, c, tmp));
+    }
+    out
 }
 
 /// `P Q R` (dense) or elementwise (diagonal).
@@ -395,13 +398,13 @@ fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>, tmp: &mut Vec<T>
             dd::matmul_into(&mut out.a, &p.a, tmp, n);
             DBlock::Dense(out)
         }
-        (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r)) => DBlock::Diag(
-            p.iter()
-                .zip(q)
-                .zip(r)
-                .map(|((a, b), c)| *a * *b * *c)
-                .collect(),
-        ),
+        (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r)) => {
+            let mut out = Vec::with_capacity(p.len());
+            for ((a, b), c) in p.iter().zip(q).zip(r) {
+                out.push(*a * *b * *c);
+            }
+            DBlock::Diag(out)
+        }
         _ => unreachable!("same structure"),
     }
 }
@@ -448,9 +451,9 @@ fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
 /// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
 #[inline(always)]
 fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
-    a.iter()
-        .zip(l)
-        .map(|(b, l)| match (b, l) {
+    let mut out = Vec::with_capacity(a.len());
+    for (b, l) in a.iter().zip(l) {
+        out.push(match (b, l) {
             (DBlock::Dense(_), Some(l)) => {
                 let mut inv = dd::spd_inverse(l);
                 let n = inv.nrows();
@@ -464,10 +467,17 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
                 }
                 DBlock::Dense(inv)
             }
-            (DBlock::Diag(v), _) => DBlock::Diag(v.iter().map(|x| T::ONE / *x).collect()),
+            (DBlock::Diag(v), _) => {
+                let mut d = Vec::with_capacity(v.len());
+                for x in v {
+                    d.push(T::ONE / *x);
+                }
+                DBlock::Diag(d)
+            }
             (DBlock::Dense(_), None) => unreachable!("dense block has a factor"),
-        })
-        .collect()
+        });
+    }
+    out
 }
 
 /// Scratch of [`max_step`] for one dense block of order `n`, kept across iterations: the
@@ -939,11 +949,10 @@ fn phase_body<T: Real>(
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
         // precision): with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
         let yr: Vec<f64> = y.iter().map(|v| v.hi()).collect();
-        let dy: Vec<T> = y
-            .iter()
-            .zip(&yr)
-            .map(|(a, b)| *a - T::from_f64(*b))
-            .collect();
+        let mut dy = Vec::with_capacity(y.len());
+        for (a, b) in y.iter().zip(&yr) {
+            dy.push(*a - T::from_f64(*b));
+        }
         let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, T::ONE, &op_at(sf, &dy))));
         let worst = match judge(&xr, &yr, &zr) {
             Verdict::Accept => {
@@ -1047,7 +1056,10 @@ fn iterate<T: Real>(
     // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
     // fraction of it (see the corrector below).
     let ax = op_a(red, x);
-    let rp: Vec<T> = b.iter().zip(&ax).map(|(b, a)| *b - *a).collect();
+    let mut rp = Vec::with_capacity(b.len());
+    for (b, a) in b.iter().zip(&ax) {
+        rp.push(*b - *a);
+    }
     let newton = Newton {
         red,
         b,
@@ -1146,9 +1158,10 @@ impl<T: Real> Newton<'_, T> {
         let mut last = f64::INFINITY;
         for _ in 0..4 {
             // r = rhs − M v, by columns of the symmetric M.
-            let r: Vec<T> = (0..rhs.len())
-                .map(|i| rhs[i] - T::dot(T::ZERO, mmat.col_as_slice(i), &v))
-                .collect();
+            let mut r = Vec::with_capacity(rhs.len());
+            for (i, ri) in rhs.iter().enumerate() {
+                r.push(*ri - T::dot(T::ZERO, mmat.col_as_slice(i), &v));
+            }
             let rn = r.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
             if !(rn > 1e-30 * norm && rn < 0.5 * last) {
                 break;
@@ -1194,12 +1207,10 @@ impl<T: Real> Newton<'_, T> {
         }
         let ah = op_a(red, &h);
         // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
-        let rhs: Vec<T> = b
-            .iter()
-            .zip(&ah)
-            .zip(rp)
-            .map(|((b, a), r)| *b - eta * *r - *a)
-            .collect();
+        let mut rhs = Vec::with_capacity(b.len());
+        for ((b, a), r) in b.iter().zip(&ah).zip(rp) {
+            rhs.push(*b - eta * *r - *a);
+        }
         let dyv = self.solve(&rhs);
         let dz = axpy(rd, m1, &op_at(red, &dyv));
         let xdzw: DBlocks<T> = triples(x, &dz, w, tmp);
