@@ -11,10 +11,12 @@
 #   -n N       runs per solver and problem, median reported (default 3)
 #   --timeout S  per-run limit in seconds (default 300); a timeout shows as "fail"
 #   --ours-cmd CMD  our solver; the file is appended, or substituted for {}. Default:
-#              "$CARGO_TARGET_DIR/release/lmi solve {} --json --quiet" (target/ if unset),
+#              "$CARGO_TARGET_DIR/x86_64-unknown-linux-gnu/release/lmi solve {} --json --quiet"
+#              (target/ if unset; the triple is the build target of .cargo/config.toml),
 #              built with cargo build --release when missing. The last stdout line must be
 #              the JSON object of `lmi solve --json`, or the summary line of sdp-core's
-#              example, e.g. --ours-cmd "$CARGO_TARGET_DIR/release/examples/solve_file".
+#              example, e.g. --ours-cmd
+#              "$CARGO_TARGET_DIR/x86_64-unknown-linux-gnu/release/examples/solve_file".
 #   -o FILE    also write the table to FILE
 #
 # Peers: `csdp FILE` and `sdpa FILE OUT` (OUT in a temporary directory). The three solvers

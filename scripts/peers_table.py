@@ -45,6 +45,17 @@ def target_dir():
     return Path(t) if t else ROOT / "target"
 
 
+def release_dir():
+    """Where cargo puts release artifacts: under the target triple that `.cargo/config.toml`
+    names (build.target), else directly under the target directory."""
+    named = target_dir() / TRIPLE / "release"
+    return named if (ROOT / ".cargo/config.toml").exists() else target_dir() / "release"
+
+
+# The build target of `.cargo/config.toml` (static executables).
+TRIPLE = "x86_64-unknown-linux-gnu"
+
+
 def problem_m(path):
     """Number of variables m: the first non-comment line of an SDPA file."""
     with open(path) as f:
@@ -172,7 +183,7 @@ def main():
     ap.add_argument("-n", type=int, default=3, help="runs per solver and problem (default 3)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per run (default 300)")
     ap.add_argument("--ours-cmd", help="our solver command, FILE appended or substituted for {} "
-                    "(default: TARGET/release/lmi solve {} --json --quiet)")
+                    "(default: TARGET/x86_64-unknown-linux-gnu/release/lmi solve {} --json --quiet)")
     ap.add_argument("--sdplib", default=str(ROOT.parent / "shared/sdplib"))
     ap.add_argument("--paper", default=str(ROOT.parent / "shared/paper-lmis"))
     ap.add_argument("-o", "--output", help="also write the markdown to this file")
@@ -181,7 +192,7 @@ def main():
     if a.ours_cmd:
         ours_cmd = shlex.split(a.ours_cmd)
     else:
-        ours_cmd = [str(target_dir() / "release/lmi"), "solve", "{}", "--json", "--quiet"]
+        ours_cmd = [str(release_dir() / "lmi"), "solve", "{}", "--json", "--quiet"]
     ensure_built(ours_cmd)
 
     sdplib, paper = Path(a.sdplib), Path(a.paper)
