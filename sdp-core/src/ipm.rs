@@ -150,8 +150,10 @@ struct Context<'a> {
     problem: &'a Problem,
     sf: StdForm,
     /// The standard form restricted to linearly independent constraints (the Newton
-    /// systems are solved on it; everything is measured on `sf`).
-    red: StdForm,
+    /// systems are solved on it; everything is measured on `sf`), `None` when they all are
+    /// (then it is `sf` itself, see [`Context::red`]: a copy cost 2 % of a Theorem 1
+    /// re-solve, with its drop).
+    red: Option<StdForm>,
     /// `keep[k]` is the constraint of `sf` that is constraint `k` of `red`.
     keep: Vec<usize>,
     sc: Scaling,
@@ -163,6 +165,11 @@ struct Context<'a> {
 }
 
 impl Context<'_> {
+    /// The standard form the Newton systems are solved on.
+    fn red(&self) -> &StdForm {
+        self.red.as_ref().unwrap_or(&self.sf)
+    }
+
     fn measures(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> Measures {
         let mut out = Measures::new(self);
         self.measures_into(x, y, z, &mut out);
@@ -254,11 +261,7 @@ pub(crate) fn run(
     // Linearly dependent constraints make the Schur complement singular; solve the Newton
     // systems on an independent subset (the others are still measured).
     let keep = independent_constraints(&sf);
-    let red = if keep.len() == sf.m {
-        sf.clone()
-    } else {
-        sf.restrict(&keep)
-    };
+    let red = (keep.len() < sf.m).then(|| sf.restrict(&keep));
     let mut c_blocks = zeros(&sf);
     for (blk, bd) in sf.blocks.iter().enumerate() {
         add_sparse(&mut c_blocks[blk], &bd.c, 1.0);
@@ -280,7 +283,7 @@ pub(crate) fn run(
         norm_b,
     };
     let sf = &ctx.sf;
-    let red = &ctx.red;
+    let red = ctx.red();
     let keep = &ctx.keep;
     let m = sf.m;
     // Threads pay only when the Schur complement is big enough to amortise waking them.
