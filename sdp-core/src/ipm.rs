@@ -1574,11 +1574,10 @@ fn independent_constraints(sf: &StdForm) -> Vec<usize> {
 /// matrix position when those lists are short (sparse data), else as `ÂᵀÂ` with `Â` the dense
 /// (positions × constraints) coefficient matrix; off-diagonal positions count twice.
 fn gram(sf: &StdForm) -> Mat<f64> {
-    use std::collections::HashMap;
     let m = sf.m;
     let mut g = Mat::<f64>::zeros(m, m);
     for bd in &sf.blocks {
-        let mut pos: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut pos = crate::stdform::PairMap::<usize>::default();
         let mut at: Vec<Vec<(usize, f64)>> = Vec::new();
         for cb in &bd.cons {
             for &(a, b, v) in &cb.upper {

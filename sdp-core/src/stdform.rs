@@ -405,7 +405,7 @@ fn classify(bd: &mut BlockData) {
     // the `Σ_{i ≤ j} nnz(Aᵢ)` of an unbatched inner product. One dense constraint makes
     // every position distinct (gpp100: 5,050 × 101 per column, against the 10⁴ of F3).
     let npos = {
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = PairSet::default();
         for cb in &bd.cons {
             seen.extend(cb.upper.iter().map(|&(a, b, _)| (a, b)));
         }
@@ -439,7 +439,7 @@ fn classify(bd: &mut BlockData) {
         bd.svec = None;
         return;
     }
-    let mut index = std::collections::HashMap::new();
+    let mut index = PairMap::default();
     let mut positions = Vec::new();
     for cb in &bd.cons {
         for &(a, b, _) in &cb.upper {
@@ -460,4 +460,46 @@ fn classify(bd: &mut BlockData) {
         ahat,
         f1,
     });
+}
+
+/// A map keyed by a matrix position `(row, column)`, with [`PairHasher`].
+pub(crate) type PairMap<V> =
+    std::collections::HashMap<(usize, usize), V, std::hash::BuildHasherDefault<PairHasher>>;
+
+/// A set of matrix positions, with [`PairHasher`].
+pub(crate) type PairSet =
+    std::collections::HashSet<(usize, usize), std::hash::BuildHasherDefault<PairHasher>>;
+
+/// A multiplicative hash for small integer keys (the rotate-xor-multiply of rustc's
+/// `FxHasher`). The standard library's SipHash, built to resist adversarial keys, made the
+/// position maps of the set-up (the F1 classification and the Gram matrix of the
+/// constraints) a fifth of infp1's solve (m = 10, 5,115 nonzeros); nothing here depends on
+/// the map's iteration order (positions are numbered in order of first appearance), so the
+/// hasher changes no result, and the keys are positions of a block of the problem, not
+/// chosen to collide.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct PairHasher(u64);
+
+impl std::hash::Hasher for PairHasher {
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    #[inline]
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    #[inline]
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
 }
