@@ -748,6 +748,7 @@ pub(crate) fn run(
             c: &ctx.c_blocks,
             n: ctx.n,
             deadline: hard.map(|h| start + std::time::Duration::from_secs_f64(h)),
+            parallel: settings.threads != 1,
         };
         // Start from the last feasible iterate with a small gap, else from the best one (the
         // last ones may be the stalled, badly centred ones). Where double precision loses

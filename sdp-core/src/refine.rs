@@ -60,6 +60,8 @@ pub(crate) trait Real:
     + AddAssign
     + SubAssign
     + MulAssign
+    + Send
+    + Sync
 {
     /// Zero.
     const ZERO: Self;
@@ -630,24 +632,31 @@ fn max_step<T: Real>(
 
 /// The HKM Schur complement `Mᵢⱼ = Σ_blocks ⟨Aᵢ, X Aⱼ W⟩` in double-double, column by
 /// column: `G = X[:, rows] (Aⱼ W)[rows, :]` on the nonzero rows of
-/// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. Sequential: the same loop over columns with rayon ran
-/// forty times slower on control5 (measured; two threads each doing double-double work
-/// through `fma` calls), so the threads are left to the `f64` phase.
+/// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. With `parallel`, the columns are shared among rayon's
+/// threads ([`schur_columns_par`]); each column is computed by the same operations in the
+/// same order either way, so the matrix is the same to the last bit. `None` once `deadline`
+/// has passed (checked before each column).
 #[inline(always)]
 fn schur<T: Real>(
     sf: &StdForm,
     x: &[DBlock<T>],
     w: &[DBlock<T>],
     deadline: Option<std::time::Instant>,
+    parallel: bool,
 ) -> Option<dd::Sq<T>> {
     let m = sf.m;
-    let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
-    for j in 0..m {
-        if deadline.is_some_and(|t| std::time::Instant::now() > t) {
-            return None;
+    let cols = if parallel {
+        schur_columns_par(sf, x, w, deadline)?
+    } else {
+        let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
+        for j in 0..m {
+            if deadline.is_some_and(|t| std::time::Instant::now() > t) {
+                return None;
+            }
+            cols.push(schur_column(sf, x, w, j));
         }
-        cols.push(schur_column(sf, x, w, j));
-    }
+        cols
+    };
     Some(dd::Sq::from_fn(m, |i, j| {
         if i >= j {
             cols[j][i]
@@ -655,6 +664,59 @@ fn schur<T: Real>(
             cols[i][j]
         }
     }))
+}
+
+/// Smallest [`iteration_cost`] for which the end game's Schur complement is computed on
+/// rayon's threads ([`schur_columns_par`]): from there on a Schur complement takes
+/// milliseconds (control3, 3.0e6: 6 ms sequential), against about a millisecond once to
+/// start rayon's pool and microseconds per iteration to wake it; the hinf problems (1e4,
+/// 20–40 µs) stay sequential.
+const PAR_MIN_COST: f64 = 1e6;
+
+/// The columns of [`schur`] on rayon's threads, each column one task (rayon balances them:
+/// the later columns have fewer entries `i ≥ j` to gather). Each task runs with
+/// flush-to-zero ([`FlushDenormals`]: the mode is per thread, and the workers' is restored
+/// when their share is done) and in code compiled with AVX2 and FMA
+/// ([`schur_column_fma`]): a closure run by rayon's workers is not compiled inside
+/// [`with_fma`], so without it every `mul_add` would be a call to the `fma` library
+/// function. Those two are why the same loop once ran forty times slower than sequential.
+/// Measured 2026-12-17 (AMD EPYC, 2-core KVM), side by side, best of 7, ms per
+/// double-double iteration, Schur complement and whole iteration, sequential → threads
+/// (with [`dd::cholesky_in`] on threads and [`kernel`]'s `gather_add`): control5 (m = 351)
+/// 58.6 → 29.4 and 73.4 → 42.5, control3 (m = 136)
+/// 5.9 → 3.2 and 8.1 → 5.5, qap6 (m = 229) 4.1 → 1.9 and 8.6 → 5.8. When the other core is
+/// busy the threads gain nothing but lose little (control5 61.3 against 61.8 ms).
+fn schur_columns_par<T: Real>(
+    sf: &StdForm,
+    x: &[DBlock<T>],
+    w: &[DBlock<T>],
+    deadline: Option<std::time::Instant>,
+) -> Option<Vec<Vec<T>>> {
+    use rayon::prelude::*;
+    let fma = kernel::has_avx2();
+    (0..sf.m)
+        .into_par_iter()
+        .map_init(FlushDenormals::new, |_, j| {
+            if deadline.is_some_and(|t| std::time::Instant::now() > t) {
+                return None;
+            }
+            #[cfg(target_arch = "x86_64")]
+            if fma {
+                // SAFETY: the CPU has AVX2 and FMA (checked above).
+                return Some(unsafe { schur_column_fma(sf, x, w, j) });
+            }
+            let _ = fma;
+            Some(schur_column(sf, x, w, j))
+        })
+        .collect()
+}
+
+/// [`schur_column`] compiled with AVX2 and FMA, for rayon's workers (see
+/// [`schur_columns_par`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn schur_column_fma<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize) -> Vec<T> {
+    schur_column(sf, x, w, j)
 }
 
 /// Column `j` of [`schur`] (its entries `i ≥ j`).
@@ -778,6 +840,9 @@ pub(crate) struct EndGame<'a> {
     pub n: f64,
     /// When to abandon an iteration (checked once per Schur column).
     pub deadline: Option<std::time::Instant>,
+    /// Whether the end game may use rayon's threads (`threads` ≠ 1 in the settings); it
+    /// does where the Schur complement is large enough ([`PAR_MIN_COST`]).
+    pub parallel: bool,
 }
 
 /// Largest [`iteration_cost`] (in double-double multiply-adds) for which a double-double
@@ -1024,7 +1089,10 @@ fn iterate<T: Real>(
     };
     let w = inverse(z, &lz);
     let t_iter = std::time::Instant::now();
-    let Some(mmat) = schur(red, x, &w, eg.deadline) else {
+    // (The cost first: asking rayon for its thread count starts its global pool.)
+    let parallel =
+        eg.parallel && iteration_cost(red) >= PAR_MIN_COST && rayon::current_num_threads() > 1;
+    let Some(mmat) = schur(red, x, &w, eg.deadline, parallel) else {
         debug("out of time");
         return None;
     };
@@ -1035,7 +1103,7 @@ fn iterate<T: Real>(
     let dmax = (0..mmat.nrows())
         .map(|i| mmat[(i, i)].hi().abs())
         .fold(0.0, f64::max);
-    let mut factor = dd::cholesky(&mmat);
+    let mut factor = dd::cholesky_in(&mmat, parallel);
     for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
         if factor.is_some() {
             break;
@@ -1044,7 +1112,7 @@ fn iterate<T: Real>(
         for i in 0..reg.nrows() {
             reg[(i, i)] += T::from_f64(k * dmax.max(1e-300));
         }
-        factor = dd::cholesky(&reg);
+        factor = dd::cholesky_in(&reg, parallel);
     }
     let Some(llt) = factor else {
         debug("Schur complement not positive definite");
@@ -1334,22 +1402,30 @@ mod kernel {
     #[inline(always)]
     fn gather_body(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
         let mut acc = [D::ZERO; 4];
-        let mut add = |l: usize, (a, b, v): (usize, usize, f64)| {
-            acc[l] = madd_f64(acc[l], v, g[b * n + a]);
-            if a != b {
-                acc[l] = madd_f64(acc[l], v, g[a * n + b]);
-            }
-        };
         let mut chunks = upper.chunks_exact(4);
         for c in &mut chunks {
             for (l, &e) in c.iter().enumerate() {
-                add(l, e);
+                acc[l] = gather_add(acc[l], e, g, n);
             }
         }
         for (l, &e) in chunks.remainder().iter().enumerate() {
-            add(l, e);
+            acc[l] = gather_add(acc[l], e, g, n);
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// One entry `(a, b, v)` of [`gather_body`]: a function, not a closure, because a
+    /// closure was not inlined into [`gather_fma`] and, compiled without FMA, called the
+    /// `fma` library function (measured 2026-12-17 with perf on qap6: `__fma_fma3` called
+    /// from `gather_body::{{closure}}`).
+    #[inline(always)]
+    fn gather_add(acc: D, (a, b, v): (usize, usize, f64), g: &[D], n: usize) -> D {
+        let acc = madd_f64(acc, v, g[b * n + a]);
+        if a != b {
+            madd_f64(acc, v, g[a * n + b])
+        } else {
+            acc
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -1645,6 +1721,23 @@ mod dd {
     /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
     #[inline(always)]
     pub fn cholesky<T: Real>(a: &Sq<T>) -> Option<Llt<T>> {
+        cholesky_in(a, false)
+    }
+
+    /// Columns per panel of [`cholesky_in`] on threads: the updates inside a panel are
+    /// sequential, about `1.5 PANEL / n` of the work (a tenth at control5's n = 351), and
+    /// each panel costs one wake-up of the pool. Measured 2026-12-17 (AMD EPYC, 2-core KVM,
+    /// side by side, best of 7): control5's factor 8.4 → 6.0 ms, qap6's 2.5 → 1.8 ms.
+    const PANEL: usize = 16;
+
+    /// [`cholesky`], with `parallel` on rayon's threads (where `n ≥ 4 PANEL`): left-looking
+    /// by panels of [`PANEL`] columns, the update of a panel's columns by all the columns
+    /// before it shared among the threads (each column its own task, [`panel_update`]), then
+    /// the panel factored sequentially. Every entry `(i, j)` still receives
+    /// `−L[j, k] L[i, k]` for `k = 0, 1, …, j − 1` in that order, by the same elementwise
+    /// `axpy`, so the factor is the same to the last bit as the sequential one's.
+    #[inline(always)]
+    pub fn cholesky_in<T: Real>(a: &Sq<T>, parallel: bool) -> Option<Llt<T>> {
         let n = a.nrows();
         let mut buf: Vec<T> = Vec::with_capacity(n * n);
         let mut recip = Vec::with_capacity(n);
@@ -1652,34 +1745,89 @@ mod dd {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
         }
-        for j in 0..n {
-            let (done, rest) = buf.split_at_mut(j * n);
-            let cj = &mut rest[j..n];
-            // L[j.., j] = A[j.., j] − Σ_{k<j} L[j, k] L[j.., k].
-            for k in 0..j {
-                let ck = &done[k * n..(k + 1) * n];
-                let ljk = ck[j];
-                if ljk.hi() != 0.0 {
-                    T::axpy(cj, -ljk, &ck[j..n]);
+        let panel = if parallel && n >= 4 * PANEL {
+            PANEL
+        } else {
+            n.max(1)
+        };
+        for p0 in (0..n).step_by(panel) {
+            let p1 = (p0 + panel).min(n);
+            if p0 > 0 {
+                let (done, rest) = buf.split_at_mut(p0 * n);
+                panel_update_par(done, &mut rest[..(p1 - p0) * n], p0, n);
+            }
+            for j in p0..p1 {
+                let (done, rest) = buf.split_at_mut(j * n);
+                let cj = &mut rest[j..n];
+                // L[j.., j] = A[j.., j] − Σ_{k<j} L[j, k] L[j.., k] (the terms k < p0
+                // already subtracted by `panel_update`).
+                for k in p0..j {
+                    let ck = &done[k * n..(k + 1) * n];
+                    let ljk = ck[j];
+                    if ljk.hi() != 0.0 {
+                        T::axpy(cj, -ljk, &ck[j..n]);
+                    }
                 }
+                let djj = cj[0];
+                if !(djj.hi() > 0.0 && djj.hi().is_finite()) {
+                    return None;
+                }
+                let ljj = djj.sqrt();
+                let inv = T::ONE / ljj;
+                cj[0] = ljj;
+                for v in &mut cj[1..] {
+                    *v *= inv;
+                }
+                recip.push(inv);
             }
-            let djj = cj[0];
-            if !(djj.hi() > 0.0 && djj.hi().is_finite()) {
-                return None;
-            }
-            let ljj = djj.sqrt();
-            let inv = T::ONE / ljj;
-            cj[0] = ljj;
-            for v in &mut cj[1..] {
-                *v *= inv;
-            }
-            recip.push(inv);
         }
         // The entries above the diagonal were never written: `buf` is `L`.
         Some(Llt {
             l: Sq { n, a: buf },
             inv: recip,
         })
+    }
+
+    /// `L[j.., j] −= Σ_{k<p0} L[j, k] L[j.., k]` on column `j` (`cj`, all `n` entries),
+    /// `done` holding the factor's first `p0` columns (column-major, order `n`).
+    #[inline(always)]
+    fn panel_update<T: Real>(done: &[T], cj: &mut [T], j: usize, p0: usize, n: usize) {
+        let cj = &mut cj[j..n];
+        for k in 0..p0 {
+            let ck = &done[k * n..(k + 1) * n];
+            let ljk = ck[j];
+            if ljk.hi() != 0.0 {
+                T::axpy(cj, -ljk, &ck[j..n]);
+            }
+        }
+    }
+
+    /// [`panel_update`] compiled with AVX2 and FMA, for rayon's workers (see
+    /// [`super::schur_columns_par`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn panel_update_fma<T: Real>(done: &[T], cj: &mut [T], j: usize, p0: usize, n: usize) {
+        panel_update(done, cj, j, p0, n)
+    }
+
+    /// [`panel_update`] of each of `panel`'s columns, one task each on rayon's threads (with
+    /// flush-to-zero and FMA, as in [`super::schur_columns_par`]).
+    fn panel_update_par<T: Real>(done: &[T], panel: &mut [T], p0: usize, n: usize) {
+        use rayon::prelude::*;
+        let fma = super::kernel::has_avx2();
+        panel.par_chunks_mut(n).enumerate().for_each_init(
+            super::FlushDenormals::new,
+            |_, (c, cj)| {
+                #[cfg(target_arch = "x86_64")]
+                if fma {
+                    // SAFETY: the CPU has AVX2 and FMA (checked above).
+                    unsafe { panel_update_fma(done, cj, p0 + c, p0, n) };
+                    return;
+                }
+                let _ = fma;
+                panel_update(done, cj, p0 + c, p0, n);
+            },
+        );
     }
 
     /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
