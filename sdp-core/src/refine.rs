@@ -886,12 +886,11 @@ pub(crate) fn run(
     mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue], bool) -> Verdict,
 ) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
     let _ftz = FlushDenormals::new();
-    let dd = phase::<D>(eg, x0, y0, z0, max_iter, &mut |x, y, z| {
+    let small = iteration_cost(eg.red) <= TRIPLE_MAX_COST;
+    let dd = phase::<D>(eg, x0, y0, z0, max_iter, small, &mut |x, y, z| {
         judge(x, y, z, false)
     });
-    let rerun = iteration_cost(eg.red) <= TRIPLE_MAX_COST
-        && dd.iterations < max_iter
-        && matches!(dd.end, End::Stall | End::Failed);
+    let rerun = small && dd.iterations < max_iter && matches!(dd.end, End::Stall | End::Failed);
     if !rerun {
         let (xr, yr, zr) = dd.rounded;
         return (xr, yr, zr, dd.iterations);
@@ -899,16 +898,31 @@ pub(crate) fn run(
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!("sdp-core: triple-double end game from the double-double one's start");
     }
-    // From the end game's start, not from the double-double phase's best iterate: that one
-    // lies where the double-double Schur complement had lost the direction y diverges in
-    // (measured on hinf5 at 1e-7, the file and ten renumberings: 11 of 11 `optimal` from
-    // the start, 9 of 11 from the best iterate).
+    // Not from the double-double phase's best iterate: that one lies where the
+    // double-double Schur complement had lost the direction y diverges in (measured on
+    // hinf5 at 1e-7, the file and ten renumberings: 11 of 11 `optimal` from the start, 9 of
+    // 11 from the best iterate). From the end game's start, the triple-double iterates
+    // retraced the double-double ones to three or four digits until the latter first needed
+    // a regularised Schur factor (step 22 on hinf8, 23 on hinf5, 11 on hinf7), so the rerun
+    // starts RESTART_BACKOFF iterates before that step (the start itself if there are fewer).
+    let (sx, sy, sz) = match &dd.restart {
+        Some((x, y, z)) => (&x[..], &y[..], &z[..]),
+        None => (x0, y0, z0),
+    };
     let mut first = true;
-    let td = phase::<Q>(eg, x0, y0, z0, max_iter - dd.iterations, &mut |x, y, z| {
-        let v = judge(x, y, z, first);
-        first = false;
-        v
-    });
+    let td = phase::<Q>(
+        eg,
+        sx,
+        sy,
+        sz,
+        max_iter - dd.iterations,
+        false,
+        &mut |x, y, z| {
+            let v = judge(x, y, z, first);
+            first = false;
+            v
+        },
+    );
     let iterations = dd.iterations + td.iterations;
     // Whichever phase's best is better; an accepted iterate is returned as is.
     let better = matches!(td.end, End::Accepted) || td.worst <= dd.worst;
@@ -940,6 +954,9 @@ struct Phase {
     iterations: usize,
     /// Why it stopped.
     end: End,
+    /// With `keep_restart`: the rounded iterate [`RESTART_BACKOFF`] steps before the first
+    /// whose Schur factor needed regularisation, where a rerun in more precision can start.
+    restart: Option<Rounded>,
 }
 
 /// The callback judging a rounded iterate `(X, y, Z)`.
@@ -953,14 +970,15 @@ fn phase<T: Real>(
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
+    keep_restart: bool,
     judge: &mut Judge<'_>,
 ) -> Phase {
     #[cfg(target_arch = "x86_64")]
     if kernel::has_avx2() {
         // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        return unsafe { with_fma::<T>(eg, x0, y0, z0, max_iter, judge) };
+        return unsafe { with_fma::<T>(eg, x0, y0, z0, max_iter, keep_restart, judge) };
     }
-    phase_body::<T>(eg, x0, y0, z0, max_iter, judge)
+    phase_body::<T>(eg, x0, y0, z0, max_iter, keep_restart, judge)
 }
 
 /// [`phase_body`] compiled with AVX2 and FMA: the end game's helpers are `#[inline(always)]`
@@ -979,9 +997,10 @@ fn with_fma<T: Real>(
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
+    keep_restart: bool,
     judge: &mut Judge<'_>,
 ) -> Phase {
-    phase_body::<T>(eg, x0, y0, z0, max_iter, judge)
+    phase_body::<T>(eg, x0, y0, z0, max_iter, keep_restart, judge)
 }
 
 /// The body of [`phase`].
@@ -992,6 +1011,7 @@ fn phase_body<T: Real>(
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
+    keep_restart: bool,
     judge: &mut Judge<'_>,
 ) -> Phase {
     let (sf, red) = (eg.sf, eg.red);
@@ -1005,10 +1025,13 @@ fn phase_body<T: Real>(
     let nn = T::from_f64(eg.n);
     let mut best: Option<(f64, Rounded)> = None;
     let mut iterations = 0;
+    let mut history: std::collections::VecDeque<Rounded> = std::collections::VecDeque::new();
+    let mut restart: Option<Rounded> = None;
     let mut work = Work {
         sx: step_scratches(&x),
         sz: step_scratches(&z),
         tmp: Vec::new(),
+        regularised: false,
     };
     let end = loop {
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
@@ -1026,12 +1049,19 @@ fn phase_body<T: Real>(
                     worst: 0.0,
                     iterations,
                     end: End::Accepted,
+                    restart,
                 }
             }
             Verdict::Stop => break End::Stopped,
             Verdict::Stall => break End::Stall,
             Verdict::Continue(worst) => worst,
         };
+        if keep_restart && restart.is_none() {
+            if history.len() > RESTART_BACKOFF {
+                history.pop_front();
+            }
+            history.push_back((xr.clone(), yr.clone(), zr.clone()));
+        }
         if best.as_ref().is_none_or(|bst| worst < bst.0) {
             best = Some((worst, (xr, yr, zr)));
         }
@@ -1042,6 +1072,9 @@ fn phase_body<T: Real>(
         let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z, &mut work) else {
             break End::Failed;
         };
+        if keep_restart && work.regularised && restart.is_none() {
+            restart = history.pop_front();
+        }
         (x, y, z) = step;
     };
     let (worst, rounded) = best.expect("judged at least once");
@@ -1050,8 +1083,19 @@ fn phase_body<T: Real>(
         worst,
         iterations,
         end,
+        restart,
     }
 }
+
+/// How many iterates before the first regularised step the triple-double rerun starts
+/// ([`Phase::restart`]). Measured 2026-12-17 (AMD EPYC) with the file and 200 renumberings
+/// at 1e-7, 100 at 1e-8, against the rerun from the end game's start (hinf5 `optimal` at
+/// 1e-7 201 of 201 times, hinf8 at 1e-8 99 of 101): two iterates back, hinf5 185 of 201 and
+/// hinf8 53 of 101; six, 200 of 201 and 89 of 101; ten, 201 of 201 (401 of 401 with 400
+/// renumberings) and 99 of 101, with hinf5 at 1e-8 12.6 ms instead of 15.9 ms on average and
+/// hinf8 7.6 instead of 10.2 ms (hinf7, whose first regularised step is its 11th, and
+/// hinf1–4 and hinf6, which need no rerun, unchanged).
+const RESTART_BACKOFF: usize = 10;
 
 /// Buffers an [`iterate`] reuses from one iteration to the next (measured 2026-12-17 on
 /// hinf1: allocation was a tenth of a double-double iteration).
@@ -1061,6 +1105,8 @@ struct Work<T> {
     sz: StepScratches<T>,
     /// The inner product of [`triple`].
     tmp: Vec<T>,
+    /// Whether an iteration's Schur factor has needed the regularisation of [`iterate`].
+    regularised: bool,
 }
 
 /// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
@@ -1108,6 +1154,7 @@ fn iterate<T: Real>(
         if factor.is_some() {
             break;
         }
+        work.regularised = true;
         let mut reg = mmat.clone();
         for i in 0..reg.nrows() {
             reg[(i, i)] += T::from_f64(k * dmax.max(1e-300));
