@@ -96,11 +96,10 @@ pub(crate) fn tridiagonal_min_eigenvalue_below(
     e: &[f64],
     threshold: f64,
 ) -> Option<f64> {
-    let (lo, hi, scale) = gershgorin(d, e);
+    let (mut lo, mut hi, scale) = gershgorin(d, e);
     if lo >= threshold {
         return None;
     }
-    let (mut lo, mut hi) = (lo, hi);
     if threshold < hi {
         if !any_below(d, e, scale, [threshold])[0] {
             return None;
