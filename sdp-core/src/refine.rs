@@ -1932,3 +1932,110 @@ mod dd {
         inv
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scaling::Scaling;
+    use std::time::{Duration, Instant};
+
+    /// A standard form with two dense blocks (orders 7 and 5) and a diagonal one (order 3),
+    /// `m = 40` constraints with a few pseudo-random nonzeros each, and positive definite
+    /// `X` and `W` (`B Bᵀ + I`), as `f64` blocks.
+    fn fixture() -> (StdForm, Vec<BlockValue>, Vec<BlockValue>) {
+        let m = 40;
+        let mut text = format!("{m}\n3\n7 5 -3\n");
+        text += &(0..m)
+            .map(|i| format!("{}", i % 7))
+            .collect::<Vec<_>>()
+            .join(" ");
+        text += "\n";
+        let mut seed = 12345u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as usize
+        };
+        for k in 1..=m {
+            for _ in 0..4 {
+                let blk = 1 + next() % 3;
+                let n = [7, 5, 3][blk - 1];
+                let (i, j) = (1 + next() % n, 1 + next() % n);
+                let (i, j) = if blk == 3 {
+                    (i, i)
+                } else {
+                    (i.min(j), i.max(j))
+                };
+                let v = (next() % 19) as f64 / 4.0 - 2.0;
+                text += &format!("{k} {blk} {i} {j} {v}\n");
+            }
+        }
+        let problem = crate::sdpa::read_str(&text).expect("fixture parses");
+        let sf = StdForm::new(&problem, &Scaling::identity(&problem));
+        let spd = |n: usize, s: usize| {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5 + s) % 9) as f64 / 3.0 - 1.0);
+            &b * b.transpose() + Mat::<f64>::identity(n, n)
+        };
+        let x = vec![
+            BlockValue::Dense(spd(7, 1)),
+            BlockValue::Dense(spd(5, 2)),
+            BlockValue::Diag(vec![1.5, 0.7, 2.0]),
+        ];
+        let w = vec![
+            BlockValue::Dense(spd(7, 3)),
+            BlockValue::Dense(spd(5, 4)),
+            BlockValue::Diag(vec![0.4, 1.1, 0.9]),
+        ];
+        (sf, x, w)
+    }
+
+    fn bits(s: &dd::Sq<D>) -> Vec<(u64, u64)> {
+        s.a.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
+    }
+
+    /// The double-double Schur complement is the same to the last bit on rayon's threads
+    /// as sequentially, and agrees with the `f64` assembly (other formulas: F1/F2/F3 and
+    /// `AᵀDA`) to rounding.
+    #[test]
+    fn schur_on_threads_is_the_sequential_one() {
+        let (sf, x, w) = fixture();
+        let (xd, wd) = (to_dd::<D>(&x), to_dd::<D>(&w));
+        let seq = schur(&sf, &xd, &wd, None, false).expect("no deadline");
+        let par = schur(&sf, &xd, &wd, None, true).expect("no deadline");
+        assert_eq!(bits(&seq), bits(&par));
+        let mut m64 = Mat::<f64>::zeros(sf.m, sf.m);
+        crate::schur::assemble(
+            &sf,
+            &x,
+            &w,
+            false,
+            &mut m64,
+            &mut crate::schur::Scratch::default(),
+        );
+        let scale = m64.norm_max();
+        assert!(scale > 1.0, "a non-trivial fixture: {scale}");
+        for j in 0..sf.m {
+            for i in 0..sf.m {
+                let d = (seq[(i, j)].hi() - m64[(i, j)]).abs();
+                assert!(d <= 1e-13 * scale, "({i}, {j}): {d:e} of {scale}");
+            }
+        }
+    }
+
+    /// A deadline that has passed stops the Schur complement (the end game's iteration is
+    /// then abandoned, `ipm::run` reports `time_limit`), sequentially and on threads; one in
+    /// the future does not.
+    #[test]
+    fn schur_stops_at_the_deadline() {
+        let (sf, x, w) = fixture();
+        let (xd, wd) = (to_dd::<D>(&x), to_dd::<D>(&w));
+        let past = Instant::now();
+        std::thread::sleep(Duration::from_millis(2));
+        for parallel in [false, true] {
+            assert!(schur(&sf, &xd, &wd, Some(past), parallel).is_none());
+            let later = Instant::now() + Duration::from_secs(3600);
+            assert!(schur(&sf, &xd, &wd, Some(later), parallel).is_some());
+        }
+    }
+}
