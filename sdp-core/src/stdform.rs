@@ -422,7 +422,19 @@ fn classify(bd: &mut BlockData) {
         // of about eight), hence the weight.
         let rank = cb.dense_rank() as f64;
         let dense = n * nnz + 2.0 * n * n * rank / DENSE_SPEEDUP + batched + F1_CALL_OVERHEAD;
-        let row_sparse = n * nnz + 2.0 * r * 2.0 * prefix;
+        // F2: `Tᵀ` (n·nnz), then per upper nonzero of an earlier `Aᵢ` one product
+        // `X[a, R]·T[:, b]` of length r, two for an off-diagonal one (`gab` and `gba`): at
+        // most 2r·prefix terms, weighed 1.25 against F3's for their shorter inner loops. It
+        // was counted as 4r·prefix, which sent Theorem 1's order-9 blocks to F3 where F2
+        // is cheaper. Instructions (callgrind, 2026-12-17) with the weight 2 (before), 1.5,
+        // 1.25 and 1: Theorem 1 raw 35.3, 34.0, 33.1, 32.7 M, scaled 28.7, 27.3, 26.9,
+        // 26.9 M; qap5 64.0, 64.0, 63.0, 63.0 M; control2 76.8, 76.8, 76.3, 77.9 M;
+        // control1 11.2, 11.4, 11.8, 11.8 M; arch0 and control3–5 within ±0.3 %; 200 warm
+        // Theorem 1 re-solves 4.89 G → 4.61 G (−5.7 %) at the weight 1.25. Every
+        // SDPLIB status and iteration count stays the same but qap6's (38 → 39 on the
+        // file, whose 22 double-double iterations are a lucky draw: over 12 renumberings
+        // of its constraints 25.7 on average before, 25.8 after, all `optimal`).
+        let row_sparse = n * nnz + 1.25 * 2.0 * r * prefix;
         let sparse = nnz * 2.0 * prefix;
         cb.formula = if sparse <= dense.min(row_sparse) {
             Formula::Sparse
