@@ -271,6 +271,10 @@ pub struct Model {
     /// The iterate kept by the last solve: its mode, the lowering it was solved on and the
     /// point.
     pub(crate) warm: Option<(crate::lower::Mode, usize, sdp_core::WarmStart)>,
+    /// The solver's set-up for the lowered SDP, kept between solves: a re-solve after
+    /// [`Model::set_param`] that leaves the SDP's sparsity pattern alone re-uses it (the
+    /// cache checks the pattern itself, so a re-lowering needs no invalidation).
+    pub(crate) setup: sdp_core::SetupCache,
 }
 
 impl Default for Model {
@@ -301,6 +305,7 @@ impl Model {
             lower_count: 0,
             warm_start: false,
             warm: None,
+            setup: sdp_core::SetupCache::new(),
         }
     }
 
@@ -951,6 +956,14 @@ impl Model {
     /// parameter sweep keeps this at 1).
     pub fn lowerings(&self) -> usize {
         self.lower_count
+    }
+
+    /// The solver set-up kept between solves (a diagnostic: its
+    /// [`builds`](sdp_core::SetupCache::builds) and [`reuses`](sdp_core::SetupCache::reuses)
+    /// count the solves that set the solver up from scratch and those that re-used the
+    /// structure of the previous SDP).
+    pub fn setup_cache(&self) -> &sdp_core::SetupCache {
+        &self.setup
     }
 
     /// Number of scalar unknowns over all variables.

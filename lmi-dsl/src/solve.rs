@@ -270,11 +270,11 @@ impl Model {
                 _ => None,
             };
             match start {
-                Some(w) => sdp_core::solve_from(&low.problem, &settings, w)?,
-                None => sdp_core::solve(&low.problem, &settings)?,
+                Some(w) => self.setup.solve_from(&low.problem, &settings, w)?,
+                None => self.setup.solve(&low.problem, &settings)?,
             }
         } else {
-            sdp_core::solve(&low.problem, &self.settings)?
+            self.setup.solve(&low.problem, &self.settings)?
         };
         // An infeasible or failed solve's iterate is no start for the next one.
         self.warm = match (sol.status, sol.warm_start.take()) {

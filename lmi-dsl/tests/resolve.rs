@@ -255,3 +255,53 @@ fn updated_problem_is_the_freshly_lowered_one_bit_for_bit() {
     }
     assert_eq!(m.lowerings(), 1);
 }
+
+/// `minimise tr P s.t. P ⪰ I, AᵀP + PA ⪯ −I` with `A = [−1 b; 0 −2]` a parameter: `b`
+/// multiplies `P₁₁` and `P₁₂` in the Lyapunov block, so `b = 0` removes nonzeros from the
+/// SDP.
+fn coupling_model(b: f64) -> (Model, Param) {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let a = m.param("A", mat![[-1.0, b], [0.0, -2.0]]);
+    m.add("P >= I", lmi! { p - I >= 0 }).unwrap();
+    m.add("Lyapunov", lmi! { a.t() * p + p * a + I <= 0 })
+        .unwrap();
+    m.minimize(tr(p)).unwrap();
+    (m, a)
+}
+
+fn x_bits(sol: &LmiSolution) -> Vec<u64> {
+    sol.sdp.x.iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn resolves_reuse_the_solver_set_up_while_the_pattern_stays() {
+    let (mut m, a) = coupling_model(0.5);
+    m.solve().unwrap();
+    assert_eq!((m.setup_cache().builds(), m.setup_cache().reuses()), (1, 0));
+    // A changed value, the same nonzero pattern: the kept set-up, the fresh model's bits.
+    m.set_param(a, mat![[-1.0, 0.75], [0.0, -2.0]]).unwrap();
+    let resolved = m.solve().unwrap();
+    assert_eq!((m.setup_cache().builds(), m.setup_cache().reuses()), (1, 1));
+    let fresh = coupling_model(0.75).0.solve().unwrap();
+    assert_eq!(resolved.status, Status::Optimal);
+    assert_eq!(x_bits(&resolved), x_bits(&fresh));
+    assert_eq!(resolved.objective, fresh.objective);
+    // b = 0: entries of the SDP vanish, the set-up is rebuilt.
+    m.set_param(a, mat![[-1.0, 0.0], [0.0, -2.0]]).unwrap();
+    let zero = m.solve().unwrap();
+    assert_eq!((m.setup_cache().builds(), m.setup_cache().reuses()), (2, 1));
+    assert_eq!(
+        x_bits(&zero),
+        x_bits(&coupling_model(0.0).0.solve().unwrap())
+    );
+    // And back: new nonzeros, rebuilt again.
+    m.set_param(a, mat![[-1.0, -0.25], [0.0, -2.0]]).unwrap();
+    let back = m.solve().unwrap();
+    assert_eq!((m.setup_cache().builds(), m.setup_cache().reuses()), (3, 1));
+    assert_eq!(
+        x_bits(&back),
+        x_bits(&coupling_model(-0.25).0.solve().unwrap())
+    );
+    assert_eq!(m.lowerings(), 1);
+}

@@ -10,11 +10,12 @@ use crate::settings::{Settings, Verbosity};
 use crate::solution::{
     BlockMatrix, BlockValue, Certificate, Info, PhaseTimes, Solution, Status, WarmStart,
 };
-use crate::stdform::StdForm;
+use crate::stdform::{Prepared, StdForm};
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_into,
     sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, Workspace,
 };
+use crate::SetupCache;
 use faer::{Mat, Side};
 use std::time::Instant;
 
@@ -134,21 +135,22 @@ impl Measures {
             pobj: 0.0,
             dobj: 0.0,
             rp: vec![0.0; ctx.sf.m],
-            rd: zeros(&ctx.sf),
+            rd: zeros(ctx.sf),
             mu: 0.0,
             gap_s: 0.0,
             dimacs: [0.0; 6],
             user_pobj: 0.0,
             user_dobj: 0.0,
             ax: vec![0.0; ctx.sf.m],
-            aty: zeros(&ctx.sf),
+            aty: zeros(ctx.sf),
         }
     }
 }
 
 struct Context<'a> {
     problem: &'a Problem,
-    sf: StdForm,
+    /// The standard form, built for this solve or kept by a [`SetupCache`].
+    sf: &'a StdForm,
     /// The standard form restricted to linearly independent constraints (the Newton
     /// systems are solved on it; everything is measured on `sf`), `None` when they all are
     /// (then it is `sf` itself, see [`Context::red`]: a copy cost 2 % of a Theorem 1
@@ -167,7 +169,7 @@ struct Context<'a> {
 impl Context<'_> {
     /// The standard form the Newton systems are solved on.
     fn red(&self) -> &StdForm {
-        self.red.as_ref().unwrap_or(&self.sf)
+        self.red.as_ref().unwrap_or(self.sf)
     }
 
     fn measures(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> Measures {
@@ -188,7 +190,7 @@ impl Context<'_> {
 
     /// [`Context::measures`] into `out`'s buffers (the iterations allocate nothing).
     fn measures_into(&self, x: &[BlockValue], y: &[f64], z: &[BlockValue], out: &mut Measures) {
-        let sf = &self.sf;
+        let sf = self.sf;
         op_a_into(sf, x, &mut out.ax);
         for ((r, b), a) in out.rp.iter_mut().zip(&sf.b).zip(&out.ax) {
             *r = b - a;
@@ -245,11 +247,45 @@ impl Context<'_> {
     }
 }
 
-/// Runs the method on `problem`.
+/// The set-up of [`run`] that a [`SetupCache`] keeps: the standard form and the plan of the
+/// Gram matrix of its constraints.
+#[derive(Clone, Debug)]
+pub(crate) struct Setup {
+    form: Prepared,
+    /// `None` when `m` is beyond [`GRAM_MAX_M`] (no independence test).
+    gram: Option<GramPlan>,
+}
+
+/// The standard form of `problem` under `sc` and its Gram plan, from `cache`: the kept ones
+/// refilled with this problem's values when its structure is the same
+/// ([`Prepared::fits`]), else built anew (and kept).
+fn prepared<'c>(
+    cache: &'c mut SetupCache,
+    problem: &Problem,
+    sc: &Scaling,
+) -> (&'c StdForm, Option<&'c GramPlan>) {
+    match &mut cache.kept {
+        Some(setup) if setup.form.fits(problem) => {
+            setup.form.refill(problem, sc);
+            cache.reuses += 1;
+        }
+        _ => {
+            let form = Prepared::new(problem, sc);
+            let gram = (form.sf.m <= GRAM_MAX_M).then(|| GramPlan::of(&form.sf));
+            cache.kept = Some(Setup { form, gram });
+            cache.builds += 1;
+        }
+    }
+    let setup = cache.kept.as_ref().expect("kept above");
+    (&setup.form.sf, setup.gram.as_ref())
+}
+
+/// Runs the method on `problem`, with the set-up kept by `cache` if there is one.
 pub(crate) fn run(
     problem: &Problem,
     settings: &Settings,
     start_from: Option<&WarmStart>,
+    cache: Option<&mut SetupCache>,
 ) -> Solution {
     let start = Instant::now();
     let sc = if settings.scaling {
@@ -257,12 +293,19 @@ pub(crate) fn run(
     } else {
         Scaling::identity(problem)
     };
-    let sf = StdForm::new(problem, &sc);
+    let built;
+    let (sf, gram_plan) = match cache {
+        Some(cache) => prepared(cache, problem, &sc),
+        None => {
+            built = StdForm::new(problem, &sc);
+            (&built, None)
+        }
+    };
     // Linearly dependent constraints make the Schur complement singular; solve the Newton
     // systems on an independent subset (the others are still measured).
-    let keep = independent_constraints(&sf);
+    let keep = independent_constraints(sf, gram_plan);
     let red = (keep.len() < sf.m).then(|| sf.restrict(&keep));
-    let mut c_blocks = zeros(&sf);
+    let mut c_blocks = zeros(sf);
     for (blk, bd) in sf.blocks.iter().enumerate() {
         add_sparse(&mut c_blocks[blk], &bd.c, 1.0);
     }
@@ -282,7 +325,7 @@ pub(crate) fn run(
         c_blocks,
         norm_b,
     };
-    let sf = &ctx.sf;
+    let sf = ctx.sf;
     let red = ctx.red();
     let keep = &ctx.keep;
     let m = sf.m;
@@ -1034,7 +1077,7 @@ fn detect_infeasibility(
     meas: &Measures,
     settings: &Settings,
 ) -> Option<Certificate> {
-    let sf = &ctx.sf;
+    let sf = ctx.sf;
     let sc = &ctx.sc;
     // Internal dual infeasible (SDPA primal infeasible): ⟨C,X⟩ < 0 with 𝒜(X)/|⟨C,X⟩| → 0.
     if meas.pobj < 0.0 {
@@ -1526,19 +1569,26 @@ fn dependent_certificate(
     None
 }
 
+/// The largest `m` for which [`independent_constraints`] forms the Gram matrix.
+const GRAM_MAX_M: usize = 3000;
+
 /// The constraints kept for the Newton systems: an independent subset found by a pivoted
 /// Cholesky factorisation of the Gram matrix `Gᵢⱼ = ⟨Aᵢ,Aⱼ⟩` (a pivot below `1e-12` of the
 /// largest counts as dependent), in their original order. All of them when `m` is large
-/// (the Gram matrix would cost more than the solve) or nothing is dependent.
-fn independent_constraints(sf: &StdForm) -> Vec<usize> {
+/// (the Gram matrix would cost more than the solve) or nothing is dependent. `plan`: the
+/// Gram plan of `sf`'s structure, if one is kept ([`SetupCache`]).
+fn independent_constraints(sf: &StdForm, plan: Option<&GramPlan>) -> Vec<usize> {
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::cholesky::llt_pivoting::factor as piv;
     let m = sf.m;
     let all: Vec<usize> = (0..m).collect();
-    if m == 0 || m > 3000 {
+    if m == 0 || m > GRAM_MAX_M {
         return all;
     }
-    let mut g = gram(sf);
+    let mut g = match plan {
+        Some(plan) => plan.gram(sf),
+        None => gram(sf),
+    };
     let dmax = (0..m).map(|i| g[(i, i)]).fold(0.0f64, f64::max);
     if !(dmax > 0.0) {
         return all;
@@ -1571,70 +1621,142 @@ fn independent_constraints(sf: &StdForm) -> Vec<usize> {
     keep
 }
 
-/// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩`, block by block: from the list of constraints at each
-/// matrix position when those lists are short (sparse data), else as `ÂᵀÂ` with `Â` the dense
-/// (positions × constraints) coefficient matrix; off-diagonal positions count twice.
+/// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩` of `sf`'s constraints (see [`GramPlan`]).
 fn gram(sf: &StdForm) -> Mat<f64> {
-    let m = sf.m;
-    let mut g = Mat::<f64>::zeros(m, m);
-    for bd in &sf.blocks {
-        let mut pos = crate::stdform::PairMap::<usize>::default();
-        let mut at: Vec<Vec<(usize, f64)>> = Vec::new();
-        for cb in &bd.cons {
-            for &(a, b, v) in &cb.upper {
-                let next = pos.len();
-                let k = *pos.entry((a, b)).or_insert(next);
-                if k == at.len() {
-                    at.push(Vec::new());
+    GramPlan::of(sf).gram(sf)
+}
+
+/// How [`gram`] forms the Gram matrix of a standard form, block by block, from the positions
+/// of the nonzeros alone: from the list of constraints at each matrix position when those
+/// lists are short (sparse data), else as `ÂᵀÂ` with `Â` the dense (positions × constraints)
+/// coefficient matrix; off-diagonal positions count twice (weight `√2`). Kept by a
+/// [`SetupCache`] with the standard form, it saves the position map (a hash of every
+/// nonzero) and the lists of every re-solve.
+#[derive(Clone, Debug)]
+pub(crate) struct GramPlan {
+    blocks: Vec<GramBlock>,
+}
+
+/// One block of a [`GramPlan`].
+#[derive(Clone, Debug)]
+enum GramBlock {
+    /// The constraints at each position `p` (numbered in order of first appearance) are
+    /// `items[starts[p]..starts[p + 1]]`: `(var, k, t, w)`, the entry `upper[t]` of
+    /// `cons[k]`, of variable `var`, with weight `w`.
+    Lists {
+        starts: Vec<usize>,
+        items: Vec<(usize, usize, usize, f64)>,
+    },
+    /// `Â` has `npos` rows; the entry `upper[t]` of `cons[k]` is in row `row[k][t]`.
+    Dense { npos: usize, row: Vec<Vec<usize>> },
+}
+
+/// The weight of position `(a, b)` in the Gram matrix: off-diagonal ones count twice.
+fn gram_weight(a: usize, b: usize) -> f64 {
+    if a == b {
+        1.0
+    } else {
+        std::f64::consts::SQRT_2
+    }
+}
+
+impl GramPlan {
+    /// The plan of `sf`'s structure.
+    fn of(sf: &StdForm) -> Self {
+        let blocks = sf
+            .blocks
+            .iter()
+            .map(|bd| {
+                let mut pos = crate::stdform::PairMap::<usize>::default();
+                let mut at: Vec<Vec<(usize, usize, usize, f64)>> = Vec::new();
+                for (k, cb) in bd.cons.iter().enumerate() {
+                    for (t, &(a, b, _)) in cb.upper.iter().enumerate() {
+                        let next = pos.len();
+                        let p = *pos.entry((a, b)).or_insert(next);
+                        if p == at.len() {
+                            at.push(Vec::new());
+                        }
+                        at[p].push((cb.var, k, t, gram_weight(a, b)));
+                    }
                 }
-                let w = if a == b {
-                    1.0
+                let sparse_cost: f64 = at.iter().map(|l| (l.len() * l.len()) as f64).sum();
+                let dense_cost = (at.len() * bd.cons.len() * bd.cons.len()) as f64;
+                if sparse_cost <= 0.2 * dense_cost {
+                    let mut starts = Vec::with_capacity(at.len() + 1);
+                    starts.push(0);
+                    let mut items = Vec::new();
+                    for list in at {
+                        items.extend(list);
+                        starts.push(items.len());
+                    }
+                    GramBlock::Lists { starts, items }
                 } else {
-                    std::f64::consts::SQRT_2
-                };
-                at[k].push((cb.var, w * v));
-            }
-        }
-        let sparse_cost: f64 = at.iter().map(|l| (l.len() * l.len()) as f64).sum();
-        let dense_cost = (at.len() * bd.cons.len() * bd.cons.len()) as f64;
-        if sparse_cost <= 0.2 * dense_cost {
-            for list in &at {
-                for &(i, u) in list {
-                    for &(j, v) in list {
-                        g[(i, j)] += u * v;
+                    let row = bd
+                        .cons
+                        .iter()
+                        .map(|cb| cb.upper.iter().map(|&(a, b, _)| pos[&(a, b)]).collect())
+                        .collect();
+                    GramBlock::Dense {
+                        npos: at.len(),
+                        row,
+                    }
+                }
+            })
+            .collect();
+        GramPlan { blocks }
+    }
+
+    /// The Gram matrix of `sf`, whose structure the plan was made for.
+    fn gram(&self, sf: &StdForm) -> Mat<f64> {
+        let m = sf.m;
+        let mut g = Mat::<f64>::zeros(m, m);
+        let mut values: Vec<(usize, f64)> = Vec::new();
+        for (bd, plan) in sf.blocks.iter().zip(&self.blocks) {
+            match plan {
+                GramBlock::Lists { starts, items } => {
+                    values.clear();
+                    values.extend(
+                        items
+                            .iter()
+                            .map(|&(var, k, t, w)| (var, w * bd.cons[k].upper[t].2)),
+                    );
+                    for p in 0..starts.len() - 1 {
+                        let list = &values[starts[p]..starts[p + 1]];
+                        for &(i, u) in list {
+                            for &(j, v) in list {
+                                g[(i, j)] += u * v;
+                            }
+                        }
+                    }
+                }
+                GramBlock::Dense { npos, row } => {
+                    let vars: Vec<usize> = bd.cons.iter().map(|c| c.var).collect();
+                    let mut ahat = Mat::<f64>::zeros(*npos, vars.len());
+                    for (k, (cb, rows)) in bd.cons.iter().zip(row).enumerate() {
+                        for (&(a, b, v), &p) in cb.upper.iter().zip(rows) {
+                            ahat[(p, k)] += gram_weight(a, b) * v;
+                        }
+                    }
+                    // Sequential: faer's `*` asks for the global parallelism, which starts
+                    // rayon's thread pool (about 0.3 ms of a small solve's process; see
+                    // `run`'s thread choice).
+                    let mut gb = Mat::<f64>::zeros(vars.len(), vars.len());
+                    faer::linalg::matmul::matmul(
+                        gb.as_mut(),
+                        faer::Accum::Replace,
+                        ahat.transpose(),
+                        ahat.as_ref(),
+                        1.0,
+                        faer::Par::Seq,
+                    );
+                    for (p, &i) in vars.iter().enumerate() {
+                        for (q, &j) in vars.iter().enumerate() {
+                            g[(i, j)] += gb[(p, q)];
+                        }
                     }
                 }
             }
-            continue;
         }
-        let vars: Vec<usize> = bd.cons.iter().map(|c| c.var).collect();
-        let mut ahat = Mat::<f64>::zeros(at.len(), vars.len());
-        for (k, cb) in bd.cons.iter().enumerate() {
-            for &(a, b, v) in &cb.upper {
-                let w = if a == b {
-                    1.0
-                } else {
-                    std::f64::consts::SQRT_2
-                };
-                ahat[(pos[&(a, b)], k)] += w * v;
-            }
-        }
-        // Sequential: faer's `*` asks for the global parallelism, which starts rayon's
-        // thread pool (about 0.3 ms of a small solve's process; see `run`'s thread choice).
-        let mut gb = Mat::<f64>::zeros(vars.len(), vars.len());
-        faer::linalg::matmul::matmul(
-            gb.as_mut(),
-            faer::Accum::Replace,
-            ahat.transpose(),
-            ahat.as_ref(),
-            1.0,
-            faer::Par::Seq,
-        );
-        for (p, &i) in vars.iter().enumerate() {
-            for (q, &j) in vars.iter().enumerate() {
-                g[(i, j)] += gb[(p, q)];
-            }
-        }
+        g
     }
-    g
 }

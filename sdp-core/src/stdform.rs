@@ -357,6 +357,197 @@ impl StdForm {
     }
 }
 
+/// Where the values of one [`ConstraintBlock`] come from (see [`Prepared`]).
+#[derive(Clone, Debug)]
+struct ConsSource {
+    /// Index in `problem.entries(var + 1)` of the entry `upper[0]` was made from: `upper[k]`
+    /// is made from the entry `start + k`.
+    start: usize,
+    /// `full[t]` holds the value of `upper[full[t]]`.
+    full: Vec<usize>,
+    /// With a cover: `part[t]` holds the value of `full[cover_part[t]]`.
+    cover_part: Vec<usize>,
+    /// With a cover: `rest[t]` holds the value of `full[cover_rest[t]]`.
+    cover_rest: Vec<usize>,
+}
+
+impl ConsSource {
+    /// The sources of `cb`, a constraint of block `blk` built by [`StdForm::new`] from
+    /// `problem`.
+    fn of(cb: &ConstraintBlock, blk: usize, problem: &Problem) -> Self {
+        let entries = problem.entries(cb.var + 1);
+        let start = entries.partition_point(|e| e.block < blk);
+        // `upper` is the block's run of entries, sorted by (row, col).
+        let full = cb
+            .full
+            .iter()
+            .map(|&(r, c, _)| {
+                let key = (r.min(c), r.max(c));
+                cb.upper
+                    .binary_search_by_key(&key, |&(a, b, _)| (a, b))
+                    .expect("a mirror of an upper-triangle entry")
+            })
+            .collect();
+        let (cover_part, cover_rest) = match &cb.cover {
+            Some(cover) => {
+                // As `Cover::of` builds them: the rows of R in order, each row's run of
+                // `full`; then the nonzeros of `full` outside the rows of R, in order.
+                let part = cover
+                    .rows
+                    .iter()
+                    .flat_map(|r| {
+                        let k = cb.rows.binary_search(r).expect("a nonzero row");
+                        cb.row_start[k]..cb.row_start[k + 1]
+                    })
+                    .collect();
+                let rest = (0..cb.full.len())
+                    .filter(|&t| cover.rows.binary_search(&cb.full[t].0).is_err())
+                    .collect();
+                (part, rest)
+            }
+            None => (Vec::new(), Vec::new()),
+        };
+        ConsSource {
+            start,
+            full,
+            cover_part,
+            cover_rest,
+        }
+    }
+}
+
+/// A standard form kept for re-solves of problems with the same structure: what
+/// [`StdForm::new`] derives from the positions of the nonzeros alone (the nonzero rows, the
+/// mirrored lists and their order, the covers, the assembly order, the index of the
+/// variables) is kept, and a new problem's values are written into it ([`Prepared::refill`])
+/// when [`Prepared::fits`] says its structure is the same.
+///
+/// A refilled form is identical, to the last bit, to the one [`StdForm::new`] builds from the
+/// same problem and scaling: every value is the same expression of the same entry, the
+/// per-block lists (`c`, `diag_at`) are rebuilt in the same order, and each dense block is
+/// classified afresh by `classify` (its formulas and the batched F1 data are computed as
+/// `new` computes them, whatever they depend on).
+#[derive(Clone, Debug)]
+pub(crate) struct Prepared {
+    /// The standard form of the last problem it was built or refilled for.
+    pub sf: StdForm,
+    /// For every block, the sources of its constraints, in the order of `sf.blocks[_].cons`.
+    sources: Vec<Vec<ConsSource>>,
+}
+
+impl Prepared {
+    /// Builds the standard form of `problem` under `sc` and records where its values come
+    /// from.
+    pub fn new(problem: &Problem, sc: &Scaling) -> Self {
+        let sf = StdForm::new(problem, sc);
+        let sources = sf
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(blk, bd)| {
+                bd.cons
+                    .iter()
+                    .map(|cb| ConsSource::of(cb, blk, problem))
+                    .collect()
+            })
+            .collect();
+        Prepared { sf, sources }
+    }
+
+    /// Whether `problem` has the structure the form was built for: the same blocks, the same
+    /// number of variables and the nonzeros of every `Fᵢ` (`i ≥ 1`) at the same positions
+    /// (`F₀` and `c` may differ in anything; `Problem` stores no zeros, so a value that
+    /// becomes zero or nonzero changes the positions). O(nonzeros).
+    pub fn fits(&self, problem: &Problem) -> bool {
+        let sf = &self.sf;
+        if problem.num_vars() != sf.m
+            || problem.blocks().len() != sf.blocks.len()
+            || problem
+                .blocks()
+                .iter()
+                .zip(&sf.blocks)
+                .any(|(b, bd)| *b != bd.block)
+        {
+            return false;
+        }
+        // The recorded runs partition each variable's old entry list: with the same length,
+        // the new list matches position by position when every run does.
+        let counts_match = sf.var_blocks.iter().enumerate().all(|(i, list)| {
+            let kept: usize = list
+                .iter()
+                .map(|&(blk, idx)| sf.blocks[blk].cons[idx].upper.len())
+                .sum();
+            kept == problem.entries(i + 1).len()
+        });
+        counts_match
+            && sf
+                .blocks
+                .iter()
+                .zip(&self.sources)
+                .enumerate()
+                .all(|(blk, (bd, srcs))| {
+                    bd.cons.iter().zip(srcs).all(|(cb, src)| {
+                        let run = &problem.entries(cb.var + 1)[src.start..][..cb.upper.len()];
+                        run.iter()
+                            .zip(&cb.upper)
+                            .all(|(e, &(r, c, _))| (e.block, e.row, e.col) == (blk, r, c))
+                    })
+                })
+    }
+
+    /// Writes the values of `problem` (which [`Prepared::fits`]) under `sc` into the kept
+    /// form: afterwards it is what `StdForm::new(problem, sc)` returns.
+    pub fn refill(&mut self, problem: &Problem, sc: &Scaling) {
+        let sf = &mut self.sf;
+        for bd in &mut sf.blocks {
+            bd.c.clear();
+        }
+        for e in problem.entries(0) {
+            let d = &sc.d[e.block];
+            sf.blocks[e.block]
+                .c
+                .push((e.row, e.col, -d[e.row] * d[e.col] * e.value / sc.beta));
+        }
+        for (blk, (bd, srcs)) in sf.blocks.iter_mut().zip(&self.sources).enumerate() {
+            let d = &sc.d[blk];
+            for (cb, src) in bd.cons.iter_mut().zip(srcs) {
+                let si = sc.s[cb.var];
+                let entries = &problem.entries(cb.var + 1)[src.start..];
+                for (u, e) in cb.upper.iter_mut().zip(entries) {
+                    u.2 = si * d[e.row] * d[e.col] * e.value;
+                }
+                for (f, &k) in cb.full.iter_mut().zip(&src.full) {
+                    f.2 = cb.upper[k].2;
+                }
+                if let Some(cover) = &mut cb.cover {
+                    for (p, &t) in cover.part.iter_mut().zip(&src.cover_part) {
+                        p.2 = cb.full[t].2;
+                    }
+                    for (r, &t) in cover.rest.iter_mut().zip(&src.cover_rest) {
+                        r.2 = cb.full[t].2;
+                    }
+                }
+                cb.formula = Formula::Sparse;
+            }
+            if bd.block.is_diag() {
+                // Diagonal blocks keep their constraints in variable order, as `new` pushed
+                // them.
+                bd.diag_at.iter_mut().for_each(Vec::clear);
+                for cb in &bd.cons {
+                    for &(r, _, v) in &cb.upper {
+                        bd.diag_at[r].push((cb.var, v));
+                    }
+                }
+            }
+            bd.svec = None;
+            classify(bd);
+        }
+        for ((b, c), s) in sf.b.iter_mut().zip(problem.c()).zip(&sc.s) {
+            *b = c * s / sc.gamma;
+        }
+    }
+}
+
 /// Sorts a dense block's constraints by their number of nonzeros (then by variable). The
 /// Schur assembly computes each pair `(i, j)` once, in the column of the later of the two
 /// in this order (`schur::assemble`), so a dense constraint's column (`G = X Aⱼ W` formed
@@ -501,5 +692,132 @@ impl std::hash::Hasher for PairHasher {
     #[inline]
     fn write_usize(&mut self, v: usize) {
         self.write_u64(v as u64);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Problem, ProblemBuilder};
+    use std::path::Path;
+
+    fn sdplib(name: &str) -> Problem {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../shared/sdplib")
+            .join(format!("{name}.dat-s"));
+        crate::sdpa::read_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    /// `p` with every entry `(matrix, block, row, col, value)` passed through `f` (`None`
+    /// drops it) and `extra` entries added.
+    fn edit(
+        p: &Problem,
+        f: impl Fn(usize, usize, usize, usize, f64) -> Option<f64>,
+        extra: &[(usize, usize, usize, usize, f64)],
+    ) -> Problem {
+        let mut b = ProblemBuilder::new(p.blocks().to_vec(), p.num_vars());
+        for (i, &c) in p.c().iter().enumerate() {
+            b.set_objective(i, 1.25 * c).unwrap();
+        }
+        for matrix in 0..=p.num_vars() {
+            for e in p.entries(matrix) {
+                if let Some(v) = f(matrix, e.block, e.row, e.col, e.value) {
+                    b.add_entry(matrix, e.block, e.row, e.col, v).unwrap();
+                }
+            }
+        }
+        for &(matrix, block, row, col, v) in extra {
+            b.add_entry(matrix, block, row, col, v).unwrap();
+        }
+        b.build().unwrap()
+    }
+
+    /// New values, the same nonzero pattern: each entry scaled by a factor in [0.5, 1.5)
+    /// (which moves the equilibration too).
+    fn same_pattern(p: &Problem) -> Problem {
+        edit(
+            p,
+            |matrix, block, row, col, v| {
+                let t = (matrix * 31 + block * 7 + row * 3 + col) as f64;
+                Some(v * (1.0 + 0.5 * t.sin()))
+            },
+            &[],
+        )
+    }
+
+    /// The form's `Debug` text: `f64` prints the shortest string that reads back as the same
+    /// bits, so equal texts are equal forms to the last bit.
+    fn text(sf: &StdForm) -> String {
+        format!("{sf:?}")
+    }
+
+    #[test]
+    fn refilled_form_is_the_fresh_one_bit_for_bit() {
+        let (mut covers, mut batched, mut diag) = (0, 0, 0);
+        for name in [
+            "control1", "gpp100", "arch0", "truss1", "hinf1", "theta1", "qap5",
+        ] {
+            let p = sdplib(name);
+            let q = same_pattern(&p);
+            let mut prepared = Prepared::new(&p, &Scaling::equilibrate(&p));
+            assert!(prepared.fits(&q), "{name}");
+            let sc = Scaling::equilibrate(&q);
+            prepared.refill(&q, &sc);
+            let fresh = StdForm::new(&q, &sc);
+            assert_eq!(text(&prepared.sf), text(&fresh), "{name}");
+            // Back to the first problem's values, without equilibration.
+            let sc = Scaling::identity(&p);
+            prepared.refill(&p, &sc);
+            assert_eq!(text(&prepared.sf), text(&StdForm::new(&p, &sc)), "{name}");
+            for bd in &fresh.blocks {
+                covers += bd.cons.iter().filter(|c| c.cover.is_some()).count();
+                batched += usize::from(bd.svec.is_some());
+                diag += usize::from(bd.block.is_diag());
+            }
+        }
+        // The files exercise every part of the refill.
+        assert!(
+            covers > 0 && batched > 0 && diag > 0,
+            "{covers} {batched} {diag}"
+        );
+    }
+
+    #[test]
+    fn a_changed_pattern_does_not_fit() {
+        let p = sdplib("control1");
+        let prepared = Prepared::new(&p, &Scaling::equilibrate(&p));
+        assert!(prepared.fits(&p));
+        // F₀ and c may change in anything.
+        let f0 = edit(
+            &p,
+            |m, _, _, _, v| (m > 0).then_some(v),
+            &[(0, 0, 0, 1, 3.0)],
+        );
+        assert!(prepared.fits(&f0));
+        // An entry of F₁ gone (a value that became zero).
+        let first = p.entries(1)[0];
+        let gone = edit(
+            &p,
+            |m, b, r, c, v| {
+                (m != 1 || (b, r, c) != (first.block, first.row, first.col)).then_some(v)
+            },
+            &[],
+        );
+        assert!(!prepared.fits(&gone));
+        // A new nonzero in F₂ where it had none.
+        let block = p.entries(2)[0].block;
+        let n = p.blocks()[block].dim();
+        let (r, c) = (0..n)
+            .flat_map(|c| (0..=c).map(move |r| (r, c)))
+            .find(|&(r, c)| {
+                !p.entries(2)
+                    .iter()
+                    .any(|e| (e.block, e.row, e.col) == (block, r, c))
+            })
+            .expect("a zero of F₂");
+        let new = edit(&p, |_, _, _, _, v| Some(v), &[(2, block, r, c, 1.0)]);
+        assert!(!prepared.fits(&new));
+        // Other sizes.
+        assert!(!prepared.fits(&sdplib("control2")));
     }
 }
