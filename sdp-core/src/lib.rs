@@ -151,16 +151,18 @@ fn run(
 /// the same positions (checked entry by entry, in time linear in the nonzeros), the new
 /// values are written into the kept structure, which is then exactly what a fresh set-up
 /// builds; otherwise (a different pattern: an entry that became zero, a new nonzero, other
-/// sizes) everything is built again and kept. `F₀` and `c` may change freely. Everything
-/// that depends on the values (the equilibration, the independence test itself, the Schur
-/// formulas) is computed for every solve, so the answers are bit for bit those of
+/// sizes) everything is built again and kept. `F₀` and `c` may change freely. What depends
+/// on the values (the equilibration, the independence test itself) is computed for every
+/// solve, and so is the choice of the Schur formulas; the answers are bit for bit those of
 /// [`solve`] and [`solve_from`].
 ///
-/// Measured with callgrind on 200 warm-started Theorem 1 re-solves (the `theorem1_resolve`
-/// example of the `synthesis` crate; 4×4 descriptor model, 4 vertices, 9 blocks;
-/// 2026-12-17, AMD EPYC 2-core KVM): the kept set-up saves about 2.5 % of all
-/// instructions (the standard form's construction and drop, and the position map of the
-/// Gram matrix), for the cost of one pass over the nonzeros to check the pattern.
+/// Measured with callgrind on `theorem1_resolve 200 1` (200 warm-started Theorem 1
+/// re-solves through `lmi_dsl::Model`, the example of the `synthesis` crate; 9 blocks of
+/// order 4 to 9; 2026-12-17, AMD EPYC 2-core KVM): 4,888.6 M instructions before, 4,763.5 M
+/// with the cache (−2.6 %). The standard form's construction (96.8 M over the 200 solves)
+/// and drop (18.6 M) and the Gram matrix (31.0 M) became the refill (14.1 M, of which
+/// 9.3 M re-classifying), the pattern check (2.0 M) and the planned Gram matrix (5.4 M);
+/// with them went a third of the instructions in malloc and free.
 ///
 /// ```
 /// use sdp_core::{solve, Block, ProblemBuilder, Settings, SetupCache};
@@ -177,7 +179,7 @@ fn run(
 /// let mut cache = SetupCache::new();
 /// for r in [1.0, 2.0, 3.0] {
 ///     let sol = cache.solve(&problem(r)?, &settings)?;
-///     assert_eq!(sol.x, solve(&problem(r)?, &settings)?.x); // the same bits
+///     assert_eq!(sol.x, solve(&problem(r)?, &settings)?.x); // the same answer
 /// }
 /// assert_eq!((cache.builds(), cache.reuses()), (1, 2));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
