@@ -14,6 +14,14 @@ use crate::problem::{Block, Problem};
 use crate::scaling::Scaling;
 use faer::Mat;
 
+#[cfg(test)]
+use crate::ProblemBuilder;
+
+/// The test helper shared with the integration tests.
+#[cfg(test)]
+#[path = "../tests/support/edit.rs"]
+mod test_edit;
+
 /// How the HKM Schur contributions `tr(Aᵢ X Aⱼ Z⁻¹)` of one column `j` in one block are
 /// formed (Fujisawa, Kojima and Nakata 1997, formulas F1–F3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -713,7 +721,7 @@ impl std::hash::Hasher for PairHasher {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Problem, ProblemBuilder};
+    use crate::Problem;
     use std::path::Path;
 
     fn sdplib(name: &str) -> Problem {
@@ -723,28 +731,14 @@ mod tests {
         crate::sdpa::read_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     }
 
-    /// `p` with every entry `(matrix, block, row, col, value)` passed through `f` (`None`
-    /// drops it) and `extra` entries added.
+    /// `p` with the objective scaled by 1.25, every entry passed through `f` (`None` drops
+    /// it) and `extra` entries added.
     fn edit(
         p: &Problem,
         f: impl Fn(usize, usize, usize, usize, f64) -> Option<f64>,
         extra: &[(usize, usize, usize, usize, f64)],
     ) -> Problem {
-        let mut b = ProblemBuilder::new(p.blocks().to_vec(), p.num_vars());
-        for (i, &c) in p.c().iter().enumerate() {
-            b.set_objective(i, 1.25 * c).unwrap();
-        }
-        for matrix in 0..=p.num_vars() {
-            for e in p.entries(matrix) {
-                if let Some(v) = f(matrix, e.block, e.row, e.col, e.value) {
-                    b.add_entry(matrix, e.block, e.row, e.col, v).unwrap();
-                }
-            }
-        }
-        for &(matrix, block, row, col, v) in extra {
-            b.add_entry(matrix, block, row, col, v).unwrap();
-        }
-        b.build().unwrap()
+        super::test_edit::edit(p, 1.25, f, extra)
     }
 
     /// New values, the same nonzero pattern: each entry scaled by a factor in [0.5, 1.5)

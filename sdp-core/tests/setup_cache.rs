@@ -13,6 +13,9 @@ fn shared(path: &str) -> Problem {
     read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+#[path = "support/edit.rs"]
+mod support_edit;
+
 /// `p` with every entry of `F_matrix` passed through `f` (`None` drops it) and `extra`
 /// entries `(matrix, block, row, col, value)` added.
 fn edit(
@@ -20,21 +23,7 @@ fn edit(
     f: impl Fn(usize, usize, usize, usize, f64) -> Option<f64>,
     extra: &[(usize, usize, usize, usize, f64)],
 ) -> Problem {
-    let mut b = ProblemBuilder::new(p.blocks().to_vec(), p.num_vars());
-    for (i, &c) in p.c().iter().enumerate() {
-        b.set_objective(i, c).unwrap();
-    }
-    for matrix in 0..=p.num_vars() {
-        for e in p.entries(matrix) {
-            if let Some(v) = f(matrix, e.block, e.row, e.col, e.value) {
-                b.add_entry(matrix, e.block, e.row, e.col, v).unwrap();
-            }
-        }
-    }
-    for &(matrix, block, row, col, v) in extra {
-        b.add_entry(matrix, block, row, col, v).unwrap();
-    }
-    b.build().unwrap()
+    support_edit::edit(p, 1.0, f, extra)
 }
 
 /// The same answer to the last bit: `x`, status, iterations, the DIMACS errors and both
