@@ -654,9 +654,40 @@ pub(crate) fn run(
         // 6d56fcd on 1,000 Theorem 1 re-solves: 7.5 iterations on average, 7.9 without the
         // centring step, 25.8 cold).
         let centring = warm_started && iterations == 0;
+        // If that step is cut short by the cone (the start lies too close to the boundary for
+        // this change of data), it is taken once more for a target 10× higher, whose
+        // direction points further into the cone; the point it reaches is kept in turn. Without
+        // that, a chain whose data moves more and more from one solve to the next crept to
+        // the boundary: the kept iterate came from later and later in each solve (the first
+        // with small infeasibilities), μ fell from 4e-5 to 1e-9 over a few dozen solves and
+        // each solve then crawled (steps of 0.001–0.1, 9–26 iterations; 1,000 Theorem 1
+        // re-solves: 1,555 of their 6,400 iterations were in the 143 solves of nine and
+        // more). Measured 2026-12-17 on 1,000 Theorem 1 re-solves, one thread, on six grids
+        // of R (997, 1,000, 1,001, 500, 333 and 2,000 points): 6.5, 6.4, 6.8, 8.0, 9.3, 5.6
+        // iterations per solve before, 4.2, 4.2, 4.2, 4.8, 5.7, 3.9 with this and the
+        // record gap of 1e-3 ([`WARM_START_GAP`]); two retries: the same within 0.3; a 4×
+        // raise: 4.2–6.8; aiming at μ/2 first (so that a chain approaches the boundary as
+        // far as its data allow): 4.0 on the fine grids but 5.6–8.2 on the coarse ones.
+        let mut centred_steps = None;
         let (dy, gamma) = if centring {
-            let dy = dir.solve(meas.mu, None, &mut bufs, &mut dx, &mut dz);
-            (dy, step_fraction(1.0))
+            let gamma = step_fraction(1.0);
+            let mut target = meas.mu;
+            let mut raised = 0;
+            loop {
+                let dy = dir.solve(target, None, &mut bufs, &mut dx, &mut dz);
+                let t_step = Instant::now();
+                let steps = (
+                    max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws),
+                    max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws),
+                );
+                phases.step_length_seconds += t_step.elapsed().as_secs_f64();
+                if raised == CENTRING_RAISES || gamma * steps.0.min(steps.1) >= 1.0 {
+                    centred_steps = Some(steps);
+                    break (dy, gamma);
+                }
+                raised += 1;
+                target *= CENTRING_RAISE;
+            }
         } else {
             // Predictor.
             let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
@@ -688,8 +719,12 @@ pub(crate) fn run(
         }
         // The step is min(γ α_max, 1), so α_max matters only up to 1/γ.
         let t_step = Instant::now();
-        let apm = max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws);
-        let adm = max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws);
+        let (apm, adm) = centred_steps.unwrap_or_else(|| {
+            (
+                max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws),
+                max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws),
+            )
+        });
         phases.step_length_seconds += t_step.elapsed().as_secs_f64();
         let ap = (gamma * apm).min(1.0);
         let ad = (gamma * adm).min(1.0);
@@ -935,8 +970,19 @@ const PROJECT_ABOVE: f64 = 0.1;
 const DD_SECONDS_PER_MADD: f64 = 4e-9;
 
 /// A solve keeps ([`Settings::keep_warm_start`]) its first iterate with a relative gap
-/// below this for the next solve to start from.
-const WARM_START_GAP: f64 = 1e-2;
+/// below this for the next solve to start from. It was 1e-2; 1e-3 measured worse before a
+/// warm start's centring step could raise its target ([`CENTRING_RAISE`]: 7.1 against 7.3
+/// iterations per Theorem 1 re-solve, as the chain crept), better since (4.2 against 5.2
+/// on 1,000 re-solves, 5.7 against 6.8 on 333; 3e-3: 5.2, 3e-4: 4.2, 1e-4: 4.0 on 1,000
+/// but 7.0 on 333).
+const WARM_START_GAP: f64 = 1e-3;
+
+/// A warm start's centring step that the cone cuts short is taken again for a target μ
+/// this many times higher (see `centring` in [`run`]) ...
+const CENTRING_RAISE: f64 = 10.0;
+
+/// ... at most this many times.
+const CENTRING_RAISES: usize = 1;
 
 /// ... and primal and dual infeasibilities below this.
 const WARM_START_INFEASIBILITY: f64 = 1e-3;
