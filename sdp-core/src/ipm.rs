@@ -386,21 +386,22 @@ pub(crate) fn run(
 
     let verbose = settings.verbosity == Verbosity::Iterations;
     if verbose {
-        let mut classes = [0usize; 3];
+        let mut classes = [0usize; 4];
         for bd in red.blocks.iter().filter(|b| !b.block.is_diag()) {
             for cb in &bd.cons {
                 classes[cb.formula as usize] += 1;
             }
         }
         eprintln!(
-            "sdp-core: m = {m} ({} independent), blocks = {}, n = {}, nnz = {}; Schur formulas F1/F2/F3: {}/{}/{}",
+            "sdp-core: m = {m} ({} independent), blocks = {}, n = {}, nnz = {}; Schur formulas F1/F2/F3/whole block: {}/{}/{}/{}",
             keep.len(),
             sf.blocks.len(),
             ctx.n,
             problem.nnz(),
             classes[0],
             classes[1],
-            classes[2]
+            classes[2],
+            classes[3]
         );
         eprintln!(
             "{:>4} {:>14} {:>14} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9}",

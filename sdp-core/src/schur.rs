@@ -75,11 +75,21 @@ pub(crate) fn assemble(
     }
     if scratch.f1.len() != sf.blocks.len() {
         scratch.f1 = (0..sf.blocks.len()).map(|_| None).collect();
+        scratch.kron = (0..sf.blocks.len()).map(|_| None).collect();
     }
     for (blk, bd) in sf.blocks.iter().enumerate() {
         if let (Some(sv), BlockValue::Dense(xb), BlockValue::Dense(wb)) =
             (&bd.svec, &x[blk], &w[blk])
         {
+            if sv.kron {
+                let shape = (sv.positions.len(), bd.cons.len());
+                let buf = match &mut scratch.kron[blk] {
+                    Some(b) if b.shape == shape => b,
+                    slot => slot.insert(KronScratch::new(shape)),
+                };
+                add_kron(bd, sv, xb, wb, mat, buf);
+                continue;
+            }
             let n = xb.nrows();
             let shape = (sv.positions.len(), sv.f1.len(), bd.cons.len(), n);
             let buf = match &mut scratch.f1[blk] {
@@ -169,11 +179,85 @@ fn add_f1_batched(
 /// F1 columns per product in [`add_f1_batched`].
 const F1_CHUNK: usize = 48;
 
+/// A whole block's contributions `Mᵢⱼ = Σ_pq Âᵢ[p] K_pq Âⱼ[q]` (see
+/// [`Svec::kron`](crate::stdform::Svec)): `K_pq = tr(S_p X S_q W)` over the block's positions
+/// `p = (a, b)`, `q = (c, d)` (`S_p = E_ab + E_ba`, or `E_aa`), which is `Σ X[b′, c′] W[d′, a′]`
+/// over the orientations `(a′, b′)` of `p` and `(c′, d′)` of `q`. With `X` and `W` symmetric
+/// the four orientation pairs of two off-diagonal positions read columns `a`, `b` of both:
+/// `g_pq = x_b[c] w_a[d] + x_b[d] w_a[c] + x_a[c] w_b[d] + x_a[d] w_b[c]`; on the diagonal the
+/// same four terms count each orientation twice, so `K_pq = f_p g_pq f_q` with `f = ½` there
+/// and 1 off it, and the halves are folded into the coefficients (`Svec::entries`). Then
+/// `K Âⱼ` (one column of `K` per nonzero of `Aⱼ`) and its inner products with the `Âᵢ`.
+fn add_kron(
+    bd: &BlockData,
+    sv: &Svec,
+    x: &Mat<f64>,
+    w: &Mat<f64>,
+    mat: &mut Mat<f64>,
+    buf: &mut KronScratch,
+) {
+    let KronScratch { k, ka, .. } = buf;
+    let pos = &sv.positions;
+    let np = pos.len();
+    for (p, &(a, b)) in pos.iter().enumerate() {
+        let (xa, xb, wa, wb) = (
+            x.col_as_slice(a),
+            x.col_as_slice(b),
+            w.col_as_slice(a),
+            w.col_as_slice(b),
+        );
+        let kp = &mut k[p * np..(p + 1) * np];
+        for (q, &(c, d)) in pos.iter().enumerate().skip(p) {
+            kp[q] = xb[c] * wa[d] + xb[d] * wa[c] + xa[c] * wb[d] + xa[d] * wb[c];
+        }
+    }
+    // Column p holds g_qp for q ≥ p; the rest by symmetry.
+    for p in 0..np {
+        for q in p + 1..np {
+            k[q * np + p] = k[p * np + q];
+        }
+    }
+    // Pair (i, j) of the block's order lands at (var_i, var_j), i ≤ j, as in the columns.
+    for (jj, cj) in bd.cons.iter().enumerate() {
+        ka.fill(0.0);
+        for &(q, v) in &sv.entries[jj] {
+            for (t, g) in ka.iter_mut().zip(&k[q * np..(q + 1) * np]) {
+                *t += v * g;
+            }
+        }
+        for (ci, ents) in bd.cons[..=jj].iter().zip(&sv.entries) {
+            let s: f64 = ents.iter().map(|&(p, v)| v * ka[p]).sum();
+            mat[(ci.var, cj.var)] += s;
+        }
+    }
+}
+
+/// The buffers of [`add_kron`] for one block: `K` (column-major) and one column `K Âⱼ`.
+pub(crate) struct KronScratch {
+    /// (positions, constraints).
+    shape: (usize, usize),
+    k: Vec<f64>,
+    ka: Vec<f64>,
+}
+
+impl KronScratch {
+    fn new(shape: (usize, usize)) -> Self {
+        let npos = shape.0;
+        KronScratch {
+            shape,
+            k: vec![0.0; npos * npos],
+            ka: vec![0.0; npos],
+        }
+    }
+}
+
 /// Buffers of the assembly, kept from one iteration to the next (the iterations allocate
 /// nothing): per block with F1 columns, [`F1Scratch`].
 #[derive(Default)]
 pub(crate) struct Scratch {
     f1: Vec<Option<F1Scratch>>,
+    /// Per block assembled whole ([`add_kron`]).
+    kron: Vec<Option<KronScratch>>,
     /// `Tᵀ` of an F2 column (sequential assembly).
     tt: Option<Mat<f64>>,
 }
@@ -305,8 +389,9 @@ fn psd_column(
                 col[ci.var] += s;
             }
         }
-        // F1 columns are added in one batch by `add_f1_batched`.
-        Formula::Dense => {}
+        // F1 columns are added in one batch by `add_f1_batched`, whole blocks by
+        // `add_kron`.
+        Formula::Dense | Formula::Kronecker => {}
         Formula::RowSparse => {
             // (X T)_ab = Σ_kk X[a, R_kk] T[kk, b], only where Aᵢ has a nonzero.
             let mut tt = tt_buf
@@ -367,5 +452,161 @@ fn diag_column(bd: &BlockData, idx: usize, x: &[f64], w: &[f64], col: &mut [f64]
             }
             col[i] += v * f;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scaling::Scaling;
+    use std::path::Path;
+
+    fn problem(dir: &str, name: &str) -> crate::Problem {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../shared")
+            .join(dir)
+            .join(format!("{name}.dat-s"));
+        crate::sdpa::read_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    /// A symmetric positive definite block `B Bᵀ + I` from a fixed pseudo-random `B` (or a
+    /// positive diagonal), different for each `seed`.
+    fn spd(like: &BlockValue, seed: u64) -> BlockValue {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        match like {
+            BlockValue::Dense(m) => {
+                let n = m.nrows();
+                let b = Mat::<f64>::from_fn(n, n, |_, _| next());
+                let mut a = Mat::<f64>::identity(n, n);
+                matmul(
+                    a.as_mut(),
+                    Accum::Add,
+                    b.as_ref(),
+                    b.transpose(),
+                    1.0,
+                    Par::Seq,
+                );
+                BlockValue::Dense(a)
+            }
+            BlockValue::Diag(d) => BlockValue::Diag(d.iter().map(|_| 1.0 + next().abs()).collect()),
+        }
+    }
+
+    fn to_dense(b: &BlockValue) -> Mat<f64> {
+        match b {
+            BlockValue::Dense(m) => m.clone(),
+            BlockValue::Diag(d) => {
+                Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
+            }
+        }
+    }
+
+    /// `Σ_blocks tr(Aᵢ X Aⱼ W)` with every `Aᵢ` formed densely: a reference that shares
+    /// nothing with the assembly's formulas.
+    fn dense_reference(sf: &StdForm, x: &[BlockValue], w: &[BlockValue]) -> Mat<f64> {
+        let m = sf.m;
+        let mut out = Mat::<f64>::zeros(m, m);
+        for (blk, bd) in sf.blocks.iter().enumerate() {
+            let n = bd.block.dim();
+            let (xd, wd) = (to_dense(&x[blk]), to_dense(&w[blk]));
+            let dense: Vec<(usize, Mat<f64>)> = bd
+                .cons
+                .iter()
+                .map(|cb| {
+                    let mut a = Mat::<f64>::zeros(n, n);
+                    for &(r, c, v) in &cb.upper {
+                        a[(r, c)] = v;
+                        a[(c, r)] = v;
+                    }
+                    (cb.var, a)
+                })
+                .collect();
+            for (vj, aj) in &dense {
+                // G = X Aⱼ W
+                let g = &xd * aj * &wd;
+                for (vi, ai) in &dense {
+                    let mut s = 0.0;
+                    for c in 0..n {
+                        for r in 0..n {
+                            s += ai[(r, c)] * g[(c, r)];
+                        }
+                    }
+                    out[(*vi, *vj)] += s;
+                }
+            }
+        }
+        out
+    }
+
+    /// The whole-block assembly (`add_kron`) and the per-column formulas agree with the dense
+    /// reference on problems whose small blocks go either way.
+    #[test]
+    fn whole_blocks_match_a_dense_reference() {
+        let cases = [
+            ("paper-lmis", "thm1_n4_R1_scaled"),
+            ("sdplib", "control1"),
+            ("sdplib", "control2"),
+            ("sdplib", "truss3"),
+            ("sdplib", "hinf1"),
+        ];
+        let mut whole_blocks = 0;
+        let mut column_blocks = 0;
+        for (dir, name) in cases {
+            let p = problem(dir, name);
+            let sf = StdForm::new(&p, &Scaling::identity(&p));
+            let like: Vec<BlockValue> = sf
+                .blocks
+                .iter()
+                .map(|bd| {
+                    let n = bd.block.dim();
+                    if bd.block.is_diag() {
+                        BlockValue::Diag(vec![0.0; n])
+                    } else {
+                        BlockValue::Dense(Mat::zeros(n, n))
+                    }
+                })
+                .collect();
+            let x: Vec<BlockValue> = like
+                .iter()
+                .enumerate()
+                .map(|(k, b)| spd(b, 2 * k as u64 + 1))
+                .collect();
+            let w: Vec<BlockValue> = like
+                .iter()
+                .enumerate()
+                .map(|(k, b)| spd(b, 2 * k as u64 + 2))
+                .collect();
+            for bd in &sf.blocks {
+                match &bd.svec {
+                    Some(sv) if sv.kron => whole_blocks += 1,
+                    _ if !bd.block.is_diag() => column_blocks += 1,
+                    _ => {}
+                }
+            }
+            let mut mat = Mat::<f64>::zeros(sf.m, sf.m);
+            assemble(&sf, &x, &w, false, &mut mat, &mut Scratch::default());
+            let reference = dense_reference(&sf, &x, &w);
+            let scale = reference.norm_max();
+            let err = (&mat - &reference).norm_max();
+            assert!(err <= 1e-13 * scale, "{name}: {err:e} of {scale:e}");
+            // Threads give the same matrix.
+            let mut par = Mat::<f64>::zeros(sf.m, sf.m);
+            assemble(&sf, &x, &w, true, &mut par, &mut Scratch::default());
+            assert!(
+                (&par - &mat).norm_max() <= 1e-13 * scale,
+                "{name} on threads"
+            );
+        }
+        // Both kinds were exercised.
+        assert!(
+            whole_blocks > 0 && column_blocks > 0,
+            "{whole_blocks} {column_blocks}"
+        );
     }
 }

@@ -32,6 +32,9 @@ pub(crate) enum Formula {
     RowSparse,
     /// F3: sums over pairs of nonzeros of `Aᵢ` and `Aⱼ`.
     Sparse,
+    /// The whole block at once as `Âᵀ K Â`, `K = X ⊛ Z⁻¹` on the block's nonzero positions
+    /// (see [`Svec::kron`]); every constraint of such a block has this formula.
+    Kronecker,
 }
 
 /// One constraint matrix `Aᵢ` restricted to one block.
@@ -170,6 +173,15 @@ pub(crate) struct Svec {
     pub ahat: Mat<f64>,
     /// Indices into `cons` of the F1 constraints.
     pub f1: Vec<usize>,
+    /// Whether the block is assembled as a whole, `Mᵢⱼ = Âᵢᵀ K Âⱼ` with
+    /// `K_pq = tr(S_p X S_q Z⁻¹)` for the positions `p, q` (`S_p = E_ab + E_ba`, or `E_aa`):
+    /// `K` costs four products per pair of positions, then two matrix products, instead of
+    /// the pairs of nonzeros of every pair of constraints (F3) or a dense `X Aⱼ Z⁻¹` per
+    /// constraint (F1). For small blocks with many constraints (Theorem 1's, order 4–9).
+    pub kron: bool,
+    /// With `kron`: per constraint (index into `cons`), its `(position, coefficient)` pairs,
+    /// the coefficient halved on the diagonal (see `schur::add_kron`).
+    pub entries: Vec<Vec<(usize, f64)>>,
 }
 
 /// The equilibrated problem in the solver's standard form.
@@ -351,9 +363,15 @@ impl StdForm {
                         Formula::Dense => 2.0 * n * n * rank + n * nnz + prefix,
                         Formula::RowSparse => n * nnz + 2.0 * r * 2.0 * prefix,
                         Formula::Sparse => nnz * 2.0 * prefix,
+                        // The block's total, counted once (below).
+                        Formula::Kronecker => 0.0,
                     }
                 };
                 total += 2.0 * madds;
+            }
+            if let Some(sv) = bd.svec.as_ref().filter(|sv| sv.kron) {
+                let (npos, mb) = (sv.positions.len() as f64, bd.cons.len() as f64);
+                total += 2.0 * (2.0 * npos * (npos + 1.0) + npos * npos * mb + npos * mb * mb);
             }
         }
         total
@@ -595,8 +613,26 @@ const BATCHED_SPEEDUP: f64 = 32.0;
 /// (Theorem 1 raw 4.4 → 3.8 ms, truss3 2.1 → 1.4 ms; best of 3, 2026-12-15).
 const F1_CALL_OVERHEAD: f64 = 2000.0;
 
+/// Dense blocks up to this order may be assembled whole ([`Svec::kron`]; `K` has
+/// `(n(n+1)/2)²` entries at most).
+const KRON_MAX_ORDER: usize = 24;
+
+/// Instructions per unit of the cost model, to weigh a whole block ([`Svec::kron`]) against
+/// the formulas per column (whose units are not alike: F1's are already divided by the
+/// speed of matrix products). Measured 2026-12-17 (callgrind, instructions of the assembly
+/// over the model's units): F2/F3 about 14 (Theorem 1's blocks), F1 about 5 (control2's
+/// order-20 block), the whole block 5.5–9 (Theorem 1 9.2, control1 6.2, control2 5.5).
+const GATHER_INSTRUCTIONS: f64 = 14.0;
+
+/// See [`GATHER_INSTRUCTIONS`].
+const F1_INSTRUCTIONS: f64 = 5.0;
+
+/// See [`GATHER_INSTRUCTIONS`].
+const KRON_INSTRUCTIONS: f64 = 7.5;
+
 /// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
-/// operation count (Fujisawa, Kojima and Nakata 1997).
+/// operation count (Fujisawa, Kojima and Nakata 1997), or the whole block's
+/// ([`Svec::kron`]) when that is cheaper than the sum of the best columns'.
 fn classify(bd: &mut BlockData) {
     if bd.block.is_diag() {
         return;
@@ -615,6 +651,8 @@ fn classify(bd: &mut BlockData) {
     };
     let batched = npos * bd.cons.len() as f64 / BATCHED_SPEEDUP;
     let mut prefix = 0.0f64; // Σ_{i ≤ j} nnz(upper_i)
+    let mut columns = 0.0f64; // the chosen formulas' total, in instructions
+    let mut prefixes = 0.0f64; // Σ_j prefix_j
     for cb in &mut bd.cons {
         prefix += cb.upper.len() as f64;
         let nnz = cb.full.len() as f64;
@@ -638,18 +676,36 @@ fn classify(bd: &mut BlockData) {
         // of its constraints 25.7 on average before, 25.8 after, all `optimal`).
         let row_sparse = n * nnz + 1.25 * 2.0 * r * prefix;
         let sparse = nnz * 2.0 * prefix;
+        prefixes += prefix;
         cb.formula = if sparse <= dense.min(row_sparse) {
+            columns += GATHER_INSTRUCTIONS * sparse;
             Formula::Sparse
         } else if row_sparse <= dense {
+            columns += GATHER_INSTRUCTIONS * row_sparse;
             Formula::RowSparse
         } else {
+            columns += F1_INSTRUCTIONS * dense;
             Formula::Dense
         };
+    }
+    // The whole block (`Svec::kron`): `K` on the distinct positions, four products per pair
+    // (`2 npos (npos + 1)`), then `K Âⱼ` (`npos` per nonzero) and its inner products with
+    // the earlier constraints (`prefix`), in short contiguous loops.
+    let kron = if n as usize <= KRON_MAX_ORDER {
+        KRON_INSTRUCTIONS * (2.0 * npos * (npos + 1.0) + npos * prefix + prefixes)
+    } else {
+        f64::INFINITY
+    };
+    let whole = kron < columns;
+    if whole {
+        bd.cons
+            .iter_mut()
+            .for_each(|cb| cb.formula = Formula::Kronecker);
     }
     let f1: Vec<usize> = (0..bd.cons.len())
         .filter(|&k| bd.cons[k].formula == Formula::Dense)
         .collect();
-    if f1.is_empty() {
+    if f1.is_empty() && !whole {
         bd.svec = None;
         return;
     }
@@ -669,10 +725,25 @@ fn classify(bd: &mut BlockData) {
             ahat[(index[&(a, b)], k)] += v;
         }
     }
+    let entries = if whole {
+        bd.cons
+            .iter()
+            .map(|cb| {
+                cb.upper
+                    .iter()
+                    .map(|&(a, b, v)| (index[&(a, b)], if a == b { 0.5 * v } else { v }))
+                    .collect()
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     bd.svec = Some(Svec {
         positions,
         ahat,
         f1,
+        kron: whole,
+        entries,
     });
 }
 
