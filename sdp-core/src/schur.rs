@@ -1,6 +1,7 @@
 //! Assembly of the HKM Schur complement `Mᵢⱼ = Σ_blocks tr(Aᵢ X Aⱼ Z⁻¹)` by constraint class
 //! (see [`crate::stdform::Formula`]): F2 and F3 column by column, in parallel over columns;
-//! F1 batched per block as one matrix product; diagonal blocks as `AᵀDA`.
+//! F1 batched per block as one matrix product; small blocks with many constraints whole,
+//! `Âᵀ K Â` (sequentially: they are small); diagonal blocks as `AᵀDA`.
 
 use crate::solution::BlockValue;
 use crate::stdform::{BlockData, ConstraintBlock, Formula, StdForm, Svec};

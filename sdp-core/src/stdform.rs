@@ -175,9 +175,10 @@ pub(crate) struct Svec {
     pub f1: Vec<usize>,
     /// Whether the block is assembled as a whole, `Mᵢⱼ = Âᵢᵀ K Âⱼ` with
     /// `K_pq = tr(S_p X S_q Z⁻¹)` for the positions `p, q` (`S_p = E_ab + E_ba`, or `E_aa`):
-    /// `K` costs four products per pair of positions, then two matrix products, instead of
-    /// the pairs of nonzeros of every pair of constraints (F3) or a dense `X Aⱼ Z⁻¹` per
-    /// constraint (F1). For small blocks with many constraints (Theorem 1's, order 4–9).
+    /// `K` costs four products per pair of positions, then `K Âⱼ` one column of `K` per
+    /// nonzero of `Aⱼ`, instead of the pairs of nonzeros of every pair of constraints (F3) or
+    /// a dense `X Aⱼ Z⁻¹` per constraint (F1). For small blocks with many constraints
+    /// (Theorem 1's, order 9). `ahat` is then empty (`entries` holds `Â`).
     pub kron: bool,
     /// With `kron`: per constraint (index into `cons`), its `(position, coefficient)` pairs,
     /// the coefficient halved on the diagonal (see `schur::add_kron`).
@@ -370,8 +371,13 @@ impl StdForm {
                 total += 2.0 * madds;
             }
             if let Some(sv) = bd.svec.as_ref().filter(|sv| sv.kron) {
-                let (npos, mb) = (sv.positions.len() as f64, bd.cons.len() as f64);
-                total += 2.0 * (2.0 * npos * (npos + 1.0) + npos * npos * mb + npos * mb * mb);
+                let npos = sv.positions.len() as f64;
+                let (mut nnz, mut prefixes) = (0.0, 0.0);
+                for cb in &bd.cons {
+                    nnz += cb.upper.len() as f64;
+                    prefixes += nnz;
+                }
+                total += 2.0 * (2.0 * npos * (npos + 1.0) + npos * nnz + prefixes);
             }
         }
         total
@@ -719,12 +725,17 @@ fn classify(bd: &mut BlockData) {
             });
         }
     }
-    let mut ahat = Mat::<f64>::zeros(positions.len(), bd.cons.len());
-    for (k, cb) in bd.cons.iter().enumerate() {
-        for &(a, b, v) in &cb.upper {
-            ahat[(index[&(a, b)], k)] += v;
+    let ahat = if whole {
+        Mat::<f64>::zeros(0, 0)
+    } else {
+        let mut ahat = Mat::<f64>::zeros(positions.len(), bd.cons.len());
+        for (k, cb) in bd.cons.iter().enumerate() {
+            for &(a, b, v) in &cb.upper {
+                ahat[(index[&(a, b)], k)] += v;
+            }
         }
-    }
+        ahat
+    };
     let entries = if whole {
         bd.cons
             .iter()
