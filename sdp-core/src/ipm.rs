@@ -656,8 +656,8 @@ pub(crate) fn run(
         // centring step, 25.8 cold).
         let centring = warm_started && iterations == 0;
         // If that step is cut short by the cone (the start lies too close to the boundary for
-        // this change of data), it is taken once more for a target 10× higher, whose
-        // direction points further into the cone; the point it reaches is kept in turn. Without
+        // this change of data), it is taken again for a target 10× higher, up to three times,
+        // whose direction points further into the cone; the point it reaches is kept in turn. Without
         // that, a chain whose data moves more and more from one solve to the next crept to
         // the boundary: the kept iterate came from later and later in each solve (the first
         // with small infeasibilities), μ fell from 4e-5 to 1e-9 over a few dozen solves and
@@ -665,10 +665,16 @@ pub(crate) fn run(
         // re-solves: 1,555 of their 6,400 iterations were in the 143 solves of nine and
         // more). Measured 2026-12-17 on 1,000 Theorem 1 re-solves, one thread, on six grids
         // of R (997, 1,000, 1,001, 500, 333 and 2,000 points): 6.5, 6.4, 6.8, 8.0, 9.3, 5.6
-        // iterations per solve before, 4.2, 4.2, 4.2, 4.8, 5.7, 3.9 with this and the
-        // record gap of 1e-3 ([`WARM_START_GAP`]); two retries: the same within 0.3; a 4×
-        // raise: 4.2–6.8; aiming at μ/2 first (so that a chain approaches the boundary as
-        // far as its data allow): 4.0 on the fine grids but 5.6–8.2 on the coarse ones.
+        // iterations per solve before, 4.2, 4.2, 4.2, 4.8, 5.7, 3.9 with one retry and the
+        // record gap of 1e-3 ([`WARM_START_GAP`]); a 4× raise: 4.2–6.8; aiming at μ/2 first
+        // (so that a chain approaches the boundary as far as its data allow): 4.0 on the fine
+        // grids but 5.6–8.2 on the coarse ones. With the whole-block Schur assembly, on seven
+        // grids (1,000, 997, 1,001, 2,000, 500, 333, 250) and the 150-step chain over R in
+        // [3.5, 10] of `theorem1_warm_chain_does_not_creep_to_the_boundary` (mean, longest):
+        // one retry 4.3, 4.2, 4.3, 4.0, 5.2, 6.1, 8.3 and 5.5, 23 (from R ≈ 8.4 the data
+        // change left a relative primal infeasibility of 0.7 that one raise did not absorb);
+        // two 4.4, 4.3, 4.3, 4.2, 5.1, 5.6, 6.6 and 4.5, 8; three 4.3, 4.3, 4.3, 4.0, 4.9, 5.7,
+        // 6.5 and 4.9, 12; four 4.4, 4.4, 4.4, 4.0, 4.9, 5.7, 6.9 and 4.7, 11.
         let mut centred_steps = None;
         let (dy, gamma) = if centring {
             let gamma = step_fraction(1.0);
@@ -983,7 +989,7 @@ const WARM_START_GAP: f64 = 1e-3;
 const CENTRING_RAISE: f64 = 10.0;
 
 /// ... at most this many times.
-const CENTRING_RAISES: usize = 1;
+const CENTRING_RAISES: usize = 3;
 
 /// ... and primal and dual infeasibilities below this.
 const WARM_START_INFEASIBILITY: f64 = 1e-3;

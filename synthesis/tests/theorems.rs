@@ -281,3 +281,48 @@ fn theorem1_warm_started_sweep_matches_cold_solves() {
     );
     assert_eq!(warm.model_mut().lowerings(), 1);
 }
+
+/// A chain of warm starts over the weights where the data move most from one solve to the
+/// next (R from 3.5 to 10, 150 steps) stays away from the boundary of the cone: before a
+/// centring step that the cone cut short was retaken for a higher target, the kept starts'
+/// μ fell from solve to solve and each solve crawled (6.4 iterations per warm solve here and
+/// 29 at most at 273450c; 5.5 and 23 with one retry; 4.9 and 12 with three). Every answer
+/// must be `optimal` and agree with a cold solve at every tenth weight.
+#[test]
+fn theorem1_warm_chain_does_not_creep_to_the_boundary() {
+    let poly = mip::polytope_full().unwrap();
+    let n = poly.nominal().n();
+    let q = Mat::<f64>::identity(n, n);
+    let o = LmiOptions::default();
+    let new = || Theorem1::new(poly.vertices(), q.as_ref(), mat![[3.5]].as_ref(), &o).unwrap();
+    let (mut warm, mut cold) = (new(), new());
+    warm.model_mut().set_warm_start(true);
+    let steps = 150;
+    let (mut iterations, mut longest) = (0, 0);
+    for k in 0..steps {
+        let r = 3.5 * (10.0f64 / 3.5).powf(k as f64 / (steps - 1) as f64);
+        warm.set_r(mat![[r]].as_ref()).unwrap();
+        let w = warm.solve().unwrap();
+        assert_eq!(w.status, sdp_core::Status::Optimal, "R = {r}: warm");
+        if k > 0 {
+            iterations += w.lmi.sdp.info.iterations;
+            longest = longest.max(w.lmi.sdp.info.iterations);
+        }
+        if k % 10 == 5 {
+            cold.set_r(mat![[r]].as_ref()).unwrap();
+            let c = cold.solve().unwrap();
+            let dt = (w.trace_gamma - c.trace_gamma).abs() / c.trace_gamma;
+            assert!(
+                dt < 1e-6,
+                "R = {r}: tr Γ {} warm, {} cold",
+                w.trace_gamma,
+                c.trace_gamma
+            );
+        }
+    }
+    let mean = iterations as f64 / (steps - 1) as f64;
+    assert!(
+        mean < 5.5 && longest <= 16,
+        "{mean:.2} iterations per warm solve, {longest} at most"
+    );
+}
