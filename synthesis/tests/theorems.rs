@@ -7,7 +7,7 @@ use synthesis::algorithm1::{algorithm1, spectral_abscissa, state_feedback_closed
 use synthesis::model::Descriptor;
 use synthesis::report::mip_report;
 use synthesis::riccati::CareProblem;
-use synthesis::theorem1::{theorem1, LmiOptions, Theorem1};
+use synthesis::theorem1::{theorem1, LmiOptions, Theorem1, Theorem1Solution};
 use synthesis::{mip, theorem2};
 
 fn rel_err(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
@@ -232,6 +232,30 @@ fn mip_tables_against_article() {
     assert_eq!(js["lqe"]["L"][0].as_array().unwrap().len(), 2);
 }
 
+/// `tr Γ` of a warm-started and a cold solve agree to 1e-6 relative.
+fn assert_same_trace(r: f64, w: &Theorem1Solution, c: &Theorem1Solution) {
+    let dt = (w.trace_gamma - c.trace_gamma).abs() / c.trace_gamma;
+    assert!(
+        dt < 1e-6,
+        "R = {r}: tr Γ {} warm, {} cold",
+        w.trace_gamma,
+        c.trace_gamma
+    );
+}
+
+/// Two Theorem 1 models of the MIP robot (full model, `Q = I`, `R = r`), the first
+/// re-solving from its kept warm starts, the second cold.
+fn warm_and_cold(r: f64) -> (Theorem1, Theorem1) {
+    let poly = mip::polytope_full().unwrap();
+    let n = poly.nominal().n();
+    let q = Mat::<f64>::identity(n, n);
+    let o = LmiOptions::default();
+    let new = || Theorem1::new(poly.vertices(), q.as_ref(), mat![[r]].as_ref(), &o).unwrap();
+    let (mut warm, cold) = (new(), new());
+    warm.model_mut().set_warm_start(true);
+    (warm, cold)
+}
+
 /// Warm-started re-solves of Theorem 1 on the MIP robot (4 vertices) over a sweep of `R`
 /// agree with cold solves of the same `R`: every status `optimal`, `tr Γ` to 1e-6 relative
 /// and `K = Y P⁻¹` to 3e-5 (two optimal solves at tolerance 1e-8 by different routes agree
@@ -239,13 +263,7 @@ fn mip_tables_against_article() {
 /// iterations.
 #[test]
 fn theorem1_warm_started_sweep_matches_cold_solves() {
-    let poly = mip::polytope_full().unwrap();
-    let n = poly.nominal().n();
-    let q = Mat::<f64>::identity(n, n);
-    let o = LmiOptions::default();
-    let new = || Theorem1::new(poly.vertices(), q.as_ref(), mat![[0.5]].as_ref(), &o).unwrap();
-    let (mut warm, mut cold) = (new(), new());
-    warm.model_mut().set_warm_start(true);
+    let (mut warm, mut cold) = warm_and_cold(0.5);
     let (mut warm_iterations, mut cold_iterations, mut warm_used) = (0, 0, 0);
     let steps = 40;
     for k in 0..steps {
@@ -255,13 +273,7 @@ fn theorem1_warm_started_sweep_matches_cold_solves() {
         let (w, c) = (warm.solve().unwrap(), cold.solve().unwrap());
         assert_eq!(w.status, sdp_core::Status::Optimal, "R = {r}: warm");
         assert_eq!(c.status, sdp_core::Status::Optimal, "R = {r}: cold");
-        let dt = (w.trace_gamma - c.trace_gamma).abs() / c.trace_gamma;
-        assert!(
-            dt < 1e-6,
-            "R = {r}: tr Γ {} warm, {} cold",
-            w.trace_gamma,
-            c.trace_gamma
-        );
+        assert_same_trace(r, &w, &c);
         assert!(
             rel_err(&w.k, &c.k) < 3e-5,
             "R = {r}: K differs by {:e}",
@@ -290,13 +302,7 @@ fn theorem1_warm_started_sweep_matches_cold_solves() {
 /// must be `optimal` and agree with a cold solve at every tenth weight.
 #[test]
 fn theorem1_warm_chain_does_not_creep_to_the_boundary() {
-    let poly = mip::polytope_full().unwrap();
-    let n = poly.nominal().n();
-    let q = Mat::<f64>::identity(n, n);
-    let o = LmiOptions::default();
-    let new = || Theorem1::new(poly.vertices(), q.as_ref(), mat![[3.5]].as_ref(), &o).unwrap();
-    let (mut warm, mut cold) = (new(), new());
-    warm.model_mut().set_warm_start(true);
+    let (mut warm, mut cold) = warm_and_cold(3.5);
     let steps = 150;
     let (mut iterations, mut longest) = (0, 0);
     for k in 0..steps {
@@ -310,14 +316,7 @@ fn theorem1_warm_chain_does_not_creep_to_the_boundary() {
         }
         if k % 10 == 5 {
             cold.set_r(mat![[r]].as_ref()).unwrap();
-            let c = cold.solve().unwrap();
-            let dt = (w.trace_gamma - c.trace_gamma).abs() / c.trace_gamma;
-            assert!(
-                dt < 1e-6,
-                "R = {r}: tr Γ {} warm, {} cold",
-                w.trace_gamma,
-                c.trace_gamma
-            );
+            assert_same_trace(r, &w, &cold.solve().unwrap());
         }
     }
     let mean = iterations as f64 / (steps - 1) as f64;
