@@ -40,6 +40,8 @@ pub mod sdpa;
 pub mod settings;
 pub mod solution;
 mod stdform;
+#[cfg(test)]
+mod testing;
 mod work;
 
 pub use error::{ProblemError, SettingsError, SolveError};

@@ -460,15 +460,7 @@ fn diag_column(bd: &BlockData, idx: usize, x: &[f64], w: &[f64], col: &mut [f64]
 mod tests {
     use super::*;
     use crate::scaling::Scaling;
-    use std::path::Path;
-
-    fn problem(dir: &str, name: &str) -> crate::Problem {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../shared")
-            .join(dir)
-            .join(format!("{name}.dat-s"));
-        crate::sdpa::read_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-    }
+    use crate::testing::shared_problem as problem;
 
     /// A symmetric positive definite block `B Bᵀ + I` from a fixed pseudo-random `B` (or a
     /// positive diagonal), different for each `seed`.

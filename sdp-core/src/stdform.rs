@@ -804,13 +804,9 @@ impl std::hash::Hasher for PairHasher {
 mod tests {
     use super::*;
     use crate::Problem;
-    use std::path::Path;
 
     fn sdplib(name: &str) -> Problem {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../shared/sdplib")
-            .join(format!("{name}.dat-s"));
-        crate::sdpa::read_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        crate::testing::shared_problem("sdplib", name)
     }
 
     /// `p` with the objective scaled by 1.25, every entry passed through `f` (`None` drops
