@@ -1,6 +1,7 @@
 //! Solves one SDPA file and prints the log and a summary:
 //! `cargo run --release -p sdp-core --example solve_file -- FILE.dat-s`
-//! (set `NOSCALE=1` to switch the automatic scaling off, for comparison).
+//! (set `NOSCALE=1` to switch the automatic scaling off, `NOEXT=1` the double-double end
+//! game, for comparison).
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()
         .nth(1)
@@ -9,6 +10,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settings = sdp_core::Settings::builder()
         .verbosity(sdp_core::Verbosity::Iterations)
         .scaling(std::env::var("NOSCALE").is_err())
+        .extended_precision(std::env::var("NOEXT").is_err())
         .build()?;
     // `REPEAT=k` solves k times (for profiling small problems) and reports the last.
     let repeat: usize = std::env::var("REPEAT")

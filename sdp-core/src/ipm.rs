@@ -423,6 +423,8 @@ pub(crate) fn run(
     let (mut x_factored, mut z_factored) = (false, false);
     let mut since_best = 0usize;
     let mut mu_at_best = f64::INFINITY;
+    // μ half-way through a run of iterates without progress (see NO_PROGRESS_ITERATIONS).
+    let mut mu_half_way = f64::INFINITY;
     let mut best_worst: Option<f64> = None;
     let mut previous_tick = start.elapsed().as_secs_f64();
     let mut dependent_cert = if keep.len() < m {
@@ -434,11 +436,7 @@ pub(crate) fn run(
     // the multiply-adds of one of its iterations.
     let dd_cost = refine::iteration_cost(red);
     let end_game_available = settings.extended_precision && dd_cost <= settings.extended_budget;
-    let keep_best_below = if settings.extended_precision {
-        settings.tol_reduced.max(1e-3)
-    } else {
-        settings.tol_reduced
-    };
+    let keep_best_below = settings.tol_reduced.max(1e-3);
     // See NEAR_TOLERANCE.
     let near_tolerances = NEAR_TOLERANCE
         * settings
@@ -498,9 +496,9 @@ pub(crate) fn run(
             status = Status::Optimal;
             break;
         }
-        // The best iterate is only ever used when its worst measure is within `tol_reduced`
-        // (the fallback) or, with the double-double end game on, within 1e-3 (its starting
-        // point), so it is copied (into buffers kept for the solve) only then.
+        // The best iterate is only ever used when its worst measure is within 1e-3 (or
+        // `tol_reduced` if larger): as the fallback, and as the double-double end game's
+        // starting point; so it is copied (into buffers kept for the solve) only then.
         if best_worst.is_none_or(|b| worst < 0.9 * b) {
             best_worst = Some(worst);
             if worst <= keep_best_below {
@@ -518,6 +516,9 @@ pub(crate) fn run(
             mu_at_best = meas.mu;
         } else {
             since_best += 1;
+            if since_best == NO_PROGRESS_ITERATIONS / 2 {
+                mu_half_way = meas.mu;
+            }
         }
         if end_game_available
             && meas.dimacs[0] <= settings.tol_primal.min(FEASIBLE_START_INFEASIBILITY)
@@ -565,6 +566,10 @@ pub(crate) fn run(
             || (end_game_available
                 && since_best >= 1
                 && best_worst.is_some_and(|b| b <= near_tolerances))
+            // Or, at any level, NO_PROGRESS_ITERATIONS iterates without progress on the
+            // worst measure while μ, over the second half of them, fell less than
+            // STALL_MU_FALL times: the method is stuck, and more iterations only repeat it.
+            || (since_best >= NO_PROGRESS_ITERATIONS && meas.mu * STALL_MU_FALL > mu_half_way)
         {
             status = Status::NumericalError;
             break;
@@ -788,7 +793,9 @@ pub(crate) fn run(
             stall = 0;
         }
     }
-    // Fall back on the best iterate when the method stopped without an answer.
+    // Fall back on the best iterate when the method stopped without an answer: within
+    // `tol_reduced` it is a reduced-accuracy answer; above it, it is still returned when it
+    // is better than the last iterate (the status stays what stopped the method).
     if matches!(
         status,
         Status::NumericalError | Status::MaxIterations | Status::TimeLimit
@@ -802,6 +809,11 @@ pub(crate) fn run(
                 if status == Status::NumericalError {
                     status = Status::ReducedAccuracy;
                 }
+            } else if !end_game_available && worst < worst_measure(&meas) {
+                x = bx;
+                y = by;
+                z = bz;
+                meas = ctx.measures(&x, &y, &z);
             } else {
                 best = Some((worst, bx, by, bz));
             }
@@ -1033,6 +1045,24 @@ const STALL_MU_ITERATIONS: usize = 2;
 
 /// See [`STALL_MU_ITERATIONS`].
 const STALL_MU_FALL: f64 = 10.0;
+
+/// See the stall test in [`run`]: this many iterates in a row without a 10 % gain on the
+/// best one's worst measure, while μ fell less than [`STALL_MU_FALL`] times over the second
+/// half of them, stop the double phase at any level of the measures (the other stall tests
+/// wait until the best iterate is within `tol_reduced`, or 1e-3 with the end game). The
+/// scaling family's Theorem 1 instance with n = 40 and N = 4 (m = 1,221, beyond the end
+/// game's budget) reached a worst measure of 1.1e-6 at its 19th iteration; from its 21st
+/// the primal steps were 0–0.09 long with μ at 2.3e-10 and the relative gap at 6.4e-7, and
+/// it ran on to the iteration limit (100 iterations, 181 s, `max_iterations`). Measured
+/// 2026-12-17 (AMD EPYC) on the SDPLIB problems and the paper's files: with the end game
+/// (the default) every status, iteration count and answer the same; without it
+/// (`Settings::extended_precision(false)`) hinf1, hinf2, hinf3, hinf5, hinf6, hinf8 and
+/// qap6 stop after 33, 73, 30, 36, 32, 29 and 28 iterations instead of 100 (with their best
+/// iterates, as good as or better than the 100th: hinf1 4.5e-6 against 6.4e-6, qap6 1.4e-5
+/// against 1.6e-5), the others unchanged. With 10 iterates, hinf7 without the end game
+/// stopped at its 32nd (1.5e-6, `numerical_error`), one iterate before the one that made it
+/// `reduced_accuracy` (3.4e-7 at its 38th).
+const NO_PROGRESS_ITERATIONS: usize = 15;
 
 /// The end game stops after this many iterations in a row without a 10 % gain on its best
 /// worst DIMACS measure (in each of its phases, see `refine::run`). It was 15; with 8 the

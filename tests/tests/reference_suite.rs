@@ -545,3 +545,50 @@ fn sdplib_permuted_variables() {
     assert!(checked >= 40, "only {checked} solves");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Double precision alone (`Settings::extended_precision(false)`, as for any problem
+/// beyond the end game's budget) cannot reach 1e-8 on the hinf problems and qap6: there the
+/// solve must see that it is stuck and stop with an honest status, well before the
+/// iteration limit (it ran all 100 iterations, `max_iterations`, before the no-progress
+/// test), and return its best iterate, whose reported relative gap and primal
+/// infeasibility (DIMACS 5 and 1) are recomputed here from the data.
+#[test]
+fn double_precision_alone_stops_when_stuck() {
+    let dir = shared_dir("sdplib");
+    let settings = Settings::builder()
+        .extended_precision(false)
+        .build()
+        .unwrap();
+    for name in ["hinf1", "hinf3", "hinf5", "hinf8", "qap6"] {
+        let p = sdpa::read_file(&dir.join(format!("{name}.dat-s"))).expect("reads");
+        let sol = solve(&p, &settings).expect("solves");
+        let what = format!(
+            "{name}: {} after {} iterations, DIMACS {:?}",
+            sol.status, sol.info.iterations, sol.info.dimacs
+        );
+        assert!(
+            matches!(sol.status, Status::NumericalError | Status::ReducedAccuracy),
+            "{what}"
+        );
+        assert!(sol.info.iterations <= 60, "{what}");
+        let worst = sol.info.dimacs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(worst > 1e-8 && worst <= 1e-4, "{what}");
+        // The reported measures are those of the returned point.
+        let c_inf = p.c().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let r: f64 = (1..=p.num_vars())
+            .map(|i| (inner(&p, i, &sol.dual) - p.c()[i - 1]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let (cx, f0y) = (dot_c(&p, &sol.x), inner(&p, 0, &sol.dual));
+        let gap = (cx - f0y) / (1.0 + cx.abs() + f0y.abs());
+        assert!(
+            (gap - sol.info.dimacs[4]).abs() <= 1e-3 * gap.abs() + 1e-12,
+            "{what}: gap {gap:e}"
+        );
+        let e1 = r / (1.0 + c_inf);
+        assert!(
+            (e1 - sol.info.dimacs[0]).abs() <= 1e-3 * e1 + 1e-12,
+            "{what}: DIMACS 1 {e1:e}"
+        );
+    }
+}
