@@ -35,6 +35,47 @@ fn one_vertex_bound_equals_the_lqr_cost() {
     }
 }
 
+/// A large instance (n = 32 states, 8 inputs: m = 785 scalar variables): double precision
+/// alone stalls at about 5e-7 there, so this is `optimal` only through the double-double
+/// end game (`Settings::extended_budget`; with the 1e8 of 2026-12-16 and before it ended
+/// `reduced_accuracy`), and the bound is still the LQR cost of the CARE solution.
+#[test]
+fn large_one_vertex_instance_is_optimal_at_the_lqr_cost() {
+    let inst = theorem1_instance(32, 1).unwrap();
+    let v = &inst.vertices[0];
+    let x = care(v.a(), v.bu(), inst.q.as_ref(), inst.r.as_ref())
+        .unwrap()
+        .x;
+    let bw = v.bw();
+    let reference = (bw.transpose() * &x * bw)[(0, 0)];
+    let sol = theorem1(
+        &inst.vertices,
+        inst.q.as_ref(),
+        inst.r.as_ref(),
+        &LmiOptions::default(),
+    )
+    .unwrap();
+    let info = &sol.lmi.sdp.info;
+    assert_eq!(
+        sol.status,
+        sdp_core::Status::Optimal,
+        "{} iterations ({} in double-double), DIMACS {:?}",
+        info.iterations,
+        info.extended_iterations,
+        info.dimacs
+    );
+    assert!(
+        info.extended_iterations > 0,
+        "double precision alone stalls here"
+    );
+    let rel = (sol.trace_gamma - reference).abs() / reference;
+    assert!(
+        rel < 1e-6,
+        "tr Γ = {} but Bwᵀ X Bw = {reference} (rel. error {rel:.2e})",
+        sol.trace_gamma
+    );
+}
+
 #[test]
 fn gain_stabilises_every_vertex() {
     for (n, vertices) in [(4, 8), (6, 4)] {

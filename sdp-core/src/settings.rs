@@ -50,7 +50,14 @@ pub struct Settings {
     /// estimated below [`Settings::extended_budget`] multiply-adds (default true).
     pub extended_precision: bool,
     /// Largest estimated cost of one double-double iteration, in multiply-adds, for which the
-    /// extended-precision end game runs (default 1e8: a fraction of a second each here).
+    /// extended-precision end game runs (default 1e10: Schur complements up to order about
+    /// 3,000, whose double-double copies take about 0.5 GB). The end game's length is
+    /// bounded by [`Settings::extended_time_factor`]; this only keeps its memory and a single
+    /// iteration's time in check. It was 1e8 until 2026-12-17, which left the scaling
+    /// family's Theorem 1 instances with n ≥ 32 states `reduced_accuracy` (n = 40 with four
+    /// vertices `max_iterations`); with 1e10 they end `optimal` after 3–6 double-double
+    /// iterations of 0.2–2 s each (estimated 2e8–1e9 multiply-adds; measured on a 2-core
+    /// AMD EPYC: 0.9–1.9 ns per estimated multiply-add).
     pub extended_budget: f64,
     /// The end game (keeping its best iterate) may take this many times the double-precision
     /// phase's estimated time (default 10), so that it never turns a millisecond solve into
@@ -87,7 +94,7 @@ impl Default for Settings {
             scaling: true,
             verbosity: Verbosity::Quiet,
             extended_precision: true,
-            extended_budget: 1e8,
+            extended_budget: 1e10,
             extended_time_factor: 10.0,
             keep_warm_start: false,
         }
