@@ -809,7 +809,7 @@ pub(crate) fn run(
                 if status == Status::NumericalError {
                     status = Status::ReducedAccuracy;
                 }
-            } else if !end_game_available && worst < worst_measure(&meas) {
+            } else if worst < worst_measure(&meas) {
                 x = bx;
                 y = by;
                 z = bz;
