@@ -128,8 +128,43 @@ fn strip_comment(line: &str) -> &str {
     }
 }
 
-/// The next token of `rest`, advancing it.
+/// [`is_separator`] for an ASCII byte (`char::is_whitespace` holds for these six ASCII
+/// characters: space, tab, line feed, vertical tab, form feed, carriage return).
+fn is_ascii_separator(b: u8) -> bool {
+    matches!(
+        b,
+        b' ' | b'\t' | b'\n' | 0x0B | 0x0C | b'\r' | b'{' | b'}' | b'(' | b')' | b','
+    )
+}
+
+/// The next token of `rest`, advancing it: by bytes while the text is ASCII (a separator
+/// found there is a character boundary), else by characters ([`next_token_chars`], which
+/// also knows the non-ASCII white space). Measured 2026-12-17: 211 instructions a token by
+/// characters, a quarter of the reading of the paper's Theorem 1 file.
 fn next_token<'a>(rest: &mut &'a str) -> Option<&'a str> {
+    let b = rest.as_bytes();
+    let mut i = 0;
+    while i < b.len() && b[i].is_ascii() && is_ascii_separator(b[i]) {
+        i += 1;
+    }
+    if i == b.len() {
+        *rest = "";
+        return None;
+    }
+    let start = i;
+    while i < b.len() && b[i].is_ascii() && !is_ascii_separator(b[i]) {
+        i += 1;
+    }
+    if i < b.len() && !b[i].is_ascii() {
+        return next_token_chars(rest);
+    }
+    let (token, tail) = (&rest[start..i], &rest[i..]);
+    *rest = tail;
+    Some(token)
+}
+
+/// [`next_token`] by characters.
+fn next_token_chars<'a>(rest: &mut &'a str) -> Option<&'a str> {
     let s = rest.trim_start_matches(is_separator);
     if s.is_empty() {
         *rest = s;
@@ -447,6 +482,40 @@ mod tests {
                 value: 1e-3
             }]
         );
+    }
+
+    /// The byte tokenizer gives the tokens of the character one, ASCII or not: every
+    /// separator kind, non-ASCII white space (no-break space, em space, next line) before,
+    /// inside and after tokens, and non-ASCII letters inside a token.
+    #[test]
+    fn byte_tokens_are_the_character_tokens() {
+        let cases = [
+            "0 1 1 2 -1.0",
+            "  {1, 2}\t(3)\r\x0b\x0c4  ",
+            "1\u{a0}2\u{2003}3\u{85}4",
+            "\u{a0}  1 2",
+            "1 2 \u{a0}",
+            "1é2 x\u{2003}",
+            "",
+            " ,,{}() ",
+        ];
+        for text in cases {
+            let (mut a, mut b) = (text, text);
+            let mut bytes = Vec::new();
+            while let Some(t) = next_token(&mut a) {
+                bytes.push(t);
+            }
+            let mut chars = Vec::new();
+            while let Some(t) = next_token_chars(&mut b) {
+                chars.push(t);
+            }
+            assert_eq!(bytes, chars, "{text:?}");
+        }
+        let mut r = "1\u{a0}2 3";
+        assert_eq!(next_token(&mut r), Some("1"));
+        assert_eq!(next_token(&mut r), Some("2"));
+        assert_eq!(next_token(&mut r), Some("3"));
+        assert_eq!(next_token(&mut r), None);
     }
 
     #[test]
