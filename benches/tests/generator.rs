@@ -3,28 +3,41 @@
 //! (`AᵀX + XA − X Bu R⁻¹ Buᵀ X + Q = 0`); for several vertices the gain must stabilise every
 //! vertex (closed-loop eigenvalues computed by faer, not by the LMI solver).
 
-use benchmarks::{measure_theorem1, theorem1_instance, Theorem1Family};
+use benchmarks::{measure_theorem1, theorem1_instance, Theorem1Family, Theorem1Instance};
 use faer::Mat;
+use synthesis::model::Descriptor;
 use synthesis::riccati::care;
-use synthesis::theorem1::{theorem1, LmiOptions};
+use synthesis::theorem1::{theorem1, LmiOptions, Theorem1Solution};
+
+/// Theorem 1 on `vertices` with the instance's `Q` and `R` and the default options.
+fn solve(vertices: &[Descriptor], inst: &Theorem1Instance) -> Theorem1Solution {
+    theorem1(
+        vertices,
+        inst.q.as_ref(),
+        inst.r.as_ref(),
+        &LmiOptions::default(),
+    )
+    .unwrap()
+}
+
+/// The one-vertex instance with `n` states, Theorem 1 solved on it, and the LQR cost
+/// `Bwᵀ X Bw` of its CARE solution (the independent reference for `tr Γ`).
+fn one_vertex(n: usize) -> (Theorem1Solution, f64) {
+    let inst = theorem1_instance(n, 1).unwrap();
+    let v = &inst.vertices[0];
+    let x = care(v.a(), v.bu(), inst.q.as_ref(), inst.r.as_ref())
+        .unwrap()
+        .x;
+    let bw = v.bw();
+    let reference = (bw.transpose() * &x * bw)[(0, 0)];
+    let sol = solve(&inst.vertices, &inst);
+    (sol, reference)
+}
 
 #[test]
 fn one_vertex_bound_equals_the_lqr_cost() {
     for n in [2, 4, 6] {
-        let inst = theorem1_instance(n, 1).unwrap();
-        let v = &inst.vertices[0];
-        let x = care(v.a(), v.bu(), inst.q.as_ref(), inst.r.as_ref())
-            .unwrap()
-            .x;
-        let bw = v.bw();
-        let reference = (bw.transpose() * &x * bw)[(0, 0)];
-        let sol = theorem1(
-            &inst.vertices,
-            inst.q.as_ref(),
-            inst.r.as_ref(),
-            &LmiOptions::default(),
-        )
-        .unwrap();
+        let (sol, reference) = one_vertex(n);
         assert_eq!(sol.status, sdp_core::Status::Optimal, "n = {n}");
         let rel = (sol.trace_gamma - reference).abs() / reference;
         assert!(
@@ -41,20 +54,7 @@ fn one_vertex_bound_equals_the_lqr_cost() {
 /// `reduced_accuracy`), and the bound is still the LQR cost of the CARE solution.
 #[test]
 fn large_one_vertex_instance_is_optimal_at_the_lqr_cost() {
-    let inst = theorem1_instance(32, 1).unwrap();
-    let v = &inst.vertices[0];
-    let x = care(v.a(), v.bu(), inst.q.as_ref(), inst.r.as_ref())
-        .unwrap()
-        .x;
-    let bw = v.bw();
-    let reference = (bw.transpose() * &x * bw)[(0, 0)];
-    let sol = theorem1(
-        &inst.vertices,
-        inst.q.as_ref(),
-        inst.r.as_ref(),
-        &LmiOptions::default(),
-    )
-    .unwrap();
+    let (sol, reference) = one_vertex(32);
     let info = &sol.lmi.sdp.info;
     assert_eq!(
         sol.status,
@@ -80,13 +80,7 @@ fn large_one_vertex_instance_is_optimal_at_the_lqr_cost() {
 fn gain_stabilises_every_vertex() {
     for (n, vertices) in [(4, 8), (6, 4)] {
         let inst = theorem1_instance(n, vertices).unwrap();
-        let sol = theorem1(
-            &inst.vertices,
-            inst.q.as_ref(),
-            inst.r.as_ref(),
-            &LmiOptions::default(),
-        )
-        .unwrap();
+        let sol = solve(&inst.vertices, &inst);
         assert_eq!(
             sol.status,
             sdp_core::Status::Optimal,
@@ -103,13 +97,7 @@ fn gain_stabilises_every_vertex() {
         }
         // The vertices differ (a real polytope), and the robust bound is at least the
         // nominal-free one-vertex bound of its first vertex.
-        let one = theorem1(
-            &inst.vertices[..1],
-            inst.q.as_ref(),
-            inst.r.as_ref(),
-            &LmiOptions::default(),
-        )
-        .unwrap();
+        let one = solve(&inst.vertices[..1], &inst);
         assert!(sol.trace_gamma >= one.trace_gamma * (1.0 - 1e-6));
     }
 }
