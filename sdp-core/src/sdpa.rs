@@ -122,40 +122,70 @@ fn is_separator(c: char) -> bool {
 }
 
 fn strip_comment(line: &str) -> &str {
-    match line.find(['"', '*', '=']) {
+    // The comment characters are ASCII, so the byte found is a character boundary.
+    match line
+        .as_bytes()
+        .iter()
+        .position(|&b| matches!(b, b'"' | b'*' | b'='))
+    {
         Some(k) => &line[..k],
         None => line,
     }
 }
 
-/// [`is_separator`] for an ASCII byte (`char::is_whitespace` holds for these six ASCII
-/// characters: space, tab, line feed, vertical tab, form feed, carriage return).
-fn is_ascii_separator(b: u8) -> bool {
-    matches!(
-        b,
-        b' ' | b'\t' | b'\n' | 0x0B | 0x0C | b'\r' | b'{' | b'}' | b'(' | b')' | b','
-    )
-}
+/// [`next_token`]'s classes of bytes: part of a token, an ASCII separator ([`is_separator`]:
+/// `char::is_whitespace` holds for six ASCII characters, space, tab, line feed, vertical
+/// tab, form feed and carriage return, besides `{ } ( ) ,`), a comment character (`"`, `*`,
+/// `=`: the rest of the line is a comment) and a byte of a non-ASCII character.
+const TOKEN: u8 = 0;
+const SEPARATOR: u8 = 1;
+const COMMENT: u8 = 2;
+const NON_ASCII: u8 = 3;
 
-/// The next token of `rest`, advancing it: by bytes while the text is ASCII (a separator
-/// found there is a character boundary), else by characters ([`next_token_chars`], which
-/// also knows the non-ASCII white space). Measured 2026-12-17: 211 instructions a token by
-/// characters, a quarter of the reading of the paper's Theorem 1 file.
+/// The class of each byte (see [`TOKEN`]).
+const CLASS: [u8; 256] = {
+    let mut t = [TOKEN; 256];
+    let mut b = 0x80;
+    while b < 256 {
+        t[b] = NON_ASCII;
+        b += 1;
+    }
+    let separators = [
+        b' ', b'\t', b'\n', 0x0B, 0x0C, b'\r', b'{', b'}', b'(', b')', b',',
+    ];
+    let mut k = 0;
+    while k < separators.len() {
+        t[separators[k] as usize] = SEPARATOR;
+        k += 1;
+    }
+    t[b'"' as usize] = COMMENT;
+    t[b'*' as usize] = COMMENT;
+    t[b'=' as usize] = COMMENT;
+    t
+};
+
+/// The next token of `rest` before a comment, advancing `rest` (to the empty string at a
+/// comment): by a table of byte classes while the text is ASCII (a separator or comment
+/// character found there is a character boundary), else by characters
+/// ([`next_token_chars`], which also knows the non-ASCII white space). Measured 2026-12-18
+/// (callgrind, SDPLIB's infp1, 181 kB): the reading took 15.8 M instructions with the
+/// comment stripped by `str::find` first and the bytes classified by `matches!`, 31 % of
+/// the `lmi solve` process.
 fn next_token<'a>(rest: &mut &'a str) -> Option<&'a str> {
     let b = rest.as_bytes();
     let mut i = 0;
-    while i < b.len() && b[i].is_ascii() && is_ascii_separator(b[i]) {
+    while i < b.len() && CLASS[b[i] as usize] == SEPARATOR {
         i += 1;
     }
-    if i == b.len() {
+    if i == b.len() || CLASS[b[i] as usize] == COMMENT {
         *rest = "";
         return None;
     }
     let start = i;
-    while i < b.len() && b[i].is_ascii() && !is_ascii_separator(b[i]) {
+    while i < b.len() && CLASS[b[i] as usize] == TOKEN {
         i += 1;
     }
-    if i < b.len() && !b[i].is_ascii() {
+    if i < b.len() && CLASS[b[i] as usize] == NON_ASCII {
         return next_token_chars(rest);
     }
     let (token, tail) = (&rest[start..i], &rest[i..]);
@@ -163,9 +193,9 @@ fn next_token<'a>(rest: &mut &'a str) -> Option<&'a str> {
     Some(token)
 }
 
-/// [`next_token`] by characters.
+/// [`next_token`] by characters (on the text before its comment).
 fn next_token_chars<'a>(rest: &mut &'a str) -> Option<&'a str> {
-    let s = rest.trim_start_matches(is_separator);
+    let s = strip_comment(rest).trim_start_matches(is_separator);
     if s.is_empty() {
         *rest = s;
         return None;
@@ -182,7 +212,8 @@ struct Reader<'a> {
     lines: std::str::Split<'a, char>,
     /// 1-based number of the current line (0 before the first).
     line: usize,
-    /// The unread, comment-stripped rest of the current line.
+    /// The unread rest of the current line (its comment, if any, included: [`next_token`]
+    /// stops there).
     rest: &'a str,
 }
 
@@ -204,16 +235,16 @@ impl<'a> Reader<'a> {
             }
             let l = self.lines.next()?;
             self.line += 1;
-            self.rest = strip_comment(l);
+            self.rest = l;
         }
     }
 
-    /// Moves to the next line and returns its number and comment-stripped text.
+    /// Moves to the next line and returns its number and text (comment included).
     fn next_line(&mut self) -> Option<(usize, &'a str)> {
         let l = self.lines.next()?;
         self.line += 1;
         self.rest = "";
-        Some((self.line, strip_comment(l)))
+        Some((self.line, l))
     }
 
     fn eof_line(&self) -> usize {
@@ -322,10 +353,11 @@ impl<'a> Reader<'a> {
             }
             Self::entry(&mut builder, &blocks, line, fields)?;
         }
-        let line = self.eof_line();
-        builder
-            .build()
-            .map_err(|source| SdpaError::Problem { line, source })
+        // (The line count only on the error path: it is a pass over the whole text.)
+        builder.build().map_err(|source| SdpaError::Problem {
+            line: self.eof_line(),
+            source,
+        })
     }
 
     fn entry(
@@ -431,6 +463,14 @@ fn parse_f64(tok: &str, line: usize, what: &str) -> Result<f64, SdpaError> {
 }
 
 fn parse_int(tok: &str, line: usize, what: &str) -> Result<i64, SdpaError> {
+    // The common case first, as `str::parse` would read it: up to 18 decimal digits (below
+    // 10^18 < 2^63) and nothing else.
+    let digits = tok.as_bytes();
+    if !digits.is_empty() && digits.len() <= 18 && digits.iter().all(u8::is_ascii_digit) {
+        return Ok(digits
+            .iter()
+            .fold(0i64, |v, &d| 10 * v + i64::from(d - b'0')));
+    }
     if let Ok(v) = tok.parse::<i64>() {
         return Ok(v);
     }
@@ -498,8 +538,21 @@ mod tests {
             "1é2 x\u{2003}",
             "",
             " ,,{}() ",
+            "2=mDIM",
+            "2 = mDIM",
+            "1 2 \"a comment 3",
+            "* 1 2",
+            "1é2 *3",
+            "\u{a0}1\u{a0}=2",
+            "1 2\u{2003}\"3",
         ];
         for text in cases {
+            // The reference: the text before its first comment character, split at the
+            // separators by characters.
+            let reference: Vec<&str> = strip_comment(text)
+                .split(is_separator)
+                .filter(|t| !t.is_empty())
+                .collect();
             let (mut a, mut b) = (text, text);
             let mut bytes = Vec::new();
             while let Some(t) = next_token(&mut a) {
@@ -509,7 +562,8 @@ mod tests {
             while let Some(t) = next_token_chars(&mut b) {
                 chars.push(t);
             }
-            assert_eq!(bytes, chars, "{text:?}");
+            assert_eq!(bytes, reference, "{text:?}");
+            assert_eq!(chars, reference, "{text:?}");
         }
         let mut r = "1\u{a0}2 3";
         assert_eq!(next_token(&mut r), Some("1"));
