@@ -160,6 +160,14 @@ pub(crate) struct BlockData {
     pub diag_at: Vec<Vec<(usize, f64)>>,
     /// Dense blocks with F1 columns: the batched form of F1 (see [`Svec`]).
     pub svec: Option<Svec>,
+    /// Dense blocks: the nonzeros `full` of every constraint, one after the other in `cons`
+    /// order, where the sparse (F3) columns of the Schur assembly read them in one
+    /// contiguous pass (`schur::psd_column`); rebuilt by [`classify`].
+    pub flat: Vec<(usize, usize, f64)>,
+    /// The start of `cons[k]`'s run in `flat` (length `cons.len() + 1`).
+    pub flat_start: Vec<usize>,
+    /// `cons[k].var`.
+    pub flat_var: Vec<usize>,
 }
 
 /// F1 batched: with `s_j` the vector of `G_j = X Aⱼ Z⁻¹` at the block's nonzero positions
@@ -212,6 +220,9 @@ impl StdForm {
                     Vec::new()
                 },
                 svec: None,
+                flat: Vec::new(),
+                flat_start: Vec::new(),
+                flat_var: Vec::new(),
             })
             .collect();
         for e in problem.entries(0) {
@@ -328,6 +339,9 @@ impl StdForm {
                     cons,
                     diag_at,
                     svec: None,
+                    flat: Vec::new(),
+                    flat_start: Vec::new(),
+                    flat_var: Vec::new(),
                 };
                 order_for_assembly(&mut out);
                 classify(&mut out);
@@ -643,6 +657,15 @@ fn classify(bd: &mut BlockData) {
     if bd.block.is_diag() {
         return;
     }
+    bd.flat.clear();
+    bd.flat_start.clear();
+    bd.flat_var.clear();
+    for cb in &bd.cons {
+        bd.flat_start.push(bd.flat.len());
+        bd.flat.extend_from_slice(&cb.full);
+        bd.flat_var.push(cb.var);
+    }
+    bd.flat_start.push(bd.flat.len());
     let n = bd.block.dim() as f64;
     // F1 columns are batched (`add_f1_batched`): each costs one column of the product
     // `Âᵀ s_j`, (distinct positions) × (constraints) multiply-adds at matmul speed, not
