@@ -244,14 +244,7 @@ impl StdForm {
                     upper.push((e.row, e.col, si * d[e.row] * d[e.col] * e.value));
                     k += 1;
                 }
-                let mut full: Vec<(usize, usize, f64)> = upper
-                    .iter()
-                    .flat_map(|&(r, c, v)| {
-                        let mirror = (r != c).then_some((c, r, v));
-                        std::iter::once((r, c, v)).chain(mirror)
-                    })
-                    .collect();
-                full.sort_by_key(|&(r, c, _)| (r, c));
+                let full = both_triangles(&upper, blocks[blk].block.dim());
                 let mut rows = Vec::new();
                 let mut row_start = Vec::new();
                 for (idx, &(r, _, _)) in full.iter().enumerate() {
@@ -597,6 +590,46 @@ impl Prepared {
     }
 }
 
+/// The nonzeros of both triangles of a symmetric matrix of order `n` given by its upper
+/// triangle `upper` (sorted by `(row, col)`, distinct), sorted by `(row, col)`. Where the
+/// matrix is dense enough (`n ≤ 4 |upper|`) by counting rows instead of sorting: within a row
+/// the mirrored entries (columns below the row, in the order of their rows) come before the
+/// row's own (in column order), which is the sorted order, so the result is the same
+/// (infp1: the sorts took 2.1 M of the set-up's instructions).
+fn both_triangles(upper: &[(usize, usize, f64)], n: usize) -> Vec<(usize, usize, f64)> {
+    if n <= 4 * upper.len() && upper.iter().all(|&(r, c, _)| r <= c && c < n) {
+        let mut start = vec![0usize; n + 1];
+        for &(r, c, _) in upper {
+            start[r + 1] += 1;
+            if r != c {
+                start[c + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut full = vec![(0, 0, 0.0); start[n]];
+        for &(r, c, v) in upper.iter().filter(|e| e.0 != e.1) {
+            full[start[c]] = (c, r, v);
+            start[c] += 1;
+        }
+        for &(r, c, v) in upper {
+            full[start[r]] = (r, c, v);
+            start[r] += 1;
+        }
+        return full;
+    }
+    let mut full: Vec<(usize, usize, f64)> = upper
+        .iter()
+        .flat_map(|&(r, c, v)| {
+            let mirror = (r != c).then_some((c, r, v));
+            std::iter::once((r, c, v)).chain(mirror)
+        })
+        .collect();
+    full.sort_by_key(|&(r, c, _)| (r, c));
+    full
+}
+
 /// Sorts a dense block's constraints by their number of nonzeros (then by variable). The
 /// Schur assembly computes each pair `(i, j)` once, in the column of the later of the two
 /// in this order (`schur::assemble`), so a dense constraint's column (`G = X Aⱼ W` formed
@@ -859,6 +892,54 @@ mod tests {
     /// bits, so equal texts are equal forms to the last bit.
     fn text(sf: &StdForm) -> String {
         format!("{sf:?}")
+    }
+
+    #[test]
+    fn both_triangles_is_the_sorted_union() {
+        // Dense (by counting) and sparse (by sorting) upper triangles, pseudo-random.
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for (n, keep) in [
+            (1, 1),
+            (5, 2),
+            (9, 1),
+            (12, 3),
+            (40, 30),
+            (64, 64),
+            (64, 400),
+            (100, 2000),
+        ] {
+            for _ in 0..20 {
+                let mut upper = Vec::new();
+                for r in 0..n {
+                    for c in r..n {
+                        if next() % keep == 0 {
+                            upper.push((r, c, (next() % 1000) as f64 - 500.0));
+                        }
+                    }
+                }
+                // The reference: the dense symmetric matrix read row by row.
+                let mut dense = vec![vec![None; n]; n];
+                for &(r, c, v) in &upper {
+                    dense[r][c] = Some(v);
+                    dense[c][r] = Some(v);
+                }
+                let reference: Vec<(usize, usize, f64)> = (0..n)
+                    .flat_map(|r| (0..n).map(move |c| (r, c)))
+                    .filter_map(|(r, c)| dense[r][c].map(|v| (r, c, v)))
+                    .collect();
+                assert_eq!(
+                    both_triangles(&upper, n),
+                    reference,
+                    "n = {n}, 1/{keep} kept"
+                );
+            }
+        }
     }
 
     #[test]
