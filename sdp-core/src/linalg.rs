@@ -89,7 +89,7 @@ pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option
 /// dependent divisions, so seven independent chains cost about what one does, and the pass
 /// then takes the same three decisions, with the same points and the same stopping tests,
 /// as three single bisection steps (the result is bit for bit that of plain bisection, which
-/// [`tests::multisection_is_bisection`] checks). On Theorem 1 the bisection was 10 % of a
+/// `tests::multisection_is_bisection` checks). On Theorem 1 the bisection was 10 % of a
 /// solve (blocks of order 4 to 9, about 50 steps each).
 pub(crate) fn tridiagonal_min_eigenvalue_below(
     d: &[f64],

@@ -372,7 +372,7 @@ fn inner_of_steps<T: Real>(
     s
 }
 
-/// [`triple`] block by block; `tmp` holds `Q R` of a dense block.
+/// [`triple()`] block by block; `tmp` holds `Q R` of a dense block.
 #[inline(always)]
 fn triples<T: Real>(
     p: &[DBlock<T>],
@@ -1103,7 +1103,7 @@ struct Work<T> {
     /// [`max_step`]'s scratch for `X` and for `Z`.
     sx: StepScratches<T>,
     sz: StepScratches<T>,
-    /// The inner product of [`triple`].
+    /// The inner product of [`triple()`].
     tmp: Vec<T>,
     /// Whether an iteration's Schur factor has needed the regularisation of [`iterate`].
     regularised: bool,

@@ -1,7 +1,7 @@
 //! Triple-double arithmetic with fixed formulas: a value is the unevaluated sum of three
 //! doubles, about 159 significant bits.
 //!
-//! [`super::multi::Multi`] forms the exact sum of every partial product and rounds it
+//! `super::multi::Multi` forms the exact sum of every partial product and rounds it
 //! (correct by construction, error relative to the result); here each operation sums its
 //! terms by order of magnitude with error-free transformations (`two_sum`, `two_prod`) and
 //! drops what lies below the third component, as the QD library does for its quad-double
