@@ -31,7 +31,7 @@ pub(crate) fn assemble(
             let bd = &sf.blocks[blk];
             match (&x[blk], &w[blk]) {
                 (BlockValue::Dense(xb), BlockValue::Dense(wb)) => {
-                    psd_column(bd, idx, xb.as_ref(), wb.as_ref(), tt, col)
+                    psd_column(bd, idx, xb, wb, tt, col)
                 }
                 (BlockValue::Diag(xb), BlockValue::Diag(wb)) => diag_column(bd, idx, xb, wb, col),
                 _ => unreachable!("block kinds agree"),
@@ -371,51 +371,43 @@ fn dense_g<'b>(
 fn psd_column(
     bd: &BlockData,
     idx: usize,
-    x: MatRef<'_, f64>,
-    w: MatRef<'_, f64>,
+    xm: &Mat<f64>,
+    wm: &Mat<f64>,
     tt_buf: &mut Mat<f64>,
     col: &mut [f64],
 ) {
+    let (x, w) = (xm.as_ref(), wm.as_ref());
     let cj = &bd.cons[idx];
     let earlier = &bd.cons[..=idx];
     match cj.formula {
-        Formula::Sparse
-            if cj.full.len() <= SPARSE_SHORT && x.row_stride() == 1 && w.row_stride() == 1 =>
-        {
-            // Σ_{(a,b,v) ∈ Aᵢ} v Σ_{(c,d,u) ∈ Aⱼ} u X[b, c] W[a, d] (W symmetric), with the
-            // columns X[:, c] and W[:, d] of Aⱼ's few nonzeros taken as slices once for the
+        Formula::Sparse => {
+            // Σ_{(a,b,v) ∈ Aᵢ} Σ_{(c,d,u) ∈ Aⱼ} v u X[b, c] W[a, d] (W symmetric), with the
+            // columns X[:, c] and W[:, d] of Aⱼ's nonzeros taken as slices once for the
             // column and the earlier Aᵢ read from the block's flat list (callgrind,
             // 2026-12-18: theta2, m = 498 with two nonzeros per constraint, spent 157
             // instructions a pair (i, j) on `MatRef` indexing and on walking the
             // constraints' own vectors; its assembly now 176 M instructions instead of
             // 254 M, the `lmi solve` process −10 %, theta1 and qap5 −5 %, every SDPLIB and
-            // paper result bit-identical).
-            let mut terms: [(&[f64], &[f64], f64); SPARSE_SHORT] = [(&[], &[], 0.0); SPARSE_SHORT];
-            for (t, &(c, d, u)) in terms.iter_mut().zip(&cj.full) {
-                let (Some(xc), Some(wd)) =
-                    (x.col(c).try_as_col_major(), w.col(d).try_as_col_major())
-                else {
-                    unreachable!("unit row stride (checked above)");
-                };
-                *t = (xc.as_slice(), wd.as_slice(), u);
-            }
-            match cj.full.len() {
-                1 => sparse_pairs::<1>(&terms[..1], bd, idx, col),
-                2 => sparse_pairs::<2>(&terms[..2], bd, idx, col),
-                3 => sparse_pairs::<3>(&terms[..3], bd, idx, col),
-                4 => sparse_pairs::<4>(&terms[..4], bd, idx, col),
-                k => sparse_pairs::<0>(&terms[..k], bd, idx, col),
-            }
-        }
-        Formula::Sparse => {
-            for ci in earlier {
-                let mut s = 0.0;
-                for &(a, b, v) in &ci.full {
-                    for &(c, d, u) in &cj.full {
-                        s += v * u * x[(b, c)] * w[(d, a)];
-                    }
+            // paper result bit-identical). Up to [`SPARSE_SHORT`] nonzeros in an array, with
+            // the inner sum unrolled for up to four.
+            let term =
+                |&(c, d, u): &(usize, usize, f64)| (xm.col_as_slice(c), wm.col_as_slice(d), u);
+            if cj.full.len() <= SPARSE_SHORT {
+                let mut terms: [(&[f64], &[f64], f64); SPARSE_SHORT] =
+                    [(&[], &[], 0.0); SPARSE_SHORT];
+                for (t, e) in terms.iter_mut().zip(&cj.full) {
+                    *t = term(e);
                 }
-                col[ci.var] += s;
+                match cj.full.len() {
+                    1 => sparse_pairs::<1>(&terms[..1], bd, idx, col),
+                    2 => sparse_pairs::<2>(&terms[..2], bd, idx, col),
+                    3 => sparse_pairs::<3>(&terms[..3], bd, idx, col),
+                    4 => sparse_pairs::<4>(&terms[..4], bd, idx, col),
+                    k => sparse_pairs::<0>(&terms[..k], bd, idx, col),
+                }
+            } else {
+                let terms: Vec<_> = cj.full.iter().map(term).collect();
+                sparse_pairs::<0>(&terms, bd, idx, col);
             }
         }
         // F1 columns are added in one batch by `add_f1_batched`, whole blocks by
@@ -478,8 +470,8 @@ fn sparse_pairs<const N: usize>(
     }
 }
 
-/// The most nonzeros (both triangles) of a sparse-formula column `Aⱼ` whose columns of
-/// `X` and `W` [`psd_column`] takes as slices up front.
+/// The most nonzeros (both triangles) of a sparse-formula column `Aⱼ` whose terms
+/// [`psd_column`] keeps in an array (more go in a vector).
 const SPARSE_SHORT: usize = 8;
 
 /// `Tᵀ` (`n×r`, written over `tt`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.

@@ -463,14 +463,6 @@ fn parse_f64(tok: &str, line: usize, what: &str) -> Result<f64, SdpaError> {
 }
 
 fn parse_int(tok: &str, line: usize, what: &str) -> Result<i64, SdpaError> {
-    // The common case first, as `str::parse` would read it: up to 18 decimal digits (below
-    // 10^18 < 2^63) and nothing else.
-    let digits = tok.as_bytes();
-    if !digits.is_empty() && digits.len() <= 18 && digits.iter().all(u8::is_ascii_digit) {
-        return Ok(digits
-            .iter()
-            .fold(0i64, |v, &d| 10 * v + i64::from(d - b'0')));
-    }
     if let Ok(v) = tok.parse::<i64>() {
         return Ok(v);
     }

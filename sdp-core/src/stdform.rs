@@ -597,7 +597,9 @@ impl Prepared {
 /// row's own (in column order), which is the sorted order, so the result is the same
 /// (infp1: the sorts took 2.1 M of the set-up's instructions).
 fn both_triangles(upper: &[(usize, usize, f64)], n: usize) -> Vec<(usize, usize, f64)> {
-    if n <= 4 * upper.len() && upper.iter().all(|&(r, c, _)| r <= c && c < n) {
+    // `upper` comes from a validated `Problem`: every `r ≤ c < n`.
+    debug_assert!(upper.iter().all(|&(r, c, _)| r <= c && c < n));
+    if n <= 4 * upper.len() {
         let mut start = vec![0usize; n + 1];
         for &(r, c, _) in upper {
             start[r + 1] += 1;
