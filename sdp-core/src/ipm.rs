@@ -12,8 +12,8 @@ use crate::solution::{
 };
 use crate::stdform::{Prepared, StdForm};
 use crate::work::{
-    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_into,
-    sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, Workspace,
+    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
+    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -63,13 +63,71 @@ fn inner(a: &[BlockValue], b: &[BlockValue]) -> f64 {
             (BlockValue::Dense(p), BlockValue::Dense(q)) => {
                 let mut s = 0.0;
                 for j in 0..p.ncols() {
-                    for i in 0..p.nrows() {
-                        s += p[(i, j)] * q[(i, j)];
+                    for (x, y) in p.col_as_slice(j).iter().zip(q.col_as_slice(j)) {
+                        s += x * y;
                     }
                 }
                 s
             }
             (BlockValue::Diag(p), BlockValue::Diag(q)) => p.iter().zip(q).map(|(x, y)| x * y).sum(),
+            _ => unreachable!("same structure"),
+        })
+        .sum()
+}
+
+/// `⟨X + α ΔX, Z + β ΔZ⟩` without forming either sum: each entry of the two points rounded
+/// as [`axpy_into`] rounds it, the products summed in [`inner`]'s order, so the same bits.
+fn inner_of_steps(
+    x: &[BlockValue],
+    alpha: f64,
+    dx: &[BlockValue],
+    z: &[BlockValue],
+    beta: f64,
+    dz: &[BlockValue],
+) -> f64 {
+    x.iter()
+        .zip(dx)
+        .zip(z.iter().zip(dz))
+        .map(|((x, dx), (z, dz))| match (x, dx, z, dz) {
+            (
+                BlockValue::Dense(p),
+                BlockValue::Dense(dp),
+                BlockValue::Dense(q),
+                BlockValue::Dense(dq),
+            ) => {
+                let mut s = 0.0;
+                for j in 0..p.ncols() {
+                    let cols = (
+                        p.col_as_slice(j),
+                        dp.col_as_slice(j),
+                        q.col_as_slice(j),
+                        dq.col_as_slice(j),
+                    );
+                    for (((a, da), b), db) in cols.0.iter().zip(cols.1).zip(cols.2).zip(cols.3) {
+                        let (mut u, mut v) = (*a, *b);
+                        u += alpha * da;
+                        v += beta * db;
+                        s += u * v;
+                    }
+                }
+                s
+            }
+            (
+                BlockValue::Diag(p),
+                BlockValue::Diag(dp),
+                BlockValue::Diag(q),
+                BlockValue::Diag(dq),
+            ) => p
+                .iter()
+                .zip(dp)
+                .zip(q.iter().zip(dq))
+                .map(|((a, da), (b, db))| {
+                    let (mut u, mut v) = (*a, *b);
+                    u += alpha * da;
+                    v += beta * db;
+                    u * v
+                })
+                .sum(),
             _ => unreachable!("same structure"),
         })
         .sum()
@@ -196,9 +254,8 @@ impl Context<'_> {
             *r = b - a;
         }
         op_at_into(sf, y, &mut out.aty);
-        copy_blocks(&mut out.rd, &self.c_blocks);
-        axpy_in_place(&mut out.rd, -1.0, z);
-        axpy_in_place(&mut out.rd, -1.0, &out.aty);
+        // R_d = C − Z − 𝒜*(y), in one pass (1·C is C itself).
+        scale_sub_into(&mut out.rd, 1.0, &self.c_blocks, z, Some(&out.aty));
         let (rp, rd) = (&out.rp, &out.rd);
         let pobj = inner(&self.c_blocks, x);
         let dobj: f64 = sf.b.iter().zip(y).map(|(b, y)| b * y).sum();
@@ -707,9 +764,7 @@ pub(crate) fn run(
             let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws);
             let ad = max_step(&z, &fz, &dza, 1.0, &mut ws);
             phases.step_length_seconds += t_step.elapsed().as_secs_f64();
-            axpy_into(&mut bufs.tmp, &x, ap, &dxa);
-            axpy_into(&mut bufs.tmp2, &z, ad, &dza);
-            let mu_aff = inner(&bufs.tmp, &bufs.tmp2) / ctx.n;
+            let mu_aff = inner_of_steps(&x, ap, &dxa, &z, ad, &dza) / ctx.n;
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
             let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
             // Corrector.
@@ -1496,25 +1551,17 @@ impl Direction<'_> {
     ) -> Vec<f64> {
         let red = self.red;
         // H = σμ W − X Rd W − ΔXa ΔZa W
-        scale_into(&mut b.base, sigma_mu, self.w);
-        axpy_in_place(&mut b.base, -1.0, self.xrdw);
-        if let Some(c) = corr {
-            axpy_in_place(&mut b.base, -1.0, c);
-        }
+        scale_sub_into(&mut b.base, sigma_mu, self.w, self.xrdw, corr);
         op_a_into(red, &b.base, &mut b.ah);
         let rhs: Vec<f64> = red.b.iter().zip(&b.ah).map(|(b, a)| b - a).collect();
         let mut dy = self.schur.solve(&rhs, &mut b.sb);
         // ΔX = sym(σμ W − X − corr − X ΔZ W), with ΔZ = Rd − 𝒜*(Δy).
-        scale_into(&mut b.base, sigma_mu, self.w);
-        axpy_in_place(&mut b.base, -1.0, self.x);
-        if let Some(c) = corr {
-            axpy_in_place(&mut b.base, -1.0, c);
-        }
+        scale_sub_into(&mut b.base, sigma_mu, self.w, self.x, corr);
         let rp_norm = norm2(self.rp_red);
         op_at_into(red, &dy, &mut b.aty);
-        axpy_into(dz, self.rd, -1.0, &b.aty);
+        sub_into(dz, self.rd, &b.aty);
         triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
-        axpy_into(dx, &b.base, -1.0, &b.tmp);
+        sub_into(dx, &b.base, &b.tmp);
         // Refinement through the operators themselves: the residual r = R_p − 𝒜(ΔX) is
         // what becomes primal infeasibility. It is removed by preconditioned conjugate
         // gradients on M δ = r, with M applied through the operators (v ↦ 𝒜(X 𝒜*(v) W):

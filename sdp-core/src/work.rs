@@ -49,13 +49,89 @@ pub(crate) fn copy_blocks(dst: &mut [BlockValue], src: &[BlockValue]) {
     }
 }
 
-/// `dst = s·src`.
-pub(crate) fn scale_into(dst: &mut [BlockValue], s: f64, src: &[BlockValue]) {
-    for (d, v) in dst.iter_mut().zip(src) {
-        match (d, v) {
-            (BlockValue::Dense(p), BlockValue::Dense(q)) => zip_cols(p, q, |a, b| *a = s * b),
-            (BlockValue::Diag(p), BlockValue::Diag(q)) => {
-                p.iter_mut().zip(q).for_each(|(a, b)| *a = s * b)
+/// `dst = s·w − b − c` (`c` optional), entry by entry in that order: the operations of
+/// [`scale_into`] and then [`axpy_in_place`] with `−1` for `b` and for `c`, in one pass.
+pub(crate) fn scale_sub_into(
+    dst: &mut [BlockValue],
+    s: f64,
+    w: &[BlockValue],
+    b: &[BlockValue],
+    c: Option<&[BlockValue]>,
+) {
+    for (k, (d, v)) in dst.iter_mut().zip(w).enumerate() {
+        match (d, v, &b[k], c.map(|c| &c[k])) {
+            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r), None) => {
+                for j in 0..p.ncols() {
+                    let (pc, qc, rc) =
+                        (p.col_as_slice_mut(j), q.col_as_slice(j), r.col_as_slice(j));
+                    for ((x, &y), &z) in pc.iter_mut().zip(qc).zip(rc) {
+                        *x = s * y;
+                        *x -= z;
+                    }
+                }
+            }
+            (
+                BlockValue::Dense(p),
+                BlockValue::Dense(q),
+                BlockValue::Dense(r),
+                Some(BlockValue::Dense(t)),
+            ) => {
+                for j in 0..p.ncols() {
+                    let (pc, qc, rc, tc) = (
+                        p.col_as_slice_mut(j),
+                        q.col_as_slice(j),
+                        r.col_as_slice(j),
+                        t.col_as_slice(j),
+                    );
+                    for (((x, &y), &z), &u) in pc.iter_mut().zip(qc).zip(rc).zip(tc) {
+                        *x = s * y;
+                        *x -= z;
+                        *x -= u;
+                    }
+                }
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), None) => {
+                for ((x, &y), &z) in p.iter_mut().zip(q).zip(r) {
+                    *x = s * y;
+                    *x -= z;
+                }
+            }
+            (
+                BlockValue::Diag(p),
+                BlockValue::Diag(q),
+                BlockValue::Diag(r),
+                Some(BlockValue::Diag(t)),
+            ) => {
+                for (((x, &y), &z), &u) in p.iter_mut().zip(q).zip(r).zip(t) {
+                    *x = s * y;
+                    *x -= z;
+                    *x -= u;
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+}
+
+/// `dst = a − b`, entry by entry: the operations of [`axpy_into`] with `−1`, in one pass.
+pub(crate) fn sub_into(dst: &mut [BlockValue], a: &[BlockValue], b: &[BlockValue]) {
+    for ((d, u), v) in dst.iter_mut().zip(a).zip(b) {
+        match (d, u, v) {
+            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r)) => {
+                for j in 0..p.ncols() {
+                    let (pc, qc, rc) =
+                        (p.col_as_slice_mut(j), q.col_as_slice(j), r.col_as_slice(j));
+                    for ((x, &y), &z) in pc.iter_mut().zip(qc).zip(rc) {
+                        *x = y;
+                        *x -= z;
+                    }
+                }
+            }
+            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r)) => {
+                for ((x, &y), &z) in p.iter_mut().zip(q).zip(r) {
+                    *x = y;
+                    *x -= z;
+                }
             }
             _ => unreachable!("same structure"),
         }
@@ -231,23 +307,38 @@ pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
 
 /// `out = 𝒜(H)`, `out[i] = ⟨Aᵢ, H⟩` (for a dense `H`, its symmetric part).
 pub(crate) fn op_a_into(sf: &StdForm, h: &[BlockValue], out: &mut [f64]) {
+    // Every entry (a, b) of a constraint's block lies inside the block (checked when the
+    // problem was built); the blocks of `h` must have the standard form's orders, checked
+    // here once so that the sums can read the entries without a bounds check each.
+    assert!(
+        h.len() == sf.blocks.len()
+            && h.iter().zip(&sf.blocks).all(|(g, bd)| match g {
+                BlockValue::Dense(g) => g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
+                BlockValue::Diag(d) => d.len() == bd.block.dim(),
+            }),
+        "op_a_into: blocks of the wrong order"
+    );
     for (i, o) in out.iter_mut().enumerate().take(sf.m) {
         *o = sf.var_blocks[i]
             .iter()
             .map(|&(blk, idx)| {
                 let cb = &sf.blocks[blk].cons[idx];
                 match &h[blk] {
-                    BlockValue::Dense(g) => cb
-                        .upper
-                        .iter()
-                        .map(|&(a, b, v)| {
-                            if a == b {
-                                v * g[(a, a)]
-                            } else {
-                                v * (g[(a, b)] + g[(b, a)])
-                            }
-                        })
-                        .sum::<f64>(),
+                    BlockValue::Dense(g) => {
+                        let g = g.as_ref();
+                        // SAFETY: a, b < the block's order = g's (asserted above).
+                        let at = |a: usize, b: usize| unsafe { *g.get_unchecked(a, b) };
+                        cb.upper
+                            .iter()
+                            .map(|&(a, b, v)| {
+                                if a == b {
+                                    v * at(a, a)
+                                } else {
+                                    v * (at(a, b) + at(b, a))
+                                }
+                            })
+                            .sum::<f64>()
+                    }
                     BlockValue::Diag(d) => cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>(),
                 }
             })
