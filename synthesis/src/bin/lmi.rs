@@ -16,6 +16,8 @@
 mod demo;
 #[path = "lmi/design.rs"]
 mod design;
+#[path = "lmi/heap.rs"]
+mod heap;
 #[path = "lmi/mip.rs"]
 mod mip;
 #[path = "lmi/report.rs"]
@@ -57,6 +59,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    heap::keep_freed_memory();
     let cli = Cli::parse();
     let code = match cli.command {
         None => mip::run(&mip::MipArgs::default()),
