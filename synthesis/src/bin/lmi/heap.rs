@@ -32,3 +32,49 @@ pub fn keep_freed_memory() {
         }
     }
 }
+
+#[cfg(all(test, target_os = "linux", target_env = "gnu"))]
+mod tests {
+    use super::keep_freed_memory;
+
+    /// Minor page faults of the calling thread so far (`/proc/thread-self/stat`, field 10).
+    fn minor_faults() -> u64 {
+        let stat = std::fs::read_to_string("/proc/thread-self/stat").expect("procfs");
+        // The fields after the command name, which is in parentheses.
+        let rest = stat.rsplit(')').next().expect("stat format");
+        rest.split_whitespace()
+            .nth(7)
+            .and_then(|v| v.parse().ok())
+            .expect("minflt")
+    }
+
+    /// Takes `bytes`, writes one byte per page, frees it; the faults that took.
+    fn touch(bytes: usize) -> u64 {
+        let before = minor_faults();
+        let mut v: Vec<u8> = Vec::with_capacity(bytes);
+        // SAFETY: u8 has no invalid values; every byte written below is within capacity.
+        unsafe { v.set_len(bytes) };
+        for i in (0..bytes).step_by(4096) {
+            v[i] = 1;
+        }
+        std::hint::black_box(&v);
+        drop(v);
+        minor_faults() - before
+    }
+
+    /// With the policy, a block freed and taken again is not faulted in again: glibc's
+    /// default serves a 1 MiB block by `mmap` twice here (the first `free` raises its
+    /// threshold to exactly 1 MiB, which the next request of 1 MiB plus its header still
+    /// reaches), about 256 faults each time.
+    #[test]
+    fn freed_memory_is_reused_without_faults() {
+        keep_freed_memory();
+        let first = touch(1 << 20);
+        let again = touch(1 << 20);
+        assert!(first >= 200, "the first touch faults every page: {first}");
+        assert!(
+            again < 20,
+            "taken again, the pages are still mapped: {again} faults"
+        );
+    }
+}
