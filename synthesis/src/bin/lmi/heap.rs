@@ -51,9 +51,7 @@ mod tests {
     /// Takes `bytes`, writes one byte per page, frees it; the faults that took.
     fn touch(bytes: usize) -> u64 {
         let before = minor_faults();
-        let mut v: Vec<u8> = Vec::with_capacity(bytes);
-        // SAFETY: u8 has no invalid values; every byte written below is within capacity.
-        unsafe { v.set_len(bytes) };
+        let mut v = vec![0u8; bytes];
         for i in (0..bytes).step_by(4096) {
             v[i] = 1;
         }
