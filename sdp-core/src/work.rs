@@ -49,8 +49,8 @@ pub(crate) fn copy_blocks(dst: &mut [BlockValue], src: &[BlockValue]) {
     }
 }
 
-/// `dst = s·w − b − c` (`c` optional), entry by entry in that order: the operations of
-/// [`scale_into`] and then [`axpy_in_place`] with `−1` for `b` and for `c`, in one pass.
+/// `dst = s·w − b − c` (`c` optional), entry by entry in that order: the operations of a
+/// scaling and then [`axpy_in_place`] with `−1` for `b` and for `c`, in one pass.
 pub(crate) fn scale_sub_into(
     dst: &mut [BlockValue],
     s: f64,
@@ -60,82 +60,56 @@ pub(crate) fn scale_sub_into(
 ) {
     for (k, (d, v)) in dst.iter_mut().zip(w).enumerate() {
         match (d, v, &b[k], c.map(|c| &c[k])) {
-            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r), None) => {
+            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r), t) => {
+                let t = t.map(|t| match t {
+                    BlockValue::Dense(t) => t,
+                    BlockValue::Diag(_) => unreachable!("same structure"),
+                });
                 for j in 0..p.ncols() {
-                    let (pc, qc, rc) =
-                        (p.col_as_slice_mut(j), q.col_as_slice(j), r.col_as_slice(j));
-                    for ((x, &y), &z) in pc.iter_mut().zip(qc).zip(rc) {
-                        *x = s * y;
-                        *x -= z;
-                    }
-                }
-            }
-            (
-                BlockValue::Dense(p),
-                BlockValue::Dense(q),
-                BlockValue::Dense(r),
-                Some(BlockValue::Dense(t)),
-            ) => {
-                for j in 0..p.ncols() {
-                    let (pc, qc, rc, tc) = (
+                    scale_sub_slices(
                         p.col_as_slice_mut(j),
+                        s,
                         q.col_as_slice(j),
                         r.col_as_slice(j),
-                        t.col_as_slice(j),
+                        t.map(|t| t.col_as_slice(j)),
                     );
-                    for (((x, &y), &z), &u) in pc.iter_mut().zip(qc).zip(rc).zip(tc) {
-                        *x = s * y;
-                        *x -= z;
-                        *x -= u;
-                    }
                 }
             }
-            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), None) => {
-                for ((x, &y), &z) in p.iter_mut().zip(q).zip(r) {
-                    *x = s * y;
-                    *x -= z;
-                }
-            }
-            (
-                BlockValue::Diag(p),
-                BlockValue::Diag(q),
-                BlockValue::Diag(r),
-                Some(BlockValue::Diag(t)),
-            ) => {
-                for (((x, &y), &z), &u) in p.iter_mut().zip(q).zip(r).zip(t) {
-                    *x = s * y;
-                    *x -= z;
-                    *x -= u;
-                }
+            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), t) => {
+                let t = t.map(|t| match t {
+                    BlockValue::Diag(t) => &t[..],
+                    BlockValue::Dense(_) => unreachable!("same structure"),
+                });
+                scale_sub_slices(p, s, q, r, t);
             }
             _ => unreachable!("same structure"),
         }
     }
 }
 
-/// `dst = a − b`, entry by entry: the operations of [`axpy_into`] with `−1`, in one pass.
-pub(crate) fn sub_into(dst: &mut [BlockValue], a: &[BlockValue], b: &[BlockValue]) {
-    for ((d, u), v) in dst.iter_mut().zip(a).zip(b) {
-        match (d, u, v) {
-            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r)) => {
-                for j in 0..p.ncols() {
-                    let (pc, qc, rc) =
-                        (p.col_as_slice_mut(j), q.col_as_slice(j), r.col_as_slice(j));
-                    for ((x, &y), &z) in pc.iter_mut().zip(qc).zip(rc) {
-                        *x = y;
-                        *x -= z;
-                    }
-                }
+/// [`scale_sub_into`] on one column (or diagonal): `x = s·y − z − u`, in that order.
+fn scale_sub_slices(x: &mut [f64], s: f64, y: &[f64], z: &[f64], u: Option<&[f64]>) {
+    match u {
+        None => {
+            for ((x, &y), &z) in x.iter_mut().zip(y).zip(z) {
+                *x = s * y;
+                *x -= z;
             }
-            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r)) => {
-                for ((x, &y), &z) in p.iter_mut().zip(q).zip(r) {
-                    *x = y;
-                    *x -= z;
-                }
+        }
+        Some(u) => {
+            for (((x, &y), &z), &u) in x.iter_mut().zip(y).zip(z).zip(u) {
+                *x = s * y;
+                *x -= z;
+                *x -= u;
             }
-            _ => unreachable!("same structure"),
         }
     }
+}
+
+/// `dst = a − b`, entry by entry: the operations of [`axpy_into`] with `−1` (`1·a` is `a`
+/// itself), in one pass.
+pub(crate) fn sub_into(dst: &mut [BlockValue], a: &[BlockValue], b: &[BlockValue]) {
+    scale_sub_into(dst, 1.0, a, b, None);
 }
 
 /// `a += alpha·b`.
