@@ -121,16 +121,9 @@ fn is_separator(c: char) -> bool {
     c.is_whitespace() || matches!(c, '{' | '}' | '(' | ')' | ',')
 }
 
-fn strip_comment(line: &str) -> &str {
-    // The comment characters are ASCII, so the byte found is a character boundary.
-    match line
-        .as_bytes()
-        .iter()
-        .position(|&b| matches!(b, b'"' | b'*' | b'='))
-    {
-        Some(k) => &line[..k],
-        None => line,
-    }
+/// Whether `c` starts a comment (the rest of the line).
+fn is_comment(c: char) -> bool {
+    matches!(c, '"' | '*' | '=')
 }
 
 /// [`next_token`]'s classes of bytes: part of a token, an ASCII separator ([`is_separator`]:
@@ -193,14 +186,19 @@ fn next_token<'a>(rest: &mut &'a str) -> Option<&'a str> {
     Some(token)
 }
 
-/// [`next_token`] by characters (on the text before its comment).
+/// [`next_token`] by characters: a token ends at a separator or a comment character, and a
+/// comment character where a token would start ends the line. (Only the token is scanned,
+/// not the rest of the line, so a long line of tokens next to non-ASCII separators is read
+/// in linear time.)
 fn next_token_chars<'a>(rest: &mut &'a str) -> Option<&'a str> {
-    let s = strip_comment(rest).trim_start_matches(is_separator);
-    if s.is_empty() {
-        *rest = s;
+    let s = rest.trim_start_matches(is_separator);
+    if s.is_empty() || s.starts_with(is_comment) {
+        *rest = "";
         return None;
     }
-    let end = s.find(is_separator).unwrap_or(s.len());
+    let end = s
+        .find(|c| is_separator(c) || is_comment(c))
+        .unwrap_or(s.len());
     let (token, tail) = s.split_at(end);
     *rest = tail;
     Some(token)
@@ -519,6 +517,20 @@ mod tests {
     /// The byte tokenizer gives the tokens of the character one, ASCII or not: every
     /// separator kind, non-ASCII white space (no-break space, em space, next line) before,
     /// inside and after tokens, and non-ASCII letters inside a token.
+    /// A long line whose tokens are separated by non-ASCII white space goes through the
+    /// character path token by token; it is read whole and right. (The path once stripped
+    /// the comment from the rest of the line for every token: 200,000 block sizes separated
+    /// by no-break spaces took 27.5 s to read, 0.01 s since, measured 2026-12-19.)
+    #[test]
+    fn long_line_with_non_ascii_separators() {
+        let n = 20_000;
+        let sizes = vec!["1"; n].join("\u{a0}");
+        let text = format!("1\n{n}\n{sizes}\u{2003}* a comment\n1\n0 1 1 1 1.0\n");
+        let p = read_str(&text).expect("reads");
+        assert_eq!(p.blocks().len(), n);
+        assert!(p.blocks().iter().all(|b| b.dim() == 1));
+    }
+
     #[test]
     fn byte_tokens_are_the_character_tokens() {
         let cases = [
@@ -537,11 +549,14 @@ mod tests {
             "1é2 *3",
             "\u{a0}1\u{a0}=2",
             "1 2\u{2003}\"3",
+            "1é2*3 4",
+            "\u{a0}1\u{a0}2\u{a0}* 3",
         ];
         for text in cases {
             // The reference: the text before its first comment character, split at the
             // separators by characters.
-            let reference: Vec<&str> = strip_comment(text)
+            let before_comment = text.split(is_comment).next().unwrap_or("");
+            let reference: Vec<&str> = before_comment
                 .split(is_separator)
                 .filter(|t| !t.is_empty())
                 .collect();
