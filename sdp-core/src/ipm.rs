@@ -1248,7 +1248,7 @@ fn detect_infeasibility(
                     blocks: scale_blocks(&ym.blocks, 1.0 / t),
                 };
                 let cert = Certificate::PrimalInfeasible { y: ym };
-                if cert.violation(ctx.problem) <= settings.tol_infeasible.sqrt() * 1e-2 {
+                if cert.violation(ctx.problem) <= settings.tol_infeasible {
                     return Some(cert);
                 }
             }
@@ -1268,7 +1268,7 @@ fn detect_infeasibility(
                 let cert = Certificate::DualInfeasible {
                     x: xs.iter().map(|v| v / t).collect(),
                 };
-                if cert.violation(ctx.problem) <= settings.tol_infeasible.sqrt() * 1e-2 {
+                if cert.violation(ctx.problem) <= settings.tol_infeasible {
                     return Some(cert);
                 }
             }

@@ -32,6 +32,7 @@
 pub mod error;
 mod ipm;
 pub mod linalg;
+mod merge;
 pub mod problem;
 mod refine;
 pub mod scaling;
@@ -122,9 +123,31 @@ fn solve_from_with(
     Ok(cold)
 }
 
+/// Solves `problem`, its scalar blocks merged into one diagonal block first when it has
+/// several (see [`merge`]; the answer is in the user's block structure).
+fn run(
+    problem: &Problem,
+    settings: &Settings,
+    start: Option<&WarmStart>,
+    cache: Option<&mut SetupCache>,
+) -> Solution {
+    match merge::ScalarMerge::of(problem) {
+        Some(merge) => {
+            let start = start.map(|s| merge.start(s));
+            merge.restore(run_on_pool(
+                merge.problem(),
+                settings,
+                start.as_ref(),
+                cache,
+            ))
+        }
+        None => run_on_pool(problem, settings, start, cache),
+    }
+}
+
 /// `threads = n > 1` runs on a pool of exactly n workers; 0 uses rayon's global pool (all
 /// cores); 1 is sequential.
-fn run(
+fn run_on_pool(
     problem: &Problem,
     settings: &Settings,
     start: Option<&WarmStart>,

@@ -82,6 +82,26 @@ pub struct Problem {
 }
 
 impl Problem {
+    /// A problem from parts already in a built problem's form (every entry inside its
+    /// block, on the diagonal of a diagonal block, nonzero, finite, the lists sorted by
+    /// `(block, row, col)` without duplicates): the rewrite passes' output.
+    pub(crate) fn from_parts(blocks: Vec<Block>, c: Vec<f64>, matrices: Vec<Vec<Entry>>) -> Self {
+        debug_assert!(matrices.iter().all(|list| {
+            list.windows(2)
+                .all(|w| (w[0].block, w[0].row, w[0].col) < (w[1].block, w[1].row, w[1].col))
+                && list.iter().all(|e| {
+                    e.row <= e.col
+                        && e.col < blocks[e.block].dim()
+                        && (!blocks[e.block].is_diag() || e.row == e.col)
+                })
+        }));
+        Problem {
+            blocks,
+            c,
+            matrices,
+        }
+    }
+
     /// Number of variables `m` (the length of `x` and `c`).
     pub fn num_vars(&self) -> usize {
         self.c.len()

@@ -32,7 +32,9 @@ pub struct Settings {
     /// Below this (but above the tolerances) a stalled solve reports `reduced_accuracy`
     /// (default 1e-6).
     pub tol_reduced: f64,
-    /// Tolerance on a normalised infeasibility certificate (default 1e-8).
+    /// Tolerance on a normalised infeasibility certificate (default 1e-8): an infeasibility
+    /// status is returned only with a certificate whose
+    /// [`Certificate::violation`](crate::Certificate::violation) is at most this.
     pub tol_infeasible: f64,
     /// Iteration limit, double-double end game included (default 100).
     pub max_iterations: usize,
