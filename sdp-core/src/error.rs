@@ -119,6 +119,18 @@ pub enum SettingsError {
 /// An error from the solver itself (not a solve status: those are in [`crate::Status`]).
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum SolveError {
+    /// The solve would need more working memory than allowed ([`crate::memory`]); nothing
+    /// was allocated.
+    #[error("the problem is too large to solve here: {what}")]
+    TooLarge {
+        /// Estimated bytes.
+        needed: u64,
+        /// The limit, in bytes ([`crate::Settings::memory_limit`] or the physical memory).
+        limit: u64,
+        /// The estimate's largest parts (the Schur complement, the largest block) and the
+        /// limit's source.
+        what: String,
+    },
     /// The problem and the solver were set up for different structures.
     #[error("the new problem data has a different structure (blocks or sparsity) from the one the solver was set up for")]
     StructureChanged,

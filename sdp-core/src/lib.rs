@@ -32,6 +32,7 @@
 pub mod error;
 mod ipm;
 pub mod linalg;
+pub mod memory;
 mod merge;
 pub mod problem;
 mod refine;
@@ -54,7 +55,7 @@ pub use solution::{
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
-    Ok(run(problem, settings, None, None))
+    run(problem, settings, None, None)
 }
 
 /// Solves `problem` starting from `start`, an iterate kept by an earlier solve of a problem
@@ -107,7 +108,7 @@ fn solve_from_with(
     mut cache: Option<&mut SetupCache>,
 ) -> Result<Solution, SolveError> {
     check_warm_start(problem, start)?;
-    let warm = run(problem, settings, Some(start), cache.as_deref_mut());
+    let warm = run(problem, settings, Some(start), cache.as_deref_mut())?;
     if !warm.info.warm_started
         || matches!(
             warm.status,
@@ -116,7 +117,7 @@ fn solve_from_with(
     {
         return Ok(warm);
     }
-    let mut cold = run(problem, settings, None, cache);
+    let mut cold = run(problem, settings, None, cache)?;
     cold.info.iterations += warm.info.iterations;
     cold.info.extended_iterations += warm.info.extended_iterations;
     cold.info.solve_seconds += warm.info.solve_seconds;
@@ -124,14 +125,16 @@ fn solve_from_with(
 }
 
 /// Solves `problem`, its scalar blocks merged into one diagonal block first when it has
-/// several (see [`merge`]; the answer is in the user's block structure).
+/// several (see [`merge`]; the answer is in the user's block structure), after the check of
+/// its working memory ([`memory`]).
 fn run(
     problem: &Problem,
     settings: &Settings,
     start: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
-) -> Solution {
-    match merge::ScalarMerge::of(problem) {
+) -> Result<Solution, SolveError> {
+    memory::check(problem, settings)?;
+    Ok(match merge::ScalarMerge::of(problem) {
         Some(merge) => {
             let start = start.map(|s| merge.start(s));
             merge.restore(run_on_pool(
@@ -142,7 +145,7 @@ fn run(
             ))
         }
         None => run_on_pool(problem, settings, start, cache),
-    }
+    })
 }
 
 /// `threads = n > 1` runs on a pool of exactly n workers; 0 uses rayon's global pool (all
@@ -228,7 +231,7 @@ impl SetupCache {
         problem: &Problem,
         settings: &Settings,
     ) -> Result<Solution, SolveError> {
-        Ok(run(problem, settings, None, Some(self)))
+        run(problem, settings, None, Some(self))
     }
 
     /// [`solve_from`], re-using the kept set-up when `problem` has its structure (for both

@@ -80,6 +80,12 @@ pub struct Settings {
     ///
     /// [`Solution::warm_start`]: crate::Solution::warm_start
     pub keep_warm_start: bool,
+    /// The most working memory, in bytes, a solve may be estimated to take
+    /// ([`crate::memory::estimate`]); a larger problem is refused with
+    /// [`crate::SolveError::TooLarge`] before anything is allocated. `None` (the default)
+    /// means the machine's physical memory ([`crate::memory::physical_memory`]; no limit
+    /// where it cannot be read).
+    pub memory_limit: Option<u64>,
 }
 
 impl Default for Settings {
@@ -99,6 +105,7 @@ impl Default for Settings {
             extended_budget: 1e10,
             extended_time_factor: 10.0,
             keep_warm_start: false,
+            memory_limit: None,
         }
     }
 }
@@ -189,6 +196,12 @@ impl SettingsBuilder {
         self.0.keep_warm_start = on;
         self
     }
+    /// The most working memory a solve may be estimated to take, in bytes
+    /// ([`Settings::memory_limit`]).
+    pub fn memory_limit(mut self, bytes: u64) -> Self {
+        self.0.memory_limit = Some(bytes);
+        self
+    }
     /// Validates and returns the settings.
     pub fn build(self) -> Result<Settings, SettingsError> {
         let s = self.0;
@@ -219,6 +232,12 @@ impl SettingsBuilder {
             return Err(SettingsError::NotPositive {
                 name: "extended_budget",
                 value: s.extended_budget,
+            });
+        }
+        if s.memory_limit == Some(0) {
+            return Err(SettingsError::NotPositive {
+                name: "memory_limit",
+                value: 0.0,
             });
         }
         if let Some(t) = s.time_limit {

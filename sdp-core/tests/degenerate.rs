@@ -359,3 +359,60 @@ fn enormous_and_tiny_data() {
         }
     }
 }
+
+/// Declared sizes whose solve would need terabytes are refused before anything is allocated
+/// (they aborted the process in an allocation failure before 2026-12-19), naming the part
+/// that is too large; a limit in the settings applies the same way, and a problem within
+/// it solves.
+#[test]
+fn enormous_declared_sizes_are_refused_before_allocating() {
+    use sdp_core::SolveError;
+    // One dense block of order 100,000 (80 GB per matrix).
+    let p = problem(
+        vec![Block::Psd(100_000)],
+        &[1.0],
+        &[(1, 0, 0, 0, 1.0), (0, 0, 0, 0, 1.0)],
+    );
+    let s = Settings::builder().memory_limit(64 << 30).build().unwrap();
+    match solve(&p, &s) {
+        Err(e @ SolveError::TooLarge { needed, limit, .. }) => {
+            let msg = e.to_string();
+            assert!(needed > limit && limit == 64 << 30, "{msg}");
+            assert!(msg.contains("block 1 (dense, 100000×100000)"), "{msg}");
+        }
+        other => panic!("not refused: {other:?}"),
+    }
+    // m = 100,000 constraints on a diagonal block (the Schur complement: 80 GB).
+    let m = 100_000;
+    let mut b = ProblemBuilder::new(vec![Block::Diag(m)], m);
+    for i in 0..m {
+        b.set_objective(i, 1.0).unwrap();
+        b.add_entry(i + 1, 0, i, i, 1.0).unwrap();
+    }
+    let p = b.build().unwrap();
+    let msg = solve(&p, &s).unwrap_err().to_string();
+    assert!(msg.contains("Schur complement of m = 100000"), "{msg}");
+    // Default settings: the physical memory is the limit (on machines that report it).
+    if sdp_core::memory::physical_memory().is_some() {
+        assert!(matches!(
+            solve(&p, &Settings::default()),
+            Err(SolveError::TooLarge { .. })
+        ));
+    }
+    // A small problem under a limit below its estimate, and above it.
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0],
+        &[(1, 0, 0, 0, 1.0), (1, 0, 1, 1, 1.0), (0, 0, 0, 1, -1.0)],
+    );
+    let need = sdp_core::memory::estimate(&p, &Settings::default()).bytes;
+    let tight = Settings::builder().memory_limit(need - 1).build().unwrap();
+    assert!(matches!(
+        solve(&p, &tight),
+        Err(SolveError::TooLarge { .. })
+    ));
+    let enough = Settings::builder().memory_limit(need).build().unwrap();
+    let sol = solve(&p, &enough).unwrap();
+    check_optimal(&p, &sol, 1.0, 1.0, 1e-7);
+    assert!(Settings::builder().memory_limit(0).build().is_err());
+}

@@ -75,3 +75,28 @@ fn missing_file_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/none.dat-s"));
 }
+
+/// A valid file declaring a dense block of order 100,000 is refused with the estimate and
+/// exit code 3, not an allocation failure; `--memory-limit` sets the limit.
+#[test]
+fn enormous_block_is_refused_with_exit_3() {
+    let path = std::env::temp_dir().join(format!("lmi-cli-big-{}.dat-s", std::process::id()));
+    std::fs::write(&path, "1\n1\n100000\n1.0\n1 1 1 1 1.0\n0 1 1 1 1.0\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--quiet", "--memory-limit", "16"])
+        .arg(&path)
+        .output()
+        .expect("run lmi");
+    let _ = std::fs::remove_file(&path);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("too large") && stderr.contains("100000×100000"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("16.0 GB (the setting memory_limit)"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -25,6 +25,10 @@ pub struct SolveArgs {
     /// Worker threads; 0 means all cores (the default).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Most working memory the solve may be estimated to take, in GB (default: the
+    /// machine's physical memory); a larger problem is refused before anything is allocated.
+    #[arg(long, value_name = "GB")]
+    pub memory_limit: Option<f64>,
     /// Do not print the iteration log.
     #[arg(long)]
     pub quiet: bool,
@@ -48,6 +52,16 @@ pub fn settings(args: &SolveArgs) -> Result<Settings, sdp_core::SettingsError> {
     }
     if let Some(n) = args.threads {
         b = b.threads(n);
+    }
+    if let Some(gb) = args.memory_limit {
+        // (`as u64` saturates beyond 1.8e10 GB.)
+        if gb.is_nan() || gb <= 0.0 || gb.is_infinite() {
+            return Err(sdp_core::SettingsError::NotPositive {
+                name: "memory_limit",
+                value: gb,
+            });
+        }
+        b = b.memory_limit((gb * 1e9) as u64);
     }
     b.build()
 }

@@ -1,0 +1,221 @@
+//! The working memory of a solve, estimated from the problem before anything is allocated.
+//!
+//! A solve keeps about 30 dense `n×n` matrices per dense block of order `n` (the iterates,
+//! their factors and inverses, the directions and the step-length buffers) and a few `m×m`
+//! ones (the Schur complement, the copy its factorisation works in, the Gram matrix of the
+//! independence test for `m ≤ 3000`); the double-double end game, when it can run (its
+//! iteration estimated within [`Settings::extended_budget`]), keeps as much again in twice
+//! the width. A problem of a few kilobytes can so ask for terabytes (an SDPA file declaring
+//! one dense block of order 100,000: 80 GB per matrix), which would end the process in an
+//! allocation failure or with the system's out-of-memory killer. [`estimate`] counts it, and
+//! [`crate::solve`] refuses a problem whose estimate exceeds [`Settings::memory_limit`]
+//! (default: the machine's physical memory) with [`crate::SolveError::TooLarge`], naming the
+//! largest block.
+//!
+//! Calibrated by peak resident memory (`/usr/bin/time -f %M`, `lmi solve`, 2026-12-19, AMD
+//! EPYC 2-core KVM): one dense block of order 800 or 1,600 with m = 1 took 152 and 546 MB,
+//! 27–30 `n×n` matrices (counted here as 32); a diagonal block with m = 2,000 or 4,000
+//! constraints 70 and 263 MB, 2.1–2.2 `m×m` matrices (counted here as 4).
+
+use crate::problem::{Block, Problem};
+use crate::settings::Settings;
+
+/// Dense `n×n` matrices counted per dense block of order `n`.
+const DENSE_BLOCK_MATRICES: u64 = 32;
+
+/// Dense `m×m` matrices counted for the Schur complement and its companions.
+const SCHUR_MATRICES: u64 = 4;
+
+/// Vectors of the block's order counted per diagonal block.
+const DIAG_BLOCK_VECTORS: u64 = 40;
+
+/// Bytes counted per stored nonzero of the data (the problem, the standard form's row
+/// lists, both triangles and the flat copy of the Schur assembly).
+const BYTES_PER_NONZERO: u64 = 160;
+
+/// The estimated working memory of a solve, with its largest part.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// Bytes in all (saturating at `u64::MAX`).
+    pub bytes: u64,
+    /// Bytes of the Schur complement and its companions (`m×m`).
+    pub schur_bytes: u64,
+    /// Bytes of all dense blocks.
+    pub dense_bytes: u64,
+    /// The dense block with the most bytes, 0-based, and those bytes (`None` without dense
+    /// blocks).
+    pub largest_block: Option<(usize, u64)>,
+    /// Whether the double-double end game's share is included (see the module).
+    pub extended: bool,
+}
+
+/// The working memory a solve of `problem` with `settings` is estimated to take (see the
+/// [module documentation](self)).
+///
+/// ```
+/// use sdp_core::{memory, Block, ProblemBuilder, Settings};
+/// let p = ProblemBuilder::new(vec![Block::Psd(100_000)], 1).build()?;
+/// let e = memory::estimate(&p, &Settings::default());
+/// assert!(e.bytes > 1u64 << 40); // over a terabyte: refused by `solve`
+/// assert_eq!(e.largest_block.map(|b| b.0), Some(0));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn estimate(problem: &Problem, settings: &Settings) -> MemoryEstimate {
+    let m = problem.num_vars() as u64;
+    let sq = |n: u64| n.saturating_mul(n).saturating_mul(8);
+    let schur_bytes = sq(m).saturating_mul(SCHUR_MATRICES);
+    let mut total = schur_bytes;
+    let mut dense_bytes = 0u64;
+    let mut largest: Option<(usize, u64)> = None;
+    // The end game's cost estimate (`refine::iteration_cost`), from the problem alone:
+    // m³/3 and 12 n³ per dense block.
+    let mut dd_cost = (m as f64).powi(3) / 3.0;
+    for (k, b) in problem.blocks().iter().enumerate() {
+        let bytes = match *b {
+            Block::Psd(n) => {
+                dd_cost += 12.0 * (n as f64).powi(3);
+                let bytes = sq(n as u64).saturating_mul(DENSE_BLOCK_MATRICES);
+                if largest.is_none_or(|(_, most)| bytes > most) {
+                    largest = Some((k, bytes));
+                }
+                dense_bytes = dense_bytes.saturating_add(bytes);
+                bytes
+            }
+            Block::Diag(n) => (n as u64).saturating_mul(8 * DIAG_BLOCK_VECTORS),
+        };
+        total = total.saturating_add(bytes);
+    }
+    total = total.saturating_add((problem.nnz() as u64).saturating_mul(BYTES_PER_NONZERO));
+    let extended = settings.extended_precision && dd_cost <= settings.extended_budget;
+    if extended {
+        // The same matrices again, each of two f64 words.
+        total = total.saturating_add(total.saturating_mul(2));
+    }
+    MemoryEstimate {
+        bytes: total,
+        schur_bytes,
+        dense_bytes,
+        largest_block: largest,
+        extended,
+    }
+}
+
+/// The machine's physical memory in bytes (`MemTotal` of `/proc/meminfo`); `None` where
+/// it cannot be read (then no default limit applies).
+pub fn physical_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
+
+/// Bytes as a short human figure (`1.5 GB`, decimal units).
+pub(crate) fn human(bytes: u64) -> String {
+    let b = bytes as f64;
+    match b {
+        b if b >= 1e12 => format!("{:.1} TB", b / 1e12),
+        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
+        b if b >= 1e6 => format!("{:.1} MB", b / 1e6),
+        b if b >= 1e3 => format!("{:.1} kB", b / 1e3),
+        b => format!("{b} B"),
+    }
+}
+
+/// `Err` when `problem`'s estimate exceeds the limit of `settings` (or the physical memory).
+pub(crate) fn check(problem: &Problem, settings: &Settings) -> Result<(), crate::SolveError> {
+    let (limit, source) = match settings.memory_limit {
+        Some(l) => (l, "the setting memory_limit"),
+        None => match physical_memory() {
+            Some(l) => (l, "the machine's physical memory"),
+            None => return Ok(()),
+        },
+    };
+    let e = estimate(problem, settings);
+    if e.bytes <= limit {
+        return Ok(());
+    }
+    // The parts worth naming: a tenth of the f64 total or more.
+    let base = if e.extended { e.bytes / 3 } else { e.bytes };
+    let mut parts = Vec::new();
+    if e.schur_bytes >= base / 10 {
+        parts.push(format!(
+            "the Schur complement of m = {} constraints {}",
+            problem.num_vars(),
+            human(e.schur_bytes)
+        ));
+    }
+    if let Some((k, bytes)) = e.largest_block {
+        let n = problem.blocks()[k].dim();
+        if bytes >= base / 10 {
+            parts.push(format!("block {} (dense, {n}×{n}) {}", k + 1, human(bytes)));
+        } else if e.dense_bytes >= base / 10 {
+            parts.push(format!(
+                "the dense blocks {} (the largest block {}, {n}×{n})",
+                human(e.dense_bytes),
+                k + 1
+            ));
+        }
+    }
+    if e.extended {
+        parts.push("all tripled for the double-double end game".into());
+    }
+    if parts.is_empty() {
+        parts.push(format!("{} stored nonzeros", problem.nnz()));
+    }
+    Err(crate::SolveError::TooLarge {
+        needed: e.bytes,
+        limit,
+        what: format!(
+            "about {} of working memory ({}), more than {} ({source})",
+            human(e.bytes),
+            parts.join("; "),
+            human(limit)
+        ),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ProblemBuilder;
+
+    #[test]
+    fn the_estimate_counts_blocks_and_the_schur_complement() {
+        let p = ProblemBuilder::new(vec![Block::Psd(1000), Block::Diag(10)], 2000)
+            .build()
+            .unwrap();
+        let s = Settings::builder()
+            .extended_precision(false)
+            .build()
+            .unwrap();
+        let e = estimate(&p, &s);
+        assert_eq!(e.schur_bytes, 4 * 8 * 2000 * 2000);
+        assert_eq!(e.largest_block, Some((0, 32 * 8 * 1000 * 1000)));
+        assert_eq!(e.dense_bytes, 32 * 8 * 1000 * 1000);
+        assert_eq!(e.bytes, e.schur_bytes + 32 * 8 * 1000 * 1000 + 10 * 8 * 40);
+        assert!(!e.extended);
+        // With the end game possible (cost 2000³/3 + 12·1000³ ≈ 1.5e10 > 1e10: not).
+        assert!(!estimate(&p, &Settings::default()).extended);
+        let small = ProblemBuilder::new(vec![Block::Psd(10)], 3)
+            .build()
+            .unwrap();
+        let e = estimate(&small, &Settings::default());
+        assert!(e.extended);
+        assert_eq!(e.bytes, 3 * (4 * 8 * 9 + 32 * 8 * 100));
+    }
+
+    #[test]
+    fn sizes_beyond_u64_saturate() {
+        let p = ProblemBuilder::new(vec![Block::Psd(usize::MAX / 2)], 1)
+            .build()
+            .unwrap();
+        assert_eq!(estimate(&p, &Settings::default()).bytes, u64::MAX);
+    }
+
+    #[test]
+    fn figures_are_human() {
+        assert_eq!(human(999), "999 B");
+        assert_eq!(human(2_500_000), "2.5 MB");
+        assert_eq!(human(80_000_000_000), "80.0 GB");
+    }
+}
