@@ -29,9 +29,12 @@ const SCHUR_MATRICES: u64 = 4;
 /// Vectors of the block's order counted per diagonal block.
 const DIAG_BLOCK_VECTORS: u64 = 40;
 
-/// Bytes counted per stored nonzero of the data (the problem, the standard form's row
-/// lists, both triangles and the flat copy of the Schur assembly).
-const BYTES_PER_NONZERO: u64 = 160;
+/// Bytes counted per stored nonzero of the data: the problem (32), the standard form's
+/// lists (upper and both triangles, the flat copy of the Schur assembly: about 100) and the
+/// F1 batch's `Â`, stored dense only where its products by column cost less than the
+/// gathers, which in the usual assembly order (sparse constraints first) means at least about
+/// 1/32 of it nonzero (≤ 256 bytes per nonzero).
+const BYTES_PER_NONZERO: u64 = 400;
 
 /// The estimated working memory of a solve, with its largest part.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -150,6 +150,21 @@ fn add_f1_batched(
             s_column(k, smat.as_mut().col_mut(k), gbuf);
         }
     }
+    if let Some(sp) = &sv.ahat_sparse {
+        // `Âᵢᵀ s_j` as a gather per earlier constraint `i ≤ j`.
+        for (k, &jidx) in sv.f1.iter().enumerate() {
+            let j = bd.cons[jidx].var;
+            let s = smat.col_as_slice(k);
+            for (iidx, ci) in bd.cons[..=jidx].iter().enumerate() {
+                let v: f64 = sp.items[sp.start[iidx]..sp.start[iidx + 1]]
+                    .iter()
+                    .map(|&(p, a)| a * s[p])
+                    .sum();
+                mat[(ci.var, j)] += v;
+            }
+        }
+        return;
+    }
     let par = if parallel { Par::rayon(0) } else { Par::Seq };
     // Column k only needs the rows `..=f1[k]` (the earlier constraints), so the product is
     // taken in chunks of F1 columns against the prefix of Â they need: about half the
@@ -587,8 +602,9 @@ mod tests {
         out
     }
 
-    /// The whole-block assembly (`add_kron`) and the per-column formulas agree with the dense
-    /// reference on problems whose small blocks go either way.
+    /// The whole-block assembly (`add_kron`) and the per-column formulas, F1 batched with a
+    /// dense `Â` (the control problems) and with a sparse one (gpp100, qap5), agree with the
+    /// dense reference on problems whose small blocks go either way.
     #[test]
     fn whole_blocks_match_a_dense_reference() {
         let cases = [
@@ -597,9 +613,12 @@ mod tests {
             ("sdplib", "control2"),
             ("sdplib", "truss3"),
             ("sdplib", "hinf1"),
+            ("sdplib", "gpp100"),
+            ("sdplib", "qap5"),
         ];
         let mut whole_blocks = 0;
         let mut column_blocks = 0;
+        let (mut dense_ahat, mut sparse_ahat) = (0, 0);
         for (dir, name) in cases {
             let p = problem(dir, name);
             let sf = StdForm::new(&p, &Scaling::identity(&p));
@@ -627,6 +646,11 @@ mod tests {
                 .collect();
             for bd in &sf.blocks {
                 match &bd.svec {
+                    Some(sv) if !sv.kron && sv.ahat_sparse.is_some() => sparse_ahat += 1,
+                    Some(sv) if !sv.kron => dense_ahat += 1,
+                    _ => {}
+                }
+                match &bd.svec {
                     Some(sv) if sv.kron => whole_blocks += 1,
                     _ if !bd.block.is_diag() => column_blocks += 1,
                     _ => {}
@@ -650,6 +674,10 @@ mod tests {
         assert!(
             whole_blocks > 0 && column_blocks > 0,
             "{whole_blocks} {column_blocks}"
+        );
+        assert!(
+            dense_ahat > 0 && sparse_ahat > 0,
+            "{dense_ahat} {sparse_ahat}"
         );
     }
 }

@@ -177,8 +177,10 @@ pub(crate) struct BlockData {
 pub(crate) struct Svec {
     /// Upper-triangle positions `(a, b)`, `a ≤ b`, touched by some constraint.
     pub positions: Vec<(usize, usize)>,
-    /// `Â`: row = position, column = index into `cons`.
+    /// `Â`: row = position, column = index into `cons`; empty when `ahat_sparse` holds it.
     pub ahat: Mat<f64>,
+    /// `Â` by columns when that is cheaper ([`SparseColumns`]), else `None`.
+    pub ahat_sparse: Option<SparseColumns>,
     /// Indices into `cons` of the F1 constraints.
     pub f1: Vec<usize>,
     /// Whether the block is assembled as a whole, `Mᵢⱼ = Âᵢᵀ K Âⱼ` with
@@ -191,6 +193,18 @@ pub(crate) struct Svec {
     /// With `kron`: per constraint (index into `cons`), its `(position, coefficient)` pairs,
     /// the coefficient halved on the diagonal (see `schur::add_kron`).
     pub entries: Vec<Vec<(usize, f64)>>,
+}
+
+/// The columns of a sparse matrix, one after the other: column `k` is
+/// `items[start[k]..start[k + 1]]`, `(row, value)` pairs. `Â` is stored so when its
+/// products by column, `Σ_{i ≤ j} nnz(Aᵢ)` gathers per F1 column `j`, cost less than the dense
+/// product's `positions × (j + 1)` multiply-adds at matmul speed: a block with one dense
+/// constraint and many sparse ones (SDPLIB gpp100: 5,050 positions × 101 constraints, 4 MB
+/// dense with 1 % nonzeros; of order 600, 870 MB). The control problems' `Â`s stay dense.
+#[derive(Clone, Debug)]
+pub(crate) struct SparseColumns {
+    pub start: Vec<usize>,
+    pub items: Vec<(usize, f64)>,
 }
 
 /// The equilibrated problem in the solver's standard form.
@@ -783,7 +797,33 @@ fn classify(bd: &mut BlockData) {
             });
         }
     }
-    let ahat = if whole {
+    // Â by columns when the gathers of all F1 columns cost less than the dense products
+    // (the same units as the classification above).
+    let sparse_ahat = !whole && {
+        let mut prefix = Vec::with_capacity(bd.cons.len());
+        let mut sum = 0.0f64;
+        for cb in &bd.cons {
+            sum += cb.upper.len() as f64;
+            prefix.push(sum);
+        }
+        let gathers: f64 = f1.iter().map(|&j| prefix[j]).sum();
+        let products: f64 = f1
+            .iter()
+            .map(|&j| positions.len() as f64 * (j + 1) as f64 / BATCHED_SPEEDUP)
+            .sum();
+        gathers < products
+    };
+    let ahat_sparse = sparse_ahat.then(|| {
+        let mut start = Vec::with_capacity(bd.cons.len() + 1);
+        let mut items = Vec::new();
+        for cb in &bd.cons {
+            start.push(items.len());
+            items.extend(cb.upper.iter().map(|&(a, b, v)| (index[&(a, b)], v)));
+        }
+        start.push(items.len());
+        SparseColumns { start, items }
+    });
+    let ahat = if whole || sparse_ahat {
         Mat::<f64>::zeros(0, 0)
     } else {
         let mut ahat = Mat::<f64>::zeros(positions.len(), bd.cons.len());
@@ -810,6 +850,7 @@ fn classify(bd: &mut BlockData) {
     bd.svec = Some(Svec {
         positions,
         ahat,
+        ahat_sparse,
         f1,
         kron: whole,
         entries,
