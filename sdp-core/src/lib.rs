@@ -54,6 +54,10 @@ pub use solution::{
 };
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
+///
+/// Errors with [`SolveError::TooLarge`], before anything is allocated, when the solve's
+/// working memory is estimated above [`Settings::memory_limit`] (see [`memory`]); every
+/// other outcome is a [`Status`] of the returned [`Solution`].
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
     run(problem, settings, None, None)
 }
