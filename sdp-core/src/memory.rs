@@ -103,9 +103,17 @@ pub fn estimate(problem: &Problem, settings: &Settings) -> MemoryEstimate {
     }
 }
 
-/// The machine's physical memory in bytes (`MemTotal` of `/proc/meminfo`); `None` where
-/// it cannot be read (then no default limit applies).
+/// The machine's physical memory in bytes (`MemTotal` of `/proc/meminfo`, read once per
+/// process); `None` where it cannot be read (then no default limit applies).
 pub fn physical_memory() -> Option<u64> {
+    // Read once: a re-solve loop (1,000 Theorem 1 solves of about half a millisecond each)
+    // should not pay a file read per solve.
+    static TOTAL: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *TOTAL.get_or_init(read_mem_total)
+}
+
+/// `MemTotal` of `/proc/meminfo`, in bytes.
+fn read_mem_total() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
