@@ -152,19 +152,26 @@ fn run(
     })
 }
 
-/// `threads = n > 1` runs on a pool of exactly n workers; 0 uses rayon's global pool (all
-/// cores); 1 is sequential.
+/// The workers of a pool for `threads` requested ([`Settings::threads`], > 1): at most the
+/// machine's cores. More workers than cores only add overhead (and starting them is not
+/// free: 5,000 requested took 18.5 s for a 4 ms problem before the cap); the answers do not
+/// depend on the count (the parallel kernels do the same operations per entry).
+fn worker_count(threads: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    threads.min(cores)
+}
+
+/// `threads = n > 1` runs on a pool of n workers (at most the machine's cores,
+/// [`worker_count`]); 0 uses rayon's global pool (all cores); 1 is sequential.
 fn run_on_pool(
     problem: &Problem,
     settings: &Settings,
     start: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
 ) -> Solution {
-    if settings.threads > 1 && settings.threads != rayon::current_num_threads() {
-        if let Ok(pool) = rayon::ThreadPoolBuilder::new()
-            .num_threads(settings.threads)
-            .build()
-        {
+    let workers = worker_count(settings.threads);
+    if settings.threads > 1 && workers > 1 && workers != rayon::current_num_threads() {
+        if let Ok(pool) = rayon::ThreadPoolBuilder::new().num_threads(workers).build() {
             return pool.install(|| ipm::run(problem, settings, start, cache));
         }
     }
@@ -370,4 +377,15 @@ fn check_warm_start(problem: &Problem, start: &WarmStart) -> Result<(), SolveErr
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn workers_are_capped_at_the_cores() {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        assert_eq!(super::worker_count(5000), cores);
+        assert_eq!(super::worker_count(usize::MAX), cores);
+        assert_eq!(super::worker_count(1), 1);
+    }
 }

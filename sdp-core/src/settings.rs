@@ -40,7 +40,8 @@ pub struct Settings {
     pub max_iterations: usize,
     /// Wall-clock limit in seconds (default: none).
     pub time_limit: Option<f64>,
-    /// Worker threads; 1 is sequential, 0 means all cores (default 0).
+    /// Worker threads; 1 is sequential, 0 means all cores (default 0). More than the
+    /// machine's cores run on as many workers as it has cores.
     pub threads: usize,
     /// Whether the data are equilibrated before solving (default true). Results are always
     /// reported in the user's units.

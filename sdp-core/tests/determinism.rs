@@ -82,6 +82,19 @@ fn two_thread_solves_are_bit_identical() {
     }
 }
 
+/// More threads than cores run on as many workers as there are cores, with the same answer
+/// (5,000 requested started 5,000 threads before: 18.5 s for control1's 4 ms).
+#[test]
+fn more_threads_than_cores_give_the_same_answer() {
+    let p = shared("control1.dat-s");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let many = Settings::builder().threads(5000).build().unwrap();
+    let these = Settings::builder().threads(cores).build().unwrap();
+    let a = solve(&p, &many).unwrap();
+    let b = solve(&p, &these).unwrap();
+    assert_bit_identical("control1", &a, &b);
+}
+
 /// A solve that ends in the double-double end game without reaching the tolerances
 /// (hinf5: `reduced_accuracy`) stops by its stall rule and budgets from operation counts,
 /// not the clock, so even the iteration count repeats (with the former wall-clock budget it
