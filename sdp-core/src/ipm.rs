@@ -902,7 +902,12 @@ pub(crate) fn run(
             keep,
             c: &ctx.c_blocks,
             n: ctx.n,
-            deadline: hard.map(|h| start + std::time::Duration::from_secs_f64(h)),
+            // A limit beyond what an `Instant` can hold (1e300 s, +∞) is no deadline.
+            deadline: hard.and_then(|h| {
+                std::time::Duration::try_from_secs_f64(h)
+                    .ok()
+                    .and_then(|d| start.checked_add(d))
+            }),
             parallel: settings.threads != 1,
         };
         // Start from the last feasible iterate with a small gap, else from the best one (the

@@ -109,3 +109,17 @@ fn time_limit_is_honoured_within_ten_percent() {
     eprintln!("worst overshoot: {:+.1} ms", 1e3 * worst);
     assert!(late.is_empty(), "{late:#?}");
 }
+
+/// A limit too large for the clock (1e300 s, +∞) is no limit: hinf5 ends as without one (its
+/// end game's deadline panicked in `Duration::from_secs_f64` before 2026-12-19).
+#[test]
+fn limits_beyond_the_clock_are_no_limit() {
+    let p = shared("hinf5.dat-s");
+    let free = solve(&p, &Settings::default()).unwrap();
+    for t in [1e300, f64::INFINITY, f64::MAX] {
+        let s = Settings::builder().time_limit(t).build().unwrap();
+        let sol = solve(&p, &s).unwrap();
+        assert_eq!(sol.status, free.status, "limit {t:e}");
+        assert_eq!(sol.x, free.x, "limit {t:e}");
+    }
+}
