@@ -73,12 +73,56 @@ pub struct Entry {
 /// assert_eq!(p.num_vars(), 1);
 /// assert_eq!(p.entries(1).len(), 2);
 /// ```
+///
+/// Deserialised problems are validated as the builder validates them (a serialised problem
+/// read back is the same problem; one edited by hand gets the builder's errors):
+///
+/// ```
+/// use sdp_core::Problem;
+/// let bad = r#"{"blocks":[{"Psd":2}],"c":[1.0],"matrices":[[],[{"block":5,"row":0,"col":0,"value":1.0}]]}"#;
+/// let e = serde_json::from_str::<Problem>(bad).unwrap_err();
+/// assert!(e.to_string().contains("block 6 does not exist"), "{e}");
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ProblemParts")]
 pub struct Problem {
     blocks: Vec<Block>,
     c: Vec<f64>,
     /// `matrices[0]` is `F₀`, `matrices[i]` is `Fᵢ`.
     matrices: Vec<Vec<Entry>>,
+}
+
+/// A [`Problem`] as serialised, before validation.
+#[derive(Deserialize)]
+struct ProblemParts {
+    blocks: Vec<Block>,
+    c: Vec<f64>,
+    matrices: Vec<Vec<Entry>>,
+}
+
+impl TryFrom<ProblemParts> for Problem {
+    type Error = ProblemError;
+
+    /// Through [`ProblemBuilder`]: every index and value checked, duplicates summed.
+    fn try_from(parts: ProblemParts) -> Result<Self, ProblemError> {
+        let m = parts.c.len();
+        if parts.matrices.len() > m + 1 {
+            return Err(ProblemError::MatrixIndex {
+                matrix: parts.matrices.len() - 1,
+                m,
+            });
+        }
+        let mut b = ProblemBuilder::new(parts.blocks, m);
+        for (i, &v) in parts.c.iter().enumerate() {
+            b.set_objective(i, v)?;
+        }
+        for (i, list) in parts.matrices.iter().enumerate() {
+            for e in list {
+                b.add_entry(i, e.block, e.row, e.col, e.value)?;
+            }
+        }
+        b.build()
+    }
 }
 
 impl Problem {
@@ -332,6 +376,33 @@ mod tests {
                 value: 2.0
             }]
         );
+    }
+
+    #[test]
+    fn deserialised_problems_are_validated() {
+        let mut b = ProblemBuilder::new(vec![Block::Psd(2), Block::Diag(3)], 2);
+        b.set_objective(1, -2.5).unwrap();
+        b.add_entry(1, 0, 1, 0, 1.5).unwrap();
+        b.add_entry(2, 1, 2, 2, 4.0).unwrap();
+        b.add_entry(0, 0, 0, 0, 1.0).unwrap();
+        let p = b.build().unwrap();
+        let text = serde_json::to_string(&p).unwrap();
+        assert_eq!(serde_json::from_str::<Problem>(&text).unwrap(), p);
+        let err = |t: &str| serde_json::from_str::<Problem>(t).unwrap_err().to_string();
+        let e = err(
+            r#"{"blocks":[{"Psd":2}],"c":[1.0],"matrices":[[],[{"block":0,"row":0,"col":2,"value":1.0}]]}"#,
+        );
+        assert!(e.contains("outside the 2×2 block"), "{e}");
+        let e = err(
+            r#"{"blocks":[{"Diag":2}],"c":[1.0],"matrices":[[],[{"block":0,"row":0,"col":1,"value":1.0}]]}"#,
+        );
+        assert!(e.contains("off the diagonal"), "{e}");
+        let e = err(r#"{"blocks":[],"c":[],"matrices":[[]]}"#);
+        assert!(e.contains("no blocks"), "{e}");
+        let e = err(r#"{"blocks":[{"Psd":1}],"c":[1.0],"matrices":[[],[],[]]}"#);
+        assert!(e.contains("F2 does not exist"), "{e}");
+        let e = err(r#"{"blocks":[{"Psd":0}],"c":[],"matrices":[[]]}"#);
+        assert!(e.contains("size 0"), "{e}");
     }
 
     #[test]
