@@ -119,6 +119,9 @@ pub enum SettingsError {
 /// An error from the solver itself (not a solve status: those are in [`crate::Status`]).
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum SolveError {
+    /// The settings are invalid ([`crate::Settings::validate`]); nothing was solved.
+    #[error("invalid settings: {0}")]
+    Settings(#[from] SettingsError),
     /// The solve would need more working memory than allowed ([`crate::memory`]); nothing
     /// was allocated.
     #[error("the problem is too large to solve here: {what}")]

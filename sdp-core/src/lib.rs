@@ -55,9 +55,10 @@ pub use solution::{
 
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 ///
-/// Errors with [`SolveError::TooLarge`], before anything is allocated, when the solve's
-/// working memory is estimated above [`Settings::memory_limit`] (see [`memory`]); every
-/// other outcome is a [`Status`] of the returned [`Solution`].
+/// Errors with [`SolveError::Settings`] when a setting is invalid ([`Settings::validate`];
+/// the fields are public) and with [`SolveError::TooLarge`], before anything is allocated,
+/// when the solve's working memory is estimated above [`Settings::memory_limit`] (see
+/// [`memory`]); every other outcome is a [`Status`] of the returned [`Solution`].
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
     run(problem, settings, None, None)
 }
@@ -137,6 +138,7 @@ fn run(
     start: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
 ) -> Result<Solution, SolveError> {
+    settings.validate()?;
     memory::check(problem, settings)?;
     Ok(match merge::ScalarMerge::of(problem) {
         Some(merge) => {

@@ -116,6 +116,67 @@ impl Settings {
     pub fn builder() -> SettingsBuilder {
         SettingsBuilder(Settings::default())
     }
+
+    /// Checks every setting: tolerances in (0, 1), `max_iterations` ≥ 1, the end game's
+    /// budget and time factor ≥ 0 (not NaN), a memory limit ≥ 1 byte, a time limit > 0 (not
+    /// NaN). [`SettingsBuilder::build`] calls it, and so does every solve, since the fields
+    /// are public (and settings can be deserialised): a solve with invalid settings is
+    /// refused with [`crate::SolveError::Settings`] instead of running on a NaN tolerance.
+    ///
+    /// ```
+    /// use sdp_core::{Settings, SettingsError};
+    /// let mut s = Settings::default();
+    /// assert!(s.validate().is_ok());
+    /// s.tol_gap = f64::NAN;
+    /// assert!(matches!(s.validate(), Err(SettingsError::Tolerance { name: "tol_gap", .. })));
+    /// ```
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let s = self;
+        for (name, value) in [
+            ("tol_gap", s.tol_gap),
+            ("tol_primal", s.tol_primal),
+            ("tol_dual", s.tol_dual),
+            ("tol_reduced", s.tol_reduced),
+            ("tol_infeasible", s.tol_infeasible),
+        ] {
+            if !(value > 0.0 && value < 1.0) {
+                return Err(SettingsError::Tolerance { name, value });
+            }
+        }
+        if s.max_iterations == 0 {
+            return Err(SettingsError::NotPositive {
+                name: "max_iterations",
+                value: 0.0,
+            });
+        }
+        if !(s.extended_time_factor >= 0.0) {
+            return Err(SettingsError::NotPositive {
+                name: "extended_time_factor",
+                value: s.extended_time_factor,
+            });
+        }
+        if !(s.extended_budget >= 0.0) {
+            return Err(SettingsError::NotPositive {
+                name: "extended_budget",
+                value: s.extended_budget,
+            });
+        }
+        if s.memory_limit == Some(0) {
+            return Err(SettingsError::NotPositive {
+                name: "memory_limit",
+                value: 0.0,
+            });
+        }
+        if let Some(t) = s.time_limit {
+            if !(t > 0.0) {
+                return Err(SettingsError::NotPositive {
+                    name: "time_limit",
+                    value: t,
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Builds [`Settings`]; [`SettingsBuilder::build`] checks every value.
@@ -203,52 +264,9 @@ impl SettingsBuilder {
         self.0.memory_limit = Some(bytes);
         self
     }
-    /// Validates and returns the settings.
+    /// Validates and returns the settings ([`Settings::validate`]).
     pub fn build(self) -> Result<Settings, SettingsError> {
-        let s = self.0;
-        for (name, value) in [
-            ("tol_gap", s.tol_gap),
-            ("tol_primal", s.tol_primal),
-            ("tol_dual", s.tol_dual),
-            ("tol_reduced", s.tol_reduced),
-            ("tol_infeasible", s.tol_infeasible),
-        ] {
-            if !(value > 0.0 && value < 1.0) {
-                return Err(SettingsError::Tolerance { name, value });
-            }
-        }
-        if s.max_iterations == 0 {
-            return Err(SettingsError::NotPositive {
-                name: "max_iterations",
-                value: 0.0,
-            });
-        }
-        if !(s.extended_time_factor >= 0.0) {
-            return Err(SettingsError::NotPositive {
-                name: "extended_time_factor",
-                value: s.extended_time_factor,
-            });
-        }
-        if !(s.extended_budget >= 0.0) {
-            return Err(SettingsError::NotPositive {
-                name: "extended_budget",
-                value: s.extended_budget,
-            });
-        }
-        if s.memory_limit == Some(0) {
-            return Err(SettingsError::NotPositive {
-                name: "memory_limit",
-                value: 0.0,
-            });
-        }
-        if let Some(t) = s.time_limit {
-            if !(t > 0.0) {
-                return Err(SettingsError::NotPositive {
-                    name: "time_limit",
-                    value: t,
-                });
-            }
-        }
-        Ok(s)
+        self.0.validate()?;
+        Ok(self.0)
     }
 }

@@ -8,7 +8,7 @@
 use sdp_core::sdpa::{read_str, write_string};
 use sdp_core::{
     solve, Block, BlockMatrix, BlockValue, Certificate, Problem, ProblemBuilder, ProblemError,
-    Settings, SettingsError, Solution, Status,
+    Settings, SettingsError, SetupCache, Solution, SolveError, Status,
 };
 
 mod common;
@@ -329,6 +329,38 @@ fn negative_tolerance_is_a_settings_error() {
     assert!(e.to_string().contains("time_limit"), "{e}");
     assert!(Settings::builder().max_iterations(0).build().is_err());
     assert!(Settings::builder().tol_gap(1e-10).build().is_ok());
+}
+
+/// The settings' fields are public and deserialisable, so every solve validates them: a NaN
+/// tolerance, a zero iteration limit or a negative time limit set directly is refused with
+/// `SolveError::Settings` naming the field (before, a NaN tolerance ran to the iteration limit
+/// and reported `reduced_accuracy`).
+#[test]
+fn invalid_settings_set_directly_are_refused_by_the_solve() {
+    let p = two_by_two();
+    let cases: [(&str, fn(&mut Settings)); 5] = [
+        ("tol_gap", |s| s.tol_gap = f64::NAN),
+        ("tol_primal", |s| s.tol_primal = -1e-8),
+        ("max_iterations", |s| s.max_iterations = 0),
+        ("time_limit", |s| s.time_limit = Some(-1.0)),
+        ("extended_budget", |s| s.extended_budget = f64::NAN),
+    ];
+    for (name, set) in cases {
+        let mut s = Settings::default();
+        set(&mut s);
+        let e = solve(&p, &s).unwrap_err();
+        assert!(matches!(e, SolveError::Settings(_)), "{name}: {e:?}");
+        assert!(e.to_string().contains(name), "{name}: {e}");
+        let mut cache = SetupCache::new();
+        assert!(cache.solve(&p, &s).is_err(), "{name} through the cache");
+    }
+    let s: Settings = serde_json::from_str(r#"{"tol_dual": -1.0}"#).unwrap();
+    let e = solve(&p, &s).unwrap_err();
+    assert!(e.to_string().contains("tol_dual"), "{e}");
+    assert_eq!(
+        solve(&p, &Settings::default()).unwrap().status,
+        Status::Optimal
+    );
 }
 
 fn bits(m: &BlockMatrix) -> Vec<u64> {
