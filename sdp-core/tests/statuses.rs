@@ -338,7 +338,8 @@ fn negative_tolerance_is_a_settings_error() {
 #[test]
 fn invalid_settings_set_directly_are_refused_by_the_solve() {
     let p = two_by_two();
-    let cases: [(&str, fn(&mut Settings)); 5] = [
+    type Setter = fn(&mut Settings);
+    let cases: [(&str, Setter); 5] = [
         ("tol_gap", |s| s.tol_gap = f64::NAN),
         ("tol_primal", |s| s.tol_primal = -1e-8),
         ("max_iterations", |s| s.max_iterations = 0),
