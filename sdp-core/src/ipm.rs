@@ -483,6 +483,8 @@ pub(crate) fn run(
     // μ half-way through a run of iterates without progress (see NO_PROGRESS_ITERATIONS).
     let mut mu_half_way = f64::INFINITY;
     let mut best_worst: Option<f64> = None;
+    // The previous iterate's primal infeasibility (see LOST_FEASIBILITY_FACTOR).
+    let mut previous_primal = f64::INFINITY;
     let mut previous_tick = start.elapsed().as_secs_f64();
     let mut dependent_cert = if keep.len() < m {
         dependent_certificate(problem, keep, settings)
@@ -627,10 +629,17 @@ pub(crate) fn run(
             // worst measure while μ, over the second half of them, fell less than
             // STALL_MU_FALL times: the method is stuck, and more iterations only repeat it.
             || (since_best >= NO_PROGRESS_ITERATIONS && meas.mu * STALL_MU_FALL > mu_half_way)
+            // Or, with the end game available and a feasible start kept, an iterate that
+            // lost primal feasibility (see LOST_FEASIBILITY_FACTOR).
+            || (end_game_available
+                && feasible.is_some()
+                && meas.dimacs[0] > FEASIBLE_START_INFEASIBILITY
+                && meas.dimacs[0] > LOST_FEASIBILITY_FACTOR * previous_primal)
         {
             status = Status::NumericalError;
             break;
         }
+        previous_primal = meas.dimacs[0];
         // Infeasibility: first an inconsistent dependent constraint (exact, from the data),
         // then the iterates (SDPA primal infeasible ⇔ internal dual infeasible, and vice versa).
         if let Some(cert) = dependent_cert.take() {
@@ -1105,6 +1114,14 @@ const STALL_MU_ITERATIONS: usize = 2;
 
 /// See [`STALL_MU_ITERATIONS`].
 const STALL_MU_FALL: f64 = 10.0;
+
+/// See the stall test in [`run`]: with the end game available and a feasible start kept
+/// (an iterate within [`FEASIBLE_START_INFEASIBILITY`] and [`FEASIBLE_START_GAP`]), an
+/// iterate whose primal infeasibility exceeds that level and this many times the previous
+/// iterate's hands over at once: double precision has lost `𝒜(X) = b` (control5: 9.8e-11
+/// at iteration 15, 1.7e-7 at 16), and the end game starts from the feasible iterate
+/// before it anyway, so the iterates after it are wasted.
+const LOST_FEASIBILITY_FACTOR: f64 = 10.0;
 
 /// See the stall test in [`run`]: this many iterates in a row without a 10 % gain on the
 /// best one's worst measure, while μ fell less than [`STALL_MU_FALL`] times over the second
