@@ -1193,7 +1193,14 @@ fn iterate<T: Real>(
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
     let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
     let tmp = &mut work.tmp;
-    let corr: DBlocks<T> = triples(&dxa, &dza, &w, tmp);
+    // The second-order term, weighted by CORRECTOR_WEIGHT.
+    let mut corr: DBlocks<T> = triples(&dxa, &dza, &w, tmp);
+    let weight = T::from_f64(CORRECTOR_WEIGHT);
+    for b in corr.iter_mut() {
+        for v in b.elems_mut() {
+            *v *= weight;
+        }
+    }
     // The corrector removes only the fraction 1 − σ of the primal residual, the same
     // fraction as it asks of μ, so that the iterates follow the infeasible central path
     // (Kojima, Megiddo and Mizuno 1993; Potra and Sheng 1998: residuals falling at μ's
@@ -1247,6 +1254,22 @@ fn iterate<T: Real>(
     }
     Some((xn, yn, zn))
 }
+
+/// The weight of the end game's second-order term `ΔXa ΔZa W` in the corrector (Mehrotra's
+/// is 1). Near the optimum of the hinf problems the steps alternate between long (α ≈ 0.85)
+/// and short, dual-limited ones (α ≈ 0.34) that raise μ (hinf1: 22 double-double
+/// iterations, μ halving every two); a heavier second-order term keeps the iterates nearer
+/// the central path. Measured 2026-12-20 (AMD EPYC Zen 5, 2-core KVM) on hinf1–8, qap6 and
+/// control3, each the file and 12 renumberings of its constraints (`optimal` of 13, mean
+/// double-double iterations), weight 1 → 1.5: hinf1 13 → 13, 23.7 → 20.1; hinf2 13, 24.5 →
+/// 21.8; hinf3 13, 26.0 → 22.3; hinf4 13, 15.0 → 12.2; hinf5 0 → 0 (`reduced_accuracy`),
+/// 45.2 → 41.7; hinf6 13, 25.6 → 23.0; hinf7 0 → 1, 32.8 → 31.6; hinf8 11 → 13, 35.5 →
+/// 30.2; qap6 13, 25.0 → 23.5; control3 13, 3.0 → 3.0. Weights 1.4, 1.6 and 2 measured
+/// too: 1.4 and 1.6 alike, 2 fewer iterations on hinf1–6 but hinf8 10 of 13; 0 (no
+/// second-order term) stalls on every hinf problem. In the double phase a heavier term
+/// gained nothing overall (1.2 and 1.5 on the 28 files: 670 and 667 iterations against
+/// 672, with control5's end game 2 → 3–4 iterations), so it stays 1 there.
+const CORRECTOR_WEIGHT: f64 = 1.5;
 
 /// What the two Newton directions of an [`iterate`] share (functions rather than closures,
 /// so that they are inlined into the FMA-enabled end game, see [`with_fma`]).
