@@ -34,3 +34,25 @@ fn double_phase_stops_at_the_first_iterate_that_lost_primal_feasibility() {
         assert!(sol.info.dimacs[0] <= 1e-8, "{name}: {:?}", sol.info.dimacs);
     }
 }
+
+/// The end game's second-order term weighs 1.5 (refine.rs, `CORRECTOR_WEIGHT`): on hinf1 and
+/// hinf4 the double-double steps alternated between long and short, μ-raising ones, and took
+/// 22 and 16 iterations with Mehrotra's weight 1; with 1.5, 18 and 12.
+#[test]
+fn end_game_with_the_heavier_second_order_term_takes_fewer_iterations() {
+    for (name, reference, most) in [("hinf1.dat-s", 2.0326, 19), ("hinf4.dat-s", 274.764, 13)] {
+        let sol = solve(&shared(name), &Settings::default()).unwrap();
+        assert_eq!(sol.status, Status::Optimal, "{name}");
+        // SDPLIB's reference values have 5 and 6 digits.
+        assert!(
+            (sol.primal_objective - reference).abs() <= 1e-4 * reference.abs(),
+            "{name}: {} against {reference}",
+            sol.primal_objective
+        );
+        assert!(
+            sol.info.extended_iterations > 0 && sol.info.extended_iterations <= most,
+            "{name}: {} double-double iterations",
+            sol.info.extended_iterations
+        );
+    }
+}
