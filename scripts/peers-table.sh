@@ -27,6 +27,12 @@
 # tables up to 311b33f (which left out hinf5-8, infp1 and infd1). A peer's
 # infeasibility declaration counts as its answer (CSDP prints no objective then). Progress goes to
 # stderr. Needs python3; the work is done by scripts/peers_table.py.
+#
+# The peers inherit the environment: OPENBLAS_NUM_THREADS=1 runs their OpenBLAS on one
+# thread, which in a noisy phase of a shared 2-core host is the faster configuration on
+# most of these small problems (2026-12-20: CSDP on qap6 0.048 s instead of 0.086 s, on
+# hinf1 0.024 s instead of 0.040 s; README, "Speed against CSDP and SDPA"). Run the table
+# both ways and quote the worse ratio.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exec python3 "$here/peers_table.py" "$@"
