@@ -1,16 +1,10 @@
 //! Results are bit-identical for the same input and the same thread count, on problems large
 //! enough for the parallel Schur assembly (statuses.rs covers `threads(1)` on small ones).
 
-use sdp_core::sdpa::read_file;
-use sdp_core::{solve, BlockMatrix, BlockValue, Problem, Settings, Solution};
-use std::path::Path;
+mod common;
 
-fn shared(name: &str) -> Problem {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/sdplib")
-        .join(name);
-    read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
+use common::sdplib;
+use sdp_core::{solve, BlockMatrix, BlockValue, Problem, Settings, Solution};
 
 /// The solver's measure of Schur work (ipm.rs): Σ over blocks of (constraints touching the
 /// block) × n² (× n for a diagonal block); above 1e6 it assembles in parallel.
@@ -68,7 +62,7 @@ fn assert_bit_identical(name: &str, a: &Solution, b: &Solution) {
 fn two_thread_solves_are_bit_identical() {
     let s = Settings::builder().threads(2).build().unwrap();
     for name in ["theta2.dat-s", "arch0.dat-s"] {
-        let p = shared(name);
+        let p = sdplib(name);
         let w = schur_work(&p);
         assert!(
             w > 1e6,
@@ -86,7 +80,7 @@ fn two_thread_solves_are_bit_identical() {
 /// (5,000 requested started 5,000 threads before: 18.5 s for control1's 4 ms).
 #[test]
 fn more_threads_than_cores_give_the_same_answer() {
-    let p = shared("control1.dat-s");
+    let p = sdplib("control1.dat-s");
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let many = Settings::builder().threads(5000).build().unwrap();
     let these = Settings::builder().threads(cores).build().unwrap();
@@ -107,7 +101,7 @@ fn end_game_and_warm_start_solves_repeat_exactly() {
         .keep_warm_start(true)
         .build()
         .unwrap();
-    let p = shared("hinf5.dat-s");
+    let p = sdplib("hinf5.dat-s");
     let a = solve(&p, &s).unwrap();
     assert_eq!(a.status, sdp_core::Status::ReducedAccuracy);
     assert!(
@@ -122,14 +116,14 @@ fn end_game_and_warm_start_solves_repeat_exactly() {
         a.info.iterations
     );
     // truss1 is solved in double precision.
-    let t = solve(&shared("truss1.dat-s"), &s).unwrap();
+    let t = solve(&sdplib("truss1.dat-s"), &s).unwrap();
     assert_eq!(t.status, sdp_core::Status::Optimal);
     assert_eq!(t.info.extended_iterations, 0);
     for _ in 0..3 {
         assert_bit_identical("hinf5", &a, &solve(&p, &s).unwrap());
     }
     let start = a.warm_start.clone().expect("kept");
-    let q = shared("hinf1.dat-s");
+    let q = sdplib("hinf1.dat-s");
     // hinf1 has another structure (m = 13 as well, blocks 4 4 6 against 5 5 6 —
     // hinf4 has hinf5's): the start is refused with an error.
     assert!(sdp_core::solve_from(&q, &s, &start).is_err());

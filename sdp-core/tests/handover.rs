@@ -4,22 +4,16 @@
 //! iteration 16, and the end game starts from iteration 15 (the last feasible iterate) in
 //! any case; the two iterations the other stall rules took before handing over were wasted.
 
-use sdp_core::sdpa::read_file;
-use sdp_core::{solve, Problem, Settings, Status};
-use std::path::Path;
+mod common;
 
-fn shared(name: &str) -> Problem {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/sdplib")
-        .join(name);
-    read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
+use common::sdplib;
+use sdp_core::{solve, Settings, Status};
 
 #[test]
 fn double_phase_stops_at_the_first_iterate_that_lost_primal_feasibility() {
     // SDPLIB reference optimal values (../shared/sdplib/README.md, 7 digits).
     for (name, reference) in [("control3.dat-s", 13.63327), ("control4.dat-s", 19.79423)] {
-        let sol = solve(&shared(name), &Settings::default()).unwrap();
+        let sol = solve(&sdplib(name), &Settings::default()).unwrap();
         assert_eq!(sol.status, Status::Optimal, "{name}");
         assert!(
             (sol.primal_objective - reference).abs() <= 1e-6 * reference.abs(),
@@ -41,7 +35,7 @@ fn double_phase_stops_at_the_first_iterate_that_lost_primal_feasibility() {
 #[test]
 fn end_game_with_the_heavier_second_order_term_takes_fewer_iterations() {
     for (name, reference, most) in [("hinf1.dat-s", 2.0326, 19), ("hinf4.dat-s", 274.764, 13)] {
-        let sol = solve(&shared(name), &Settings::default()).unwrap();
+        let sol = solve(&sdplib(name), &Settings::default()).unwrap();
         assert_eq!(sol.status, Status::Optimal, "{name}");
         // SDPLIB's reference values have 5 and 6 digits.
         assert!(

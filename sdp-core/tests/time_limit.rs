@@ -10,19 +10,13 @@
 //! one iteration takes a few ms to ~30 ms (measured, see the robustness report), and the
 //! measured overshoot is printed. `TIME_LIMIT_RUNS=20` repeats each solve for a measurement.
 
-use sdp_core::sdpa::read_file;
+mod common;
+
+use common::sdplib;
 use sdp_core::{solve, Problem, Settings, Status};
-use std::path::Path;
 use std::time::Instant;
 
 const SLACK: f64 = 0.05;
-
-fn shared(name: &str) -> Problem {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/sdplib")
-        .join(name);
-    read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
 
 fn runs() -> usize {
     std::env::var("TIME_LIMIT_RUNS")
@@ -101,7 +95,7 @@ fn time_limit_is_honoured_within_ten_percent() {
         ("arch0.dat-s", 0.4, &[1][..]),
         ("control5.dat-s", 0.6, &[1, 2][..]),
     ] {
-        let p = shared(name);
+        let p = sdplib(name);
         for &threads in threads {
             worst = worst.max(check(name, &p, limit(default), threads, &mut late));
         }
@@ -114,7 +108,7 @@ fn time_limit_is_honoured_within_ten_percent() {
 /// end game's deadline panicked in `Duration::from_secs_f64` before 2026-12-19).
 #[test]
 fn limits_beyond_the_clock_are_no_limit() {
-    let p = shared("hinf5.dat-s");
+    let p = sdplib("hinf5.dat-s");
     let free = solve(&p, &Settings::default()).unwrap();
     for t in [1e300, f64::INFINITY, f64::MAX] {
         let s = Settings::builder().time_limit(t).build().unwrap();

@@ -1,4 +1,5 @@
-//! Helpers shared by the hand-built problem tests (statuses.rs, degenerate.rs): dense copies
+//! Helpers shared by the tests: an SDPLIB problem read from `../shared/sdplib` beside the
+//! checkout, and, for the hand-built problem tests (statuses.rs, degenerate.rs), dense copies
 //! of the data and of returned matrices, inner products and eigenvalues computed here with
 //! faer, independently of the solver.
 
@@ -6,6 +7,15 @@
 
 use faer::{Mat, Side};
 use sdp_core::{BlockMatrix, BlockValue, Problem, Solution};
+
+/// The SDPLIB problem `name` (e.g. `"control3.dat-s"`) from `../shared/sdplib` beside the
+/// checkout; panics with the path if it cannot be read (the tests must not skip).
+pub fn sdplib(name: &str) -> Problem {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/sdplib")
+        .join(name);
+    sdp_core::sdpa::read_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
 
 /// Dense copy of the symmetric `F_matrix` (block by block).
 pub fn dense(p: &Problem, matrix: usize) -> Vec<Mat<f64>> {
