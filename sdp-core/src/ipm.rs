@@ -1146,8 +1146,17 @@ const NO_PROGRESS_ITERATIONS: usize = 15;
 /// answers are the same and hinf5, hinf7 and hinf8 take 14 iterations fewer at 1e-8
 /// (measured 2026-12-16: every other SDPLIB iteration count unchanged; over the file and
 /// 100 renumberings, hinf5 at 1e-7 101 of 101 `optimal` with both, 5,162 → 4,977
-/// iterations; hinf8 at 1e-8 99 of 101 with both, 7,004 → 6,395).
-const END_GAME_STALL: usize = 8;
+/// iterations; hinf8 at 1e-8 99 of 101 with both, 7,004 → 6,395). With 4 (2026-12-20, AMD
+/// EPYC Zen 5, 2-core KVM; the file and 40 renumberings of its constraints each, mean
+/// end-game iterations, `optimal` count, mean log₁₀ of the worst DIMACS measure of the
+/// answer): hinf5 42.3 → 36.7, 0 → 0, −7.20 → −7.20; hinf7 30.8 → 23.1, 2 → 3, −7.91 →
+/// −7.92; hinf8 30.1 → 28.6, 39 → 39, −8.06 → −8.06. Over the 28 files only hinf5 and hinf7
+/// change (8 iterations fewer each, the same answer to the last digit printed), and hinf1–4,
+/// hinf6, qap5, qap6, control2, control3, theta1 and truss2 keep their statuses and
+/// iteration counts over 12 renumberings each; at 1e-7 hinf5, hinf7 and hinf8 stay 41 of 41
+/// `optimal`. With 3, hinf8 takes more (29.9: it stops its double-double phase too early
+/// and reruns in triple-double), so 4 it is.
+const END_GAME_STALL: usize = 4;
 
 /// The end game's iteration budget from estimated costs, not from the clock, so that a
 /// solve repeats exactly on a loaded machine (with a wall-clock budget, hinf1–4 ended

@@ -67,7 +67,7 @@ pub struct Settings {
     /// seconds. Both times are estimated from operation counts, not read from the clock, so a
     /// solve repeats exactly on a loaded machine: an end game whose 100 iterations are
     /// estimated under 0.25 s is not limited by it, others get at least 40 iterations. It
-    /// also stops after 8 iterations without a 10 % gain, and at the time limit. On problems
+    /// also stops after 4 iterations without a 10 % gain, and at the time limit. On problems
     /// whose end-game iteration is estimated below 3e4 multiply-adds (SDPLIB's hinf family),
     /// a double-double end game that stalls is run again in triple-double from the same
     /// start, within the same iteration limits: about 4 ms an iteration there, so such a

@@ -50,3 +50,28 @@ fn end_game_with_the_heavier_second_order_term_takes_fewer_iterations() {
         );
     }
 }
+
+/// The end game stops after 4 iterations without a 10 % gain (ipm.rs, `END_GAME_STALL`; it
+/// was 8). On SDPLIB's hinf7 neither the double-double phase nor its triple-double rerun
+/// reaches 1e-8: the answer is `reduced_accuracy`, within 2e-8 in every DIMACS measure, and
+/// it is the same whichever the count; with 8 it took 53 iterations in all, with 4 it takes
+/// 45.
+#[test]
+fn a_stalled_end_game_stops_after_four_iterations_without_gain() {
+    let sol = solve(&sdplib("hinf7.dat-s"), &Settings::default()).unwrap();
+    assert_eq!(sol.status, Status::ReducedAccuracy);
+    // SDPLIB's reference value is 3.91e+02: within one unit of its last digit.
+    let reference = 391.0;
+    assert!(
+        (sol.primal_objective - reference).abs() <= 1.0,
+        "{} against {reference}",
+        sol.primal_objective
+    );
+    let worst = sol.info.dimacs.iter().fold(0.0f64, |w, v| w.max(v.abs()));
+    assert!(worst <= 2e-8, "{:?}", sol.info.dimacs);
+    assert!(
+        sol.info.iterations <= 47,
+        "{} iterations",
+        sol.info.iterations
+    );
+}
