@@ -1409,7 +1409,13 @@ impl Drop for FlushDenormals {
 /// The inner loops of the end game (`y ← y + a x`, dot products, the Schur gathers), written
 /// out so that the error-free product `fma(a, x, −a·x)` is an inline `vfmadd` where the CPU
 /// has FMA, four lanes at a time with AVX2 (both checked at run time), instead of a call per
-/// operation.
+/// operation. `axpy` runs eight lanes at a time where the CPU has AVX-512F (stable intrinsics
+/// since Rust 1.89, hence the workspace's `rust-version`): elementwise, so the same result
+/// to the last bit. Measured 2026-12-20 (AMD EPYC Zen 5, 2-core KVM), best of 5 side by
+/// side, `scripts/compare_answers.py`: qap6 88.5 → 73.7 ms, control5 242.9 → 208.4 ms,
+/// control3 and control4 0.99 of the time, hinf1 and hinf5 unchanged (blocks of order 5 and
+/// 6), and all 28 answers identical. The dot product stays in four lanes: eight would sum in
+/// another order.
 mod kernel {
     use super::D;
 
@@ -1577,6 +1583,82 @@ mod kernel {
         axpy_body(&mut y[full..n], a, &x[full..n]);
     }
 
+    /// Eight lanes of [`madd`] on deinterleaved high and low parts (AVX-512F), the
+    /// operations of [`madd4`] in the same order.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn madd8(
+        yh: std::arch::x86_64::__m512d,
+        yl: std::arch::x86_64::__m512d,
+        ah: std::arch::x86_64::__m512d,
+        al: std::arch::x86_64::__m512d,
+        xh: std::arch::x86_64::__m512d,
+        xl: std::arch::x86_64::__m512d,
+    ) -> (std::arch::x86_64::__m512d, std::arch::x86_64::__m512d) {
+        use std::arch::x86_64::*;
+        let p = _mm512_mul_pd(ah, xh);
+        let e = _mm512_fmsub_pd(ah, xh, p);
+        let e = _mm512_fmadd_pd(ah, xl, _mm512_fmadd_pd(al, xh, e));
+        let s = _mm512_add_pd(yh, p);
+        let bb = _mm512_sub_pd(s, yh);
+        let t = _mm512_add_pd(
+            _mm512_sub_pd(yh, _mm512_sub_pd(s, bb)),
+            _mm512_sub_pd(p, bb),
+        );
+        let t = _mm512_add_pd(_mm512_add_pd(t, yl), e);
+        let h = _mm512_add_pd(s, t);
+        (h, _mm512_sub_pd(t, _mm512_sub_pd(h, s)))
+    }
+
+    /// [`axpy_avx2`] eight elements at a time (AVX-512F), the rest by [`axpy_avx2`]. An
+    /// `axpy` is elementwise, so every element gets the same operations as there and the
+    /// result is the same to the last bit. `unpacklo`/`unpackhi` work within 128-bit lanes:
+    /// the high parts come out in the order 0 4 1 5 2 6 3 7, the same for `y` and `x`, and
+    /// the inverse unpacks restore it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    fn axpy_avx512(y: &mut [D], a: D, x: &[D]) {
+        use std::arch::x86_64::*;
+        let n = y.len().min(x.len());
+        let full = n / 8 * 8;
+        // SAFETY: as in `axpy_avx2`: every access is below `2·full ≤ 2n` of either slice.
+        unsafe {
+            let (ah, al) = (_mm512_set1_pd(a.0), _mm512_set1_pd(a.1));
+            let yp = y.as_mut_ptr() as *mut f64;
+            let xp = x.as_ptr() as *const f64;
+            for o in (0..2 * full).step_by(16) {
+                let y0 = _mm512_loadu_pd(yp.add(o));
+                let y1 = _mm512_loadu_pd(yp.add(o + 8));
+                let x0 = _mm512_loadu_pd(xp.add(o));
+                let x1 = _mm512_loadu_pd(xp.add(o + 8));
+                let (h, l) = madd8(
+                    _mm512_unpacklo_pd(y0, y1),
+                    _mm512_unpackhi_pd(y0, y1),
+                    ah,
+                    al,
+                    _mm512_unpacklo_pd(x0, x1),
+                    _mm512_unpackhi_pd(x0, x1),
+                );
+                _mm512_storeu_pd(yp.add(o), _mm512_unpacklo_pd(h, l));
+                _mm512_storeu_pd(yp.add(o + 8), _mm512_unpackhi_pd(h, l));
+            }
+        }
+        axpy_avx2(&mut y[full..n], a, &x[full..n]);
+    }
+
+    /// Whether the CPU has AVX-512F (with AVX2 and FMA, [`has_avx2`]).
+    #[inline(always)]
+    fn has_avx512() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            has_avx2() && std::arch::is_x86_feature_detected!("avx512f")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     /// [`dot_body`] in four lanes (each lane sums every fourth product), the lanes then
     /// added in order.
     #[cfg(target_arch = "x86_64")]
@@ -1646,6 +1728,12 @@ mod kernel {
     /// `y ← y + a x` in double-double.
     pub fn axpy(y: &mut [D], a: D, x: &[D]) {
         #[cfg(target_arch = "x86_64")]
+        if y.len() >= 8 && has_avx512() {
+            // SAFETY: the CPU has AVX-512F, AVX2 and FMA (checked just above).
+            unsafe { axpy_avx512(y, a, x) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
             unsafe { axpy_avx2(y, a, x) };
@@ -1658,6 +1746,62 @@ mod kernel {
             return;
         }
         axpy_body(y, a, x)
+    }
+
+    /// The AVX-512 and AVX2 `axpy` give the scalar loop's result bit for bit, on every
+    /// length from 0 to 40 (full vectors and every tail), with cancellation and zeros.
+    #[cfg(test)]
+    #[test]
+    fn vector_axpys_are_the_scalar_one_to_the_last_bit() {
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut draw = |k: usize| {
+            let h = next() * 10f64.powi((k % 9) as i32 - 4);
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            qd_pair(s, l - (s - h))
+        };
+        let bits = |v: &[D]| -> Vec<(u64, u64)> {
+            v.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
+        };
+        for n in 0..=40 {
+            let x: Vec<D> = (0..n).map(&mut draw).collect();
+            let mut y0: Vec<D> = (0..n).map(&mut draw).collect();
+            // Some entries that cancel against `a x` exactly, some zeros.
+            let a = draw(n);
+            for (k, (yk, xk)) in y0.iter_mut().zip(&x).enumerate() {
+                if k % 5 == 1 {
+                    *yk = -(a * *xk);
+                } else if k % 7 == 3 {
+                    *yk = D::ZERO;
+                }
+            }
+            let mut want = y0.clone();
+            axpy_body(&mut want, a, &x);
+            let mut got = y0.clone();
+            axpy(&mut got, a, &x);
+            assert_eq!(bits(&got), bits(&want), "dispatch, n = {n}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if has_avx2() {
+                    let mut got = y0.clone();
+                    // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                    unsafe { axpy_avx2(&mut got, a, &x) };
+                    assert_eq!(bits(&got), bits(&want), "AVX2, n = {n}");
+                }
+                if has_avx512() {
+                    let mut got = y0.clone();
+                    // SAFETY: the CPU has AVX-512F, AVX2 and FMA (checked just above).
+                    unsafe { axpy_avx512(&mut got, a, &x) };
+                    assert_eq!(bits(&got), bits(&want), "AVX-512, n = {n}");
+                }
+            }
+        }
     }
 
     /// `s + Σ aᵢ bᵢ` in double-double (pass `−a` for `s − Σ aᵢ bᵢ`).
