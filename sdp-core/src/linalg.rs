@@ -266,13 +266,7 @@ mod tests {
 
     #[test]
     fn multisection_is_bisection() {
-        let mut s: u64 = 0x2545_F491_4F6C_DD1D;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::testing::uniform();
         let mut checked = 0;
         for n in 1..=12usize {
             for trial in 0..200 {

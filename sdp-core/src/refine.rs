@@ -1753,13 +1753,7 @@ mod kernel {
     #[cfg(test)]
     #[test]
     fn vector_axpys_are_the_scalar_one_to_the_last_bit() {
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::testing::uniform();
         let mut draw = |k: usize| {
             let h = next() * 10f64.powi((k % 9) as i32 - 4);
             let l = h * next() * 1e-16;

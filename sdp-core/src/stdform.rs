@@ -940,13 +940,7 @@ mod tests {
     #[test]
     fn both_triangles_is_the_sorted_union() {
         // Dense (by counting) and sparse (by sorting) upper triangles, pseudo-random.
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::testing::xorshift();
         for (n, keep) in [
             (1, 1),
             (5, 2),
@@ -961,7 +955,7 @@ mod tests {
                 let mut upper = Vec::new();
                 for r in 0..n {
                     for c in r..n {
-                        if next() % keep == 0 {
+                        if next().is_multiple_of(keep) {
                             upper.push((r, c, (next() % 1000) as f64 - 500.0));
                         }
                     }
