@@ -955,7 +955,9 @@ pub(crate) fn run(
                     me.mu
                 );
             }
-            if is_optimal(&me, settings) {
+            // Accepted only if its rounding to `f64` keeps both matrices semidefinite, which
+            // `finish` checks in the user's units (see `cone_measures`).
+            if is_optimal(&me, settings) && cone_measures(&ctx, x, y, z) <= CONE_TOLERANCE {
                 reached = Some(Status::Optimal);
                 return refine::Verdict::Accept;
             }
@@ -1222,6 +1224,24 @@ const FEASIBLE_START_INFEASIBILITY: f64 = 1e-8;
 /// The largest relative gap of an iterate kept as the end game's feasible start.
 const FEASIBLE_START_GAP: f64 = 1e-4;
 
+/// The largest DIMACS cone measure (errors 2 and 4: the dual's and the primal slack's
+/// smallest eigenvalue below zero, relative) that an `optimal` answer may have.
+const CONE_TOLERANCE: f64 = 1e-8;
+
+/// DIMACS errors 2 and 4 of an iterate, the larger of the two, as [`finish`] computes them for
+/// the answer: in the user's units, after rounding to `f64`. The end game accepts an iterate
+/// only below [`CONE_TOLERANCE`]. Measured 2026-12-20 on Theorem 1 in SI units at R =
+/// 0.154237, cold (`theorem1_resolve 1000 2 cold`): the dual `Y` there has blocks of norm
+/// 1.1e14, and the end game's first optimal-looking iterate, rounded, had λmin(Y) = −8e-3
+/// (error 2 = 9.0e-4), so the solve ended `reduced_accuracy`.
+fn cone_measures(ctx: &Context<'_>, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> f64 {
+    let WarmStart {
+        primal_slack, dual, ..
+    } = to_user(&ctx.sc, x, y, z);
+    (psd_violation(&dual) / (1.0 + ctx.user_c_inf))
+        .max(psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max))
+}
+
 /// The stopping test, on DIMACS measures in the user's units.
 fn is_optimal(meas: &Measures, settings: &Settings) -> bool {
     meas.dimacs[4].abs() <= settings.tol_gap
@@ -1331,7 +1351,7 @@ fn finish(
     dimacs[1] = psd_violation(&dual) / (1.0 + ctx.user_c_inf);
     dimacs[3] = psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max);
     if status == Status::Optimal
-        && (dimacs[1].max(dimacs[3]) > 1e-8 || dimacs.iter().any(|v| v.is_nan()))
+        && (dimacs[1].max(dimacs[3]) > CONE_TOLERANCE || dimacs.iter().any(|v| v.is_nan()))
     {
         status = Status::ReducedAccuracy;
     }

@@ -325,3 +325,52 @@ fn theorem1_warm_chain_does_not_creep_to_the_boundary() {
         "{mean:.2} iterations per warm solve, {longest} at most"
     );
 }
+
+/// Theorem 1 for the MIP robot in SI units has a dual `Y` whose blocks have norms of 1e12 to
+/// 1e14 (`E` holds 1 and 3.5e-7). At R = 10^(−1 + 2·94/999) ≈ 0.154237, solved cold on one
+/// thread, the end game's first iterate within the tolerances had λmin(Y) = −8e-3 once rounded
+/// to `f64`: DIMACS error 2 of 9.0e-4, so the answer was `reduced_accuracy` (one solve in 1,000
+/// of the `theorem1_resolve` example). The end game now accepts an iterate only when its
+/// rounded matrices pass the cone test, and goes one iteration further here. Checked outside
+/// the solver: every block of the returned `Y` and primal slack is semidefinite to within its
+/// rounding (faer's eigenvalues: λmin ≥ −1e-14 λmax; with ‖Y‖ = 1e14 that is all `f64` can
+/// tell, and the solver's Cholesky test and faer's parallel `llt` already disagree on one
+/// 9 × 9 block), and `tr Γ` agrees with a warm-started solve of the same weight.
+#[test]
+fn theorem1_cold_solve_in_si_units_returns_semidefinite_matrices() {
+    let r = 10f64.powf(-1.0 + 2.0 * 94.0 / 999.0);
+    let poly = mip::polytope_full().unwrap();
+    let n = poly.nominal().n();
+    let q = Mat::<f64>::identity(n, n);
+    let o = LmiOptions {
+        settings: Some(sdp_core::Settings::builder().threads(1).build().unwrap()),
+        ..LmiOptions::default()
+    };
+    let new = |r: f64| Theorem1::new(poly.vertices(), q.as_ref(), mat![[r]].as_ref(), &o).unwrap();
+    let c = new(r).solve().unwrap();
+    assert_eq!(
+        c.status,
+        sdp_core::Status::Optimal,
+        "{:?}",
+        c.lmi.sdp.info.dimacs
+    );
+    for (name, m) in [("Y", &c.lmi.sdp.dual), ("slack", &c.lmi.sdp.primal_slack)] {
+        for (k, b) in m.blocks.iter().enumerate() {
+            if let sdp_core::BlockValue::Dense(g) = b {
+                let ev = g.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+                let (lo, hi) = (ev[0], ev[ev.len() - 1]);
+                assert!(
+                    lo >= -1e-14 * hi.abs(),
+                    "{name} block {k}: λ in [{lo:e}, {hi:e}]"
+                );
+            }
+        }
+    }
+    let mut warm = new(0.15);
+    warm.model_mut().set_warm_start(true);
+    warm.solve().unwrap();
+    warm.set_r(mat![[r]].as_ref()).unwrap();
+    let w = warm.solve().unwrap();
+    assert_eq!(w.status, sdp_core::Status::Optimal);
+    assert_same_trace(r, &w, &c);
+}
