@@ -550,8 +550,9 @@ pub(crate) fn run(
         {
             warm_record = Some(to_user(&ctx.sc, &x, &y, &z));
         }
-        // The tolerances are the user's: DIMACS measures of the unscaled problem.
-        if is_optimal(&meas, settings) {
+        // The tolerances are the user's: DIMACS measures of the unscaled problem, the cone
+        // measures as `finish` computes them (after the unscaling's rounding) included.
+        if is_optimal(&meas, settings) && cone_measures(&ctx, &x, &y, &z) <= CONE_TOLERANCE {
             status = Status::Optimal;
             break;
         }
@@ -1229,8 +1230,9 @@ const FEASIBLE_START_GAP: f64 = 1e-4;
 const CONE_TOLERANCE: f64 = 1e-8;
 
 /// DIMACS errors 2 and 4 of an iterate, the larger of the two, as [`finish`] computes them for
-/// the answer: in the user's units, after rounding to `f64`. The end game accepts an iterate
-/// only below [`CONE_TOLERANCE`]. Measured 2026-12-20 on Theorem 1 in SI units at R =
+/// the answer: in the user's units, after rounding to `f64`. Neither phase accepts an iterate
+/// as optimal unless this is below [`CONE_TOLERANCE`] (where `finish` would have reported
+/// `reduced_accuracy` for it). Measured 2026-12-20 on Theorem 1 in SI units at R =
 /// 0.154237, cold (`theorem1_resolve 1000 2 cold`): the dual `Y` there has blocks of norm
 /// 1.1e14, and the end game's first optimal-looking iterate, rounded, had λmin(Y) = −8e-3
 /// (error 2 = 9.0e-4), so the solve ended `reduced_accuracy`.
