@@ -1240,8 +1240,16 @@ fn cone_measures(ctx: &Context<'_>, x: &[BlockValue], y: &[f64], z: &[BlockValue
     let WarmStart {
         primal_slack, dual, ..
     } = to_user(&ctx.sc, x, y, z);
-    (psd_violation(&dual) / (1.0 + ctx.user_c_inf))
-        .max(psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max))
+    let (dual_error, slack_error) = cone_errors(ctx, &dual, &primal_slack);
+    dual_error.max(slack_error)
+}
+
+/// DIMACS errors 2 and 4 of the user's dual `Y` and primal slack.
+fn cone_errors(ctx: &Context<'_>, dual: &BlockMatrix, primal_slack: &BlockMatrix) -> (f64, f64) {
+    (
+        psd_violation(dual) / (1.0 + ctx.user_c_inf),
+        psd_violation(primal_slack) / (1.0 + ctx.user_f0_max),
+    )
 }
 
 /// The stopping test, on DIMACS measures in the user's units.
@@ -1350,8 +1358,7 @@ fn finish(
         dual,
     } = to_user(&ctx.sc, &x, &y, &z);
     let mut dimacs = meas.dimacs;
-    dimacs[1] = psd_violation(&dual) / (1.0 + ctx.user_c_inf);
-    dimacs[3] = psd_violation(&primal_slack) / (1.0 + ctx.user_f0_max);
+    (dimacs[1], dimacs[3]) = cone_errors(ctx, &dual, &primal_slack);
     if status == Status::Optimal
         && (dimacs[1].max(dimacs[3]) > CONE_TOLERANCE || dimacs.iter().any(|v| v.is_nan()))
     {
