@@ -12,8 +12,9 @@ use crate::solution::{
 };
 use crate::stdform::{Prepared, StdForm};
 use crate::work::{
-    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
-    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, Workspace,
+    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, predictor_step,
+    scale_sub_into, sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor,
+    SolveBufs, Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -771,8 +772,8 @@ pub(crate) fn run(
             // Predictor.
             let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
             let t_step = Instant::now();
-            let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws);
-            let ad = max_step(&z, &fz, &dza, 1.0, &mut ws);
+            let ap = predictor_step(&x, &fx, &dxa, 1.0, &mut ws);
+            let ad = predictor_step(&z, &fz, &dza, 1.0, &mut ws);
             phases.step_length_seconds += t_step.elapsed().as_secs_f64();
             let mu_aff = inner_of_steps(&x, ap, &dxa, &z, ad, &dza) / ctx.n;
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));

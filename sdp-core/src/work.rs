@@ -504,6 +504,55 @@ pub(crate) fn max_step(
     cap: f64,
     ws: &mut Workspace,
 ) -> f64 {
+    max_step_to(a, fac, da, cap, ws, (LANCZOS_MIN_ORDER, LANCZOS_TOLERANCE))
+}
+
+/// [`max_step`] for the predictor, whose step is never taken: it only sets σ and the
+/// fraction γ of the corrector's step (Mehrotra's heuristic), for which two digits are
+/// plenty. Dense blocks from order [`PREDICTOR_LANCZOS_MIN_ORDER`] on take `λmin` by
+/// Lanczos with Ritz values settled to [`PREDICTOR_LANCZOS_TOLERANCE`] instead of the
+/// formed `L⁻¹ ΔA L⁻ᵀ` and its tridiagonal reduction (`10n³/3`). A Ritz value is never
+/// below `λmin`, so the step is at least the boundary's (see
+/// `predictor_step_is_the_boundary_to_two_digits`).
+pub(crate) fn predictor_step(
+    a: &[BlockValue],
+    fac: &Factor,
+    da: &[BlockValue],
+    cap: f64,
+    ws: &mut Workspace,
+) -> f64 {
+    max_step_to(
+        a,
+        fac,
+        da,
+        cap,
+        ws,
+        (PREDICTOR_LANCZOS_MIN_ORDER, PREDICTOR_LANCZOS_TOLERANCE),
+    )
+}
+
+/// See [`predictor_step`]. Measured 2026-12-20 (AMD EPYC Zen 5, 2-core KVM), callgrind
+/// instructions of `lmi solve` against the exact predictor step: theta1 0.85, gpp100
+/// 0.86, mcp100 0.88, arch0 0.945, qap5 0.95, theta2 0.965, infd1 0.96, infp1 0.98; every
+/// SDPLIB file and the paper's two with the same status, the double-precision iteration
+/// counts the same but qap6's (36 → 37). Over each file and 12 renumberings of its
+/// constraints, all `optimal` as before, with double-double iterations per solve: gpp100
+/// 2.6 → 2.2, qap6 23.5 → 22.2, control2 0 → 0.2, control3 3.0 → 3.0. Order 12 or 24 made
+/// no difference; a tolerance of 3e-2 sent gpp100 (in its file's ordering) to the end game
+/// (1.21e9 instructions instead of 2.98e8).
+const PREDICTOR_LANCZOS_MIN_ORDER: usize = 16;
+
+/// See [`PREDICTOR_LANCZOS_MIN_ORDER`].
+const PREDICTOR_LANCZOS_TOLERANCE: f64 = 1e-2;
+
+fn max_step_to(
+    a: &[BlockValue],
+    fac: &Factor,
+    da: &[BlockValue],
+    cap: f64,
+    ws: &mut Workspace,
+    (lanczos_min_order, lanczos_tolerance): (usize, f64),
+) -> f64 {
     let mut alpha = cap;
     for (k, (blk, d)) in a.iter().zip(da).enumerate() {
         match (blk, d) {
@@ -546,10 +595,16 @@ pub(crate) fn max_step(
                 }
                 // Only λ < −1/α matters.
                 let threshold = if alpha.is_finite() { -1.0 / alpha } else { 0.0 };
-                if n >= LANCZOS_MIN_ORDER && direction_finite {
-                    if let Some(lam) =
-                        lanczos_min_eigenvalue(l, dm.as_ref(), w, wt, &mut ws.d, &mut ws.e)
-                    {
+                if n >= lanczos_min_order && direction_finite {
+                    if let Some(lam) = lanczos_min_eigenvalue(
+                        l,
+                        dm.as_ref(),
+                        w,
+                        wt,
+                        &mut ws.d,
+                        &mut ws.e,
+                        lanczos_tolerance,
+                    ) {
                         if lam < threshold {
                             alpha = alpha.min(-1.0 / lam);
                         }
@@ -597,6 +652,10 @@ pub(crate) fn max_step(
 /// with `n` right-hand sides, `2n³`) and reducing it to tridiagonal form (`4n³/3`).
 const LANCZOS_MIN_ORDER: usize = 64;
 
+/// How far [`lanczos_min_eigenvalue`]'s Ritz value must have settled for a step that is
+/// taken.
+const LANCZOS_TOLERANCE: f64 = 1e-10;
+
 /// At most this many Lanczos steps; a block whose Ritz value has not settled by then
 /// falls back on the dense computation.
 const LANCZOS_MAX_STEPS: usize = 60;
@@ -604,11 +663,13 @@ const LANCZOS_MAX_STEPS: usize = 60;
 /// `λmin(L⁻¹ ΔA L⁻ᵀ)` by Lanczos with full reorthogonalisation, the operator applied as
 /// `v ↦ L⁻¹ (ΔA (L⁻ᵀ v))` (two triangular solves and a product, `3n²` a step), from a fixed
 /// pseudo-random start (so the result repeats). The smallest Ritz value is returned once it
-/// has changed by less than `1e-10` of itself twice running, or when the Krylov space is
-/// invariant; `None` after [`LANCZOS_MAX_STEPS`] (or `n`) steps. A Ritz value is never below
-/// `λmin`, so the step it gives is longer than the boundary's by that relative error at most
-/// — far inside the fraction `1 − γ ≥ 0.01` the steps keep from the boundary, and every new
-/// point must still pass its Cholesky factorisation (`step_inside`). `q` (Lanczos vectors)
+/// has changed by less than `tol` of itself twice running ([`LANCZOS_TOLERANCE`] for the
+/// steps taken, [`PREDICTOR_LANCZOS_TOLERANCE`] for the predictor's), or when the Krylov
+/// space is invariant; `None` after [`LANCZOS_MAX_STEPS`] (or `n`) steps. A Ritz value is
+/// never below `λmin`, so the step it gives is longer than the boundary's by that relative
+/// error at most — for a step taken, far inside the fraction `1 − γ ≥ 0.01` the steps keep
+/// from the boundary, and every new point must still pass its Cholesky factorisation
+/// (`step_inside`). `q` (Lanczos vectors)
 /// and `tmp` (two work columns) are `n × n` scratch; `d`, `e` hold the tridiagonal matrix.
 fn lanczos_min_eigenvalue(
     l: MatRef<'_, f64>,
@@ -617,6 +678,7 @@ fn lanczos_min_eigenvalue(
     tmp: &mut Mat<f64>,
     d: &mut Vec<f64>,
     e: &mut Vec<f64>,
+    tol: f64,
 ) -> Option<f64> {
     let n = l.nrows();
     let steps = LANCZOS_MAX_STEPS.min(n);
@@ -670,7 +732,7 @@ fn lanczos_min_eigenvalue(
         let b = u.iter().map(|v| v * v).sum::<f64>().sqrt();
         let theta = crate::linalg::tridiagonal_min_eigenvalue_below(d, e, f64::INFINITY)?;
         let scale = d.iter().chain(e.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
-        if (theta - previous).abs() <= 1e-10 * theta.abs() {
+        if (theta - previous).abs() <= tol * theta.abs() {
             settled += 1;
         } else {
             settled = 0;
@@ -888,6 +950,39 @@ mod tests {
         a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0]
     }
 
+    /// The predictor's step (Lanczos with a loose tolerance from order 16 on) against the
+    /// exact boundary, from faer's full decomposition of `A + αΔA`: never shorter than it,
+    /// and within 2 % of it; below order 16 it is [`max_step`] to the last bit.
+    #[test]
+    fn predictor_step_is_the_boundary_to_two_digits() {
+        for n in [6usize, 15, 16, 20, 37, 50, 70, 100] {
+            let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 5) % 9) as f64 - 4.0);
+            let a = &b * b.transpose() + Mat::<f64>::identity(n, n);
+            let d = Mat::<f64>::from_fn(n, n, |i, j| ((i + 2 * j) % 5) as f64 - 3.0);
+            let d = &d + d.transpose();
+            let blocks = vec![BlockValue::Dense(a.clone())];
+            let dirs = vec![BlockValue::Dense(d.clone())];
+            let mut ws = Workspace::new(&blocks, 3, false);
+            let mut fac = Factor::new(&blocks);
+            assert!(fac.factor(&blocks, None, &mut ws, false));
+            let exact = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
+            let rough = predictor_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
+            let at = |t: f64| lam_min(&(&a + &d * faer::Scale(t)));
+            assert!(
+                at(0.999 * exact) > 0.0 && at(1.001 * exact) < 0.0,
+                "n = {n}"
+            );
+            if n < PREDICTOR_LANCZOS_MIN_ORDER {
+                assert_eq!(rough, exact, "n = {n}");
+            } else {
+                assert!(
+                    rough >= exact * (1.0 - 1e-12) && rough <= 1.02 * exact,
+                    "n = {n}: predictor {rough} against {exact}"
+                );
+            }
+        }
+    }
+
     /// The step length against eigenvalues of `A + αΔA` from faer's full decomposition,
     /// for a dense block, a diagonal block, with and without a binding cap.
     #[test]
@@ -948,9 +1043,16 @@ mod tests {
             let l = llt.L().to_owned();
             let (mut q, mut tmp) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
             let (mut dd, mut ee) = (Vec::new(), Vec::new());
-            let lam =
-                lanczos_min_eigenvalue(l.as_ref(), d.as_ref(), &mut q, &mut tmp, &mut dd, &mut ee)
-                    .expect("converges");
+            let lam = lanczos_min_eigenvalue(
+                l.as_ref(),
+                d.as_ref(),
+                &mut q,
+                &mut tmp,
+                &mut dd,
+                &mut ee,
+                LANCZOS_TOLERANCE,
+            )
+            .expect("converges");
             let mut w = d.clone();
             solve_lower_triangular_in_place(l.as_ref(), w.as_mut(), Par::Seq);
             let mut wt = w.transpose().to_owned();
