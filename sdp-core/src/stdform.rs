@@ -245,6 +245,21 @@ impl StdForm {
                 .c
                 .push((e.row, e.col, -d[e.row] * d[e.col] * e.value / sc.beta));
         }
+        // Every list below is allocated at its final length: with 20,000 blocks of order 2,
+        // the slack of lists grown by pushes (a block's constraint list takes room for four
+        // at least, 832 bytes) was 6 % of the solve's resident memory.
+        let mut cons_per_block = vec![0usize; blocks.len()];
+        for i in 0..m {
+            let entries = problem.entries(i + 1);
+            for (k, e) in entries.iter().enumerate() {
+                if k == 0 || entries[k - 1].block != e.block {
+                    cons_per_block[e.block] += 1;
+                }
+            }
+        }
+        for (bd, &count) in blocks.iter_mut().zip(&cons_per_block) {
+            bd.cons.reserve_exact(count);
+        }
         for i in 0..m {
             let si = sc.s[i];
             let entries = problem.entries(i + 1);
@@ -252,15 +267,20 @@ impl StdForm {
             while k < entries.len() {
                 let blk = entries[k].block;
                 let d = &sc.d[blk];
-                let mut upper = Vec::new();
-                while k < entries.len() && entries[k].block == blk {
-                    let e = entries[k];
+                let run = entries[k..].iter().take_while(|e| e.block == blk).count();
+                let mut upper = Vec::with_capacity(run);
+                for e in &entries[k..k + run] {
                     upper.push((e.row, e.col, si * d[e.row] * d[e.col] * e.value));
-                    k += 1;
                 }
+                k += run;
                 let full = both_triangles(&upper, blocks[blk].block.dim());
-                let mut rows = Vec::new();
-                let mut row_start = Vec::new();
+                let distinct_rows = full
+                    .iter()
+                    .enumerate()
+                    .filter(|&(idx, t)| idx == 0 || full[idx - 1].0 != t.0)
+                    .count();
+                let mut rows = Vec::with_capacity(distinct_rows);
+                let mut row_start = Vec::with_capacity(distinct_rows + 1);
                 for (idx, &(r, _, _)) in full.iter().enumerate() {
                     if rows.last() != Some(&r) {
                         rows.push(r);
