@@ -20,7 +20,8 @@
 #   -o FILE    also write the table to FILE
 #
 # Peers: `csdp FILE` and `sdpa FILE OUT` (OUT in a temporary directory). The three solvers
-# run interleaved, N times each, in the same run; times are process wall times
+# run interleaved in rotating order (each starts a third of the rounds when N is a multiple
+# of 3), N times each, in the same run; times are process wall times
 # (python time.perf_counter around the subprocess). Prints the table (columns: problem, m,
 # ours, csdp, sdpa, ours/faster peer, our status, objectives) and the geometric mean of
 # ours/faster peer over the SDPLIB problems, over those with m <= 500 and over the 20 of the

@@ -4,7 +4,8 @@
 Normally run through scripts/peers-table.sh (see the usage text there or `--help`).
 
 For each problem, in one run, the three solvers are launched N times each, interleaved
-(ours, csdp, sdpa, ours, csdp, sdpa, ...), and the median process wall time of each is
+in rotating order (ours, csdp, sdpa; csdp, sdpa, ours; sdpa, ours, csdp; ...: with N a
+multiple of 3 each starts a third of the rounds), and the median process wall time of each is
 reported (time.perf_counter around subprocess.run, so process start-up and file reading
 are included for all three). A solver that crashes, times out, or prints no objective shows
 as "fail". The ratio column is ours / min(successful peers); its geometric mean is given
@@ -214,10 +215,19 @@ def main():
         for name, path, is_sdplib in probs:
             m = problem_m(path)
             runs = {"ours": [], "csdp": [], "sdpa": []}
-            for _ in range(a.n):
-                runs["ours"].append(run_ours(ours_cmd, path, a.timeout))
-                runs["csdp"].append(run_csdp(path, a.timeout))
-                runs["sdpa"].append(run_sdpa(path, a.timeout, tmp))
+            launch = {
+                "ours": lambda: run_ours(ours_cmd, path, a.timeout),
+                "csdp": lambda: run_csdp(path, a.timeout),
+                "sdpa": lambda: run_sdpa(path, a.timeout, tmp),
+            }
+            order = list(launch)
+            for r in range(a.n):
+                # The first process of a round runs after the previous round's last one and
+                # is slower by a few tenths of a millisecond here (2026-12-20, the same binary
+                # twice in a row: truss1 2.38 against 1.98 ms first and second), so the
+                # order rotates: over 3k runs each solver starts k rounds.
+                for k in order[r % 3:] + order[: r % 3]:
+                    runs[k].append(launch[k]())
             res = {}
             for k, rs in runs.items():
                 good = [r for r in rs if r[1] is not None]
