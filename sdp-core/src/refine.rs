@@ -1938,7 +1938,18 @@ mod dd {
     /// side by side, best of 7): control5's factor 8.4 → 6.0 ms, qap6's 2.5 → 1.8 ms.
     const PANEL: usize = 16;
 
-    /// [`cholesky`], with `parallel` on rayon's threads (where `n ≥ 4 PANEL`): left-looking
+    /// Smallest order for which [`cholesky_in`] shares its panels' updates among the
+    /// threads. Since the eight-lane `axpy` (`kernel::axpy_avx512`) the sequential factor
+    /// is about three times faster than when the panels were measured, and the pool's
+    /// wake-ups per panel no longer pay below this order. Measured 2026-12-20 (AMD EPYC
+    /// Zen 5, 2-core KVM), mean ms per end-game factorisation over three solves, threads
+    /// against sequential: qap6 (m = 229) 1.00 against 0.66–0.69, control3 (136) 0.35 against
+    /// 0.21, control4 (231) 0.99 against 0.81–0.84, gpp100 in a renumbering that needs the
+    /// end game (101) 0.50 against 0.11, control5 (351) 2.44 against 2.48–2.59. The factor is
+    /// the same to the last bit either way.
+    const PAR_MIN_ORDER: usize = 400;
+
+    /// [`cholesky`], with `parallel` on rayon's threads (where `n ≥` [`PAR_MIN_ORDER`]): left-looking
     /// by panels of [`PANEL`] columns, the update of a panel's columns by all the columns
     /// before it shared among the threads (each column its own task, [`panel_update`]), then
     /// the panel factored sequentially. Every entry `(i, j)` still receives
@@ -1953,7 +1964,7 @@ mod dd {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
         }
-        let panel = if parallel && n >= 4 * PANEL {
+        let panel = if parallel && n >= PAR_MIN_ORDER.max(4 * PANEL) {
             PANEL
         } else {
             n.max(1)
@@ -2182,6 +2193,40 @@ mod tests {
                 assert!(d <= 1e-13 * scale, "({i}, {j}): {d:e} of {scale}");
             }
         }
+    }
+
+    /// The double-double Cholesky factor on rayon's threads (by panels, from order
+    /// `dd::PAR_MIN_ORDER` on) is the sequential one to the last bit, and `L Lᵀ` gives the
+    /// matrix back to double-double rounding.
+    #[test]
+    fn cholesky_on_threads_is_the_sequential_one() {
+        let n = 420;
+        // Symmetric, entries in [−½, ½) plus n/2 on the diagonal: diagonally dominant,
+        // so positive definite.
+        let mut next = crate::testing::uniform();
+        let b = dd::Sq::<D>::from_fn(n, |_, _| D::from_f64(next()));
+        let a = dd::Sq::<D>::from_fn(n, |i, j| {
+            let v = b[(i.max(j), i.min(j))];
+            if i == j {
+                v + D::from_f64(0.5 * n as f64)
+            } else {
+                v
+            }
+        });
+        let seq = dd::cholesky_in(&a, false).expect("positive definite");
+        let par = dd::cholesky_in(&a, true).expect("positive definite");
+        assert_eq!(bits(&seq.l), bits(&par.l));
+        let mut worst = 0.0f64;
+        for j in (0..n).step_by(37) {
+            for i in j..n {
+                let mut v = D::ZERO;
+                for k in 0..=j {
+                    v += seq.l[(i, k)] * seq.l[(j, k)];
+                }
+                worst = worst.max((v - a[(i, j)]).hi().abs());
+            }
+        }
+        assert!(worst < 1e-28, "‖L Lᵀ − A‖ = {worst:e}");
     }
 
     /// A deadline that has passed stops the Schur complement (the end game's iteration is
