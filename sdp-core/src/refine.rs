@@ -1935,7 +1935,8 @@ mod dd {
     /// Columns per panel of [`cholesky_in`] on threads: the updates inside a panel are
     /// sequential, about `1.5 PANEL / n` of the work (a tenth at control5's n = 351), and
     /// each panel costs one wake-up of the pool. Measured 2026-12-17 (AMD EPYC, 2-core KVM,
-    /// side by side, best of 7): control5's factor 8.4 → 6.0 ms, qap6's 2.5 → 1.8 ms.
+    /// side by side, best of 7): control5's factor 8.4 → 6.0 ms, qap6's 2.5 → 1.8 ms (since
+    /// the eight-lane `axpy`, only from [`PAR_MIN_ORDER`] on).
     const PANEL: usize = 16;
 
     /// Smallest order for which [`cholesky_in`] shares its panels' updates among the
