@@ -537,14 +537,20 @@ pub(crate) fn predictor_step(
 /// SDPLIB file and the paper's two with the same status, the double-precision iteration
 /// counts the same but qap6's (36 → 37). Over each file and 12 renumberings of its
 /// constraints, all `optimal` as before, with double-double iterations per solve: gpp100
-/// 2.6 → 2.2, qap6 23.5 → 22.2, control2 0 → 0.2, control3 3.0 → 3.0. Order 12 or 24 made
-/// no difference; a tolerance of 3e-2 sent gpp100 (in its file's ordering) to the end game
-/// (1.21e9 instructions instead of 2.98e8).
+/// 2.6 → 2.2, qap6 23.5 → 22.2, control2 0 → 0.2, control3 3.0 → 3.0; over 25 orderings
+/// control4 1.3 → 1.4 and control5 2.5 → 3.8 (its double phase loses `𝒜(X) = b` one
+/// iteration sooner in some orderings). Order 12 or 24 made no difference; a tolerance of
+/// 3e-2, 3e-3 or 1e-3 sent gpp100 (in its file's ordering) to the end game (1.21e9
+/// instructions instead of 2.98e8 at 3e-2). Over the orderings, 1e-3 kept control5 at 2.6
+/// but sent gpp100 to the end game in more of them; mean in-process times over 11 problems'
+/// orderings against the exact step, geometric mean, 0.95 with 1e-2 and 0.97 with 1e-3.
 const PREDICTOR_LANCZOS_MIN_ORDER: usize = 16;
 
 /// See [`PREDICTOR_LANCZOS_MIN_ORDER`].
 const PREDICTOR_LANCZOS_TOLERANCE: f64 = 1e-2;
 
+/// [`max_step`] with dense blocks from order `lanczos_min_order` on taken by Lanczos, its
+/// Ritz value settled to `lanczos_tolerance`.
 fn max_step_to(
     a: &[BlockValue],
     fac: &Factor,
@@ -669,8 +675,8 @@ const LANCZOS_MAX_STEPS: usize = 60;
 /// never below `λmin`, so the step it gives is longer than the boundary's by that relative
 /// error at most — for a step taken, far inside the fraction `1 − γ ≥ 0.01` the steps keep
 /// from the boundary, and every new point must still pass its Cholesky factorisation
-/// (`step_inside`). `q` (Lanczos vectors)
-/// and `tmp` (two work columns) are `n × n` scratch; `d`, `e` hold the tridiagonal matrix.
+/// (`step_inside`). `q` (Lanczos vectors) and `tmp` (two work columns) are `n × n`
+/// scratch; `d`, `e` hold the tridiagonal matrix.
 fn lanczos_min_eigenvalue(
     l: MatRef<'_, f64>,
     da: MatRef<'_, f64>,
