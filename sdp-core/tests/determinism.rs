@@ -76,6 +76,26 @@ fn two_thread_solves_are_bit_identical() {
     }
 }
 
+/// The double-double end game on two threads (its Schur columns, and the step lengths of `X`
+/// and `Z` side by side) gives the answer of one thread to the last bit: control3 (its end
+/// game's iteration cost ≈ 3e6 multiply-adds, above the threads' 1e6) and control4 (≈ 1.1e7),
+/// which end in 3 and 2 double-double iterations on this ordering.
+#[test]
+fn end_game_on_two_threads_is_the_sequential_one() {
+    let one = Settings::builder().threads(1).build().unwrap();
+    let two = Settings::builder().threads(2).build().unwrap();
+    for name in ["control3.dat-s", "control4.dat-s"] {
+        let p = sdplib(name);
+        let a = solve(&p, &one).unwrap();
+        assert!(
+            a.info.extended_iterations > 0,
+            "{name}: the end game must run for this test to mean anything"
+        );
+        let b = solve(&p, &two).unwrap();
+        assert_bit_identical(name, &a, &b);
+    }
+}
+
 /// More threads than cores run on as many workers as there are cores, with the same answer
 /// (5,000 requested started 5,000 threads before: 18.5 s for control1's 4 ms).
 #[test]
