@@ -630,48 +630,6 @@ fn max_step<T: Real>(
     alpha
 }
 
-/// One side's arguments of [`max_step`]: the iterate, its factors, the direction, the cap
-/// and the scratch.
-type StepSide<'a, T> = (
-    &'a [DBlock<T>],
-    &'a [Option<dd::Llt<T>>],
-    &'a [DBlock<T>],
-    f64,
-    &'a mut StepScratches<T>,
-);
-
-/// [`max_step`] for `X` and for `Z`; with `parallel`, side by side on rayon's threads (each
-/// with flush-to-zero and in code compiled with AVX2 and FMA, as [`schur_columns_par`]'s
-/// columns): the two are independent, so the steps are the same to the last bit either way.
-#[inline(always)]
-fn max_steps<T: Real>(parallel: bool, xs: StepSide<'_, T>, zs: StepSide<'_, T>) -> (f64, f64) {
-    if !parallel {
-        return (
-            max_step(xs.0, xs.1, xs.2, xs.3, xs.4),
-            max_step(zs.0, zs.1, zs.2, zs.3, zs.4),
-        );
-    }
-    let fma = kernel::has_avx2();
-    let run = move |(a, l, d, cap, sc): StepSide<'_, T>| {
-        let _ftz = FlushDenormals::new();
-        #[cfg(target_arch = "x86_64")]
-        if fma {
-            // SAFETY: the CPU has AVX2 and FMA (checked above).
-            return unsafe { max_step_fma((a, l, d, cap, sc)) };
-        }
-        let _ = fma;
-        max_step(a, l, d, cap, sc)
-    };
-    rayon::join(|| run(xs), || run(zs))
-}
-
-/// [`max_step`] compiled with AVX2 and FMA, for rayon's workers (see [`max_steps`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn max_step_fma<T: Real>((a, l, da, cap, scratch): StepSide<'_, T>) -> f64 {
-    max_step(a, l, da, cap, scratch)
-}
-
 /// The HKM Schur complement `Mᵢⱼ = Σ_blocks ⟨Aᵢ, X Aⱼ W⟩` in double-double, column by
 /// column: `G = X[:, rows] (Aⱼ W)[rows, :]` on the nonzero rows of
 /// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. With `parallel`, the columns are shared among rayon's
@@ -1229,11 +1187,8 @@ fn iterate<T: Real>(
         mmat: &mmat,
     };
     let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None, tmp);
-    let (ap, ad) = max_steps(
-        parallel,
-        (x, &lx, &dxa, 1.0, &mut work.sx),
-        (z, &lz, &dza, 1.0, &mut work.sz),
-    );
+    let ap = max_step(x, &lx, &dxa, 1.0, &mut work.sx);
+    let ad = max_step(z, &lz, &dza, 1.0, &mut work.sz);
     let mu_aff = inner_of_steps(x, T::from_f64(ap), &dxa, z, T::from_f64(ad), &dza) / nn;
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
     let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
@@ -1269,12 +1224,8 @@ fn iterate<T: Real>(
         tmp,
     );
     let gamma = 0.9 + 0.09 * ap.min(ad);
-    let (ap, ad) = max_steps(
-        parallel,
-        (x, &lx, &dx, 1.0 / gamma, &mut work.sx),
-        (z, &lz, &dz, 1.0 / gamma, &mut work.sz),
-    );
-    let (ap, ad) = ((gamma * ap).min(1.0), (gamma * ad).min(1.0));
+    let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma, &mut work.sx)).min(1.0);
+    let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma, &mut work.sz)).min(1.0);
     // One step length for both sides, as on the infeasible central path: with η = σ both
     // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
     // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
