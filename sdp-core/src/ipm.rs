@@ -12,9 +12,9 @@ use crate::solution::{
 };
 use crate::stdform::{Prepared, StdForm};
 use crate::work::{
-    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, predictor_step,
-    scale_sub_into, sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor,
-    SolveBufs, Workspace,
+    axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
+    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, StepUse,
+    Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -757,8 +757,8 @@ pub(crate) fn run(
                 let dy = dir.solve(target, None, &mut bufs, &mut dx, &mut dz);
                 let t_step = Instant::now();
                 let steps = (
-                    max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws),
-                    max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws),
+                    max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws, StepUse::Taken),
+                    max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws, StepUse::Taken),
                 );
                 phases.step_length_seconds += t_step.elapsed().as_secs_f64();
                 if raised == CENTRING_RAISES || gamma * steps.0.min(steps.1) >= 1.0 {
@@ -772,8 +772,8 @@ pub(crate) fn run(
             // Predictor.
             let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
             let t_step = Instant::now();
-            let ap = predictor_step(&x, &fx, &dxa, 1.0, &mut ws);
-            let ad = predictor_step(&z, &fz, &dza, 1.0, &mut ws);
+            let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws, StepUse::Predictor);
+            let ad = max_step(&z, &fz, &dza, 1.0, &mut ws, StepUse::Predictor);
             phases.step_length_seconds += t_step.elapsed().as_secs_f64();
             let mu_aff = inner_of_steps(&x, ap, &dxa, &z, ad, &dza) / ctx.n;
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
@@ -799,8 +799,8 @@ pub(crate) fn run(
         let t_step = Instant::now();
         let (apm, adm) = centred_steps.unwrap_or_else(|| {
             (
-                max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws),
-                max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws),
+                max_step(&x, &fx, &dx, 1.0 / gamma, &mut ws, StepUse::Taken),
+                max_step(&z, &fz, &dz, 1.0 / gamma, &mut ws, StepUse::Taken),
             )
         });
         phases.step_length_seconds += t_step.elapsed().as_secs_f64();
@@ -1531,7 +1531,7 @@ fn project_primal(
         op_at_into(sf, &u, &mut bufs.aty);
         triple_blocks(&mut bufs.base, x, &bufs.aty, x, &mut bufs.tmp2, parallel);
         sym_in_place(&mut bufs.base);
-        let t = (0.5 * max_step(x, fx, &bufs.base, 2.0, ws)).min(1.0);
+        let t = (0.5 * max_step(x, fx, &bufs.base, 2.0, ws, StepUse::Taken)).min(1.0);
         if !(t > 0.0) {
             return;
         }

@@ -491,47 +491,23 @@ impl Factor {
     }
 }
 
-/// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
-///
-/// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`. A block
-/// with `A + αΔA ≻ 0` for the best `α` so far (one Cholesky factorisation) cannot lower it
-/// and is dismissed before its `L⁻¹ ΔA L⁻ᵀ` is formed; so is, with one Sturm count, a block
-/// whose `λmin` is above `−1/α`.
-pub(crate) fn max_step(
-    a: &[BlockValue],
-    fac: &Factor,
-    da: &[BlockValue],
-    cap: f64,
-    ws: &mut Workspace,
-) -> f64 {
-    max_step_to(a, fac, da, cap, ws, (LANCZOS_MIN_ORDER, LANCZOS_TOLERANCE))
+/// What a step length from [`max_step`] is for, which sets how exactly the `λmin` of a
+/// large block is found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum StepUse {
+    /// A step that is taken: dense blocks from order [`LANCZOS_MIN_ORDER`] on by Lanczos
+    /// settled to [`LANCZOS_TOLERANCE`], smaller ones formed and reduced exactly.
+    Taken,
+    /// The predictor's, which is never taken: it only sets σ and the fraction γ of the
+    /// corrector's step (Mehrotra's heuristic), for which two digits are plenty. Dense blocks
+    /// from order [`PREDICTOR_LANCZOS_MIN_ORDER`] on take `λmin` by Lanczos settled to
+    /// [`PREDICTOR_LANCZOS_TOLERANCE`] instead of the formed `L⁻¹ ΔA L⁻ᵀ` and its
+    /// tridiagonal reduction (`10n³/3`). A Ritz value is never below `λmin`, so the step is
+    /// at least the boundary's (see `predictor_step_is_the_boundary_to_two_digits`).
+    Predictor,
 }
 
-/// [`max_step`] for the predictor, whose step is never taken: it only sets σ and the
-/// fraction γ of the corrector's step (Mehrotra's heuristic), for which two digits are
-/// plenty. Dense blocks from order [`PREDICTOR_LANCZOS_MIN_ORDER`] on take `λmin` by
-/// Lanczos with Ritz values settled to [`PREDICTOR_LANCZOS_TOLERANCE`] instead of the
-/// formed `L⁻¹ ΔA L⁻ᵀ` and its tridiagonal reduction (`10n³/3`). A Ritz value is never
-/// below `λmin`, so the step is at least the boundary's (see
-/// `predictor_step_is_the_boundary_to_two_digits`).
-pub(crate) fn predictor_step(
-    a: &[BlockValue],
-    fac: &Factor,
-    da: &[BlockValue],
-    cap: f64,
-    ws: &mut Workspace,
-) -> f64 {
-    max_step_to(
-        a,
-        fac,
-        da,
-        cap,
-        ws,
-        (PREDICTOR_LANCZOS_MIN_ORDER, PREDICTOR_LANCZOS_TOLERANCE),
-    )
-}
-
-/// See [`predictor_step`]. Measured 2026-12-20 (AMD EPYC Zen 5, 2-core KVM), callgrind
+/// See [`StepUse::Predictor`]. Measured 2026-12-20 (AMD EPYC Zen 5, 2-core KVM), callgrind
 /// instructions of `lmi solve` against the exact predictor step: theta1 0.85, gpp100
 /// 0.86, mcp100 0.88, arch0 0.945, qap5 0.95, theta2 0.965, infd1 0.96, infp1 0.98; every
 /// SDPLIB file and the paper's two with the same status, the double-precision iteration
@@ -549,16 +525,24 @@ const PREDICTOR_LANCZOS_MIN_ORDER: usize = 16;
 /// See [`PREDICTOR_LANCZOS_MIN_ORDER`].
 const PREDICTOR_LANCZOS_TOLERANCE: f64 = 1e-2;
 
-/// [`max_step`] with dense blocks from order `lanczos_min_order` on taken by Lanczos, its
-/// Ritz value settled to `lanczos_tolerance`.
-fn max_step_to(
+/// `min(cap, largest α with A + α ΔA ⪰ 0)` given the Cholesky factor of `A`.
+///
+/// Per dense block this is `−1/λmin(L⁻¹ ΔA L⁻ᵀ)`. A block
+/// with `A + αΔA ≻ 0` for the best `α` so far (one Cholesky factorisation) cannot lower it
+/// and is dismissed before its `L⁻¹ ΔA L⁻ᵀ` is formed; so is, with one Sturm count, a block
+/// whose `λmin` is above `−1/α`.
+pub(crate) fn max_step(
     a: &[BlockValue],
     fac: &Factor,
     da: &[BlockValue],
     cap: f64,
     ws: &mut Workspace,
-    (lanczos_min_order, lanczos_tolerance): (usize, f64),
+    step: StepUse,
 ) -> f64 {
+    let (lanczos_min_order, lanczos_tolerance) = match step {
+        StepUse::Taken => (LANCZOS_MIN_ORDER, LANCZOS_TOLERANCE),
+        StepUse::Predictor => (PREDICTOR_LANCZOS_MIN_ORDER, PREDICTOR_LANCZOS_TOLERANCE),
+    };
     let mut alpha = cap;
     for (k, (blk, d)) in a.iter().zip(da).enumerate() {
         match (blk, d) {
@@ -958,7 +942,7 @@ mod tests {
 
     /// The predictor's step (Lanczos with a loose tolerance from order 16 on) against the
     /// exact boundary, from faer's full decomposition of `A + αΔA`: never shorter than it,
-    /// and within 2 % of it; below order 16 it is [`max_step`] to the last bit.
+    /// and within 2 % of it; below order 16 it is the taken step's to the last bit.
     #[test]
     fn predictor_step_is_the_boundary_to_two_digits() {
         for n in [6usize, 15, 16, 20, 37, 50, 70, 100] {
@@ -971,8 +955,15 @@ mod tests {
             let mut ws = Workspace::new(&blocks, 3, false);
             let mut fac = Factor::new(&blocks);
             assert!(fac.factor(&blocks, None, &mut ws, false));
-            let exact = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
-            let rough = predictor_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
+            let exact = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws, StepUse::Taken);
+            let rough = max_step(
+                &blocks,
+                &fac,
+                &dirs,
+                f64::INFINITY,
+                &mut ws,
+                StepUse::Predictor,
+            );
             let at = |t: f64| lam_min(&(&a + &d * faer::Scale(t)));
             assert!(
                 at(0.999 * exact) > 0.0 && at(1.001 * exact) < 0.0,
@@ -1010,20 +1001,27 @@ mod tests {
             let mut ws = Workspace::new(&blocks, 3, false);
             let mut fac = Factor::new(&blocks);
             assert!(fac.factor(&blocks, None, &mut ws, false));
-            let alpha = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws);
+            let alpha = max_step(&blocks, &fac, &dirs, f64::INFINITY, &mut ws, StepUse::Taken);
             assert!(alpha.is_finite() && alpha > 0.0, "n = {n}: {alpha}");
             let at = |t: f64| lam_min(&(&a + &d * faer::Scale(t)));
             assert!(at(0.999 * alpha) > 0.0, "n = {n}: inside");
             assert!(at(1.001 * alpha) < 0.0, "n = {n}: outside");
             // A cap below the boundary is returned as it is.
-            let capped = max_step(&blocks, &fac, &dirs, 0.5 * alpha, &mut ws);
+            let capped = max_step(&blocks, &fac, &dirs, 0.5 * alpha, &mut ws, StepUse::Taken);
             assert_eq!(capped, 0.5 * alpha);
             // The diagonal block limits when its ratio is smaller.
             let dirs2 = vec![
                 BlockValue::Dense(d.clone()),
                 BlockValue::Diag(vec![-4.0 / (0.25 * alpha), 0.5]),
             ];
-            let a2 = max_step(&blocks, &fac, &dirs2, f64::INFINITY, &mut ws);
+            let a2 = max_step(
+                &blocks,
+                &fac,
+                &dirs2,
+                f64::INFINITY,
+                &mut ws,
+                StepUse::Taken,
+            );
             assert!((a2 - 0.125 * alpha).abs() <= 1e-14 * alpha, "n = {n}: {a2}");
         }
     }
@@ -1104,14 +1102,14 @@ mod tests {
             let mut ws = Workspace::new(&a, 3, false);
             let mut fac = Factor::new(&a);
             assert!(fac.factor(&a, None, &mut ws, false));
-            let together = max_step(&a, &fac, &d, 1e6, &mut ws);
+            let together = max_step(&a, &fac, &d, 1e6, &mut ws, StepUse::Taken);
             let mut alone = f64::INFINITY;
             for k in 0..3 {
                 let (ak, dk) = (vec![a[k].clone()], vec![d[k].clone()]);
                 let mut wk = Workspace::new(&ak, 3, false);
                 let mut fk = Factor::new(&ak);
                 assert!(fk.factor(&ak, None, &mut wk, false));
-                alone = alone.min(max_step(&ak, &fk, &dk, 1e6, &mut wk));
+                alone = alone.min(max_step(&ak, &fk, &dk, 1e6, &mut wk, StepUse::Taken));
             }
             assert!(
                 (together - alone).abs() <= 1e-13 * alone,
