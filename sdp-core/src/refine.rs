@@ -1965,7 +1965,7 @@ mod dd {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
         }
-        let panel = if parallel && n >= PAR_MIN_ORDER.max(4 * PANEL) {
+        let panel = if parallel && n >= PAR_MIN_ORDER {
             PANEL
         } else {
             n.max(1)
