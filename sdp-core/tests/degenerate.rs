@@ -392,6 +392,26 @@ fn enormous_declared_sizes_are_refused_before_allocating() {
     let p = b.build().unwrap();
     let msg = solve(&p, &s).unwrap_err().to_string();
     assert!(msg.contains("Schur complement of m = 100000"), "{msg}");
+    // Three million blocks of order 2, a 6 MB SDPA file: each block's buffers are padded
+    // (128 bytes a 2×2 matrix) and carry ~2 kB of bookkeeping per precision, about 14 kB in
+    // all. Until 2026-12-20 the estimate counted 32 entries a matrix (9.4 GB in all), the
+    // solve was let through, and under a 16 GB address-space limit it aborted in an
+    // allocation failure after 46 s; now 42 GB is estimated and it is refused at once.
+    let k = 3_000_000;
+    let text = format!(
+        "1\n{k}\n{}\n1.0\n1 1 1 1 1.0\n0 1 1 1 1.0\n",
+        "2 ".repeat(k)
+    );
+    let many = sdp_core::sdpa::read_str(&text).unwrap();
+    let sixteen = Settings::builder().memory_limit(16 << 30).build().unwrap();
+    match solve(&many, &sixteen) {
+        Err(e @ SolveError::TooLarge { needed, .. }) => {
+            assert!(needed > 30 << 30, "{e}");
+            assert!(e.to_string().contains("the dense blocks"), "{e}");
+        }
+        other => panic!("not refused: {other:?}"),
+    }
+    drop(many);
     // Default settings: the physical memory is the limit (on machines that report it).
     if sdp_core::memory::physical_memory().is_some() {
         assert!(matches!(
