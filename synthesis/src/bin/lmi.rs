@@ -18,6 +18,10 @@ mod demo;
 mod design;
 #[path = "lmi/heap.rs"]
 mod heap;
+
+/// See [`heap::Heap`].
+#[global_allocator]
+static HEAP: heap::Heap = heap::Heap;
 #[path = "lmi/mip.rs"]
 mod mip;
 #[path = "lmi/report.rs"]
