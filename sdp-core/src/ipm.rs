@@ -429,8 +429,11 @@ pub(crate) fn run(
         xi.push(xb);
         eta.push(zb);
     }
+    let t_start_point = Instant::now();
     let mut x = identity(sf, &xi);
     let mut z = identity(sf, &eta);
+    // What allocating and writing two block vectors took (see SETUP_BLOCK_VECTORS).
+    let start_point_seconds = t_start_point.elapsed().as_secs_f64();
     let mut y = vec![0.0; m];
     // A warm start replaces it when it maps to an interior point of this problem's scaling.
     let mut warm_started = false;
@@ -486,7 +489,6 @@ pub(crate) fn run(
     let mut best_worst: Option<f64> = None;
     // The previous iterate's primal infeasibility (see LOST_FEASIBILITY_FACTOR).
     let mut previous_primal = f64::INFINITY;
-    let mut previous_tick = start.elapsed().as_secs_f64();
     let mut dependent_cert = if keep.len() < m {
         dependent_certificate(problem, keep, settings)
     } else {
@@ -503,9 +505,39 @@ pub(crate) fn run(
             .tol_gap
             .max(settings.tol_primal)
             .max(settings.tol_dual);
+    let mut phases = PhaseTimes::default();
+    // What returning an answer will take (see FINISH_STARTING_POINTS).
+    let finish_seconds = FINISH_STARTING_POINTS * start_point_seconds;
+    // The time limit in the set-up: stop with the starting point when the limit has passed,
+    // or when the iterations' buffers (SETUP_BLOCK_VECTORS block vectors, each about as
+    // costly as one of the starting point's two) and the answer would end more than 5 %
+    // past it.
+    if let Some(t) = settings.time_limit {
+        let now = start.elapsed().as_secs_f64();
+        let buffers = 0.5 * SETUP_BLOCK_VECTORS * start_point_seconds;
+        if now >= t || now + buffers + finish_seconds > 1.05 * t {
+            phases.setup_seconds = now;
+            let meas = ctx.measures(&x, &y, &z);
+            let mut sol = finish(
+                &ctx,
+                Status::TimeLimit,
+                x,
+                y,
+                z,
+                meas,
+                0,
+                0,
+                None,
+                start,
+                phases,
+            );
+            sol.info.warm_started = warm_started;
+            return sol;
+        }
+    }
     let mut meas = Measures::new(&ctx);
     // Buffers of the iterations, allocated once.
-    let mut phases = PhaseTimes::default();
+    let t_buffers = Instant::now();
     let assembly_flops = red.assembly_flops();
     let chol_flops = (red.m as f64).powi(3) / 3.0;
     let mut ws = Workspace::new(&x, red.m, parallel);
@@ -523,7 +555,11 @@ pub(crate) fn run(
     let mut dz = zeros_like(&x);
     let mut rp_red = vec![0.0; red.m];
     let mut rp_after = vec![0.0; m];
+    // The first iteration touches every one of them at least once: what allocating them
+    // took is the time limit's estimate of that iteration (see the check in the loop).
+    let mut last_iteration = t_buffers.elapsed().as_secs_f64();
     phases.setup_seconds = start.elapsed().as_secs_f64();
+    let mut previous_tick = phases.setup_seconds;
     loop {
         ctx.measures_into(&x, &y, &z, &mut meas);
         if verbose {
@@ -665,9 +701,11 @@ pub(crate) fn run(
             // Stop at the limit, or before it when one more iteration (as long as the last
             // one) would end more than 5 % past it.
             let now = start.elapsed().as_secs_f64();
-            let last_iteration = now - previous_tick;
+            if iterations > 0 {
+                last_iteration = now - previous_tick;
+            }
             previous_tick = now;
-            if now >= t || (iterations > 0 && now + last_iteration > 1.05 * t) {
+            if now >= t || now + last_iteration + finish_seconds > 1.05 * t {
                 status = Status::TimeLimit;
                 break;
             }
@@ -1048,6 +1086,22 @@ pub(crate) fn run(
     }
     sol
 }
+
+/// The block vectors (one matrix or diagonal per block, like `X`) that the iterations'
+/// buffers take, counted in allocation time: the set-up stops at the time limit when
+/// allocating them, estimated as this many times half of what the starting point's `X` and
+/// `Z` took, would end more than 5 % past it. Measured 2026-12-20 (2-core AMD EPYC): the
+/// buffers took 8.1, 8.2 and 8.5 times the starting point's pair on 2,000, 20,000 and
+/// 200,000 dense blocks of order 2 (390 ms against 48 ms for the largest), 7.6 on mcp100;
+/// counted here as 10 times, so the estimate errs on the early side.
+const SETUP_BLOCK_VECTORS: f64 = 20.0;
+
+/// Returning an answer (the iterate in the user's units, two block vectors, and the cone
+/// errors, an eigenvalue computation per block) is estimated at this many times what the
+/// starting point's `X` and `Z` took, for the time limit's checks. Measured 2026-12-20 on
+/// 200,000 dense blocks of order 2: 170 ms against 48 ms (the measures 83 ms, the
+/// user's units 57 ms, the cone errors 30 ms).
+const FINISH_STARTING_POINTS: f64 = 4.0;
 
 /// The primal projection after a step runs when the step left a primal infeasibility
 /// (DIMACS error 1) above this fraction of the tolerance.

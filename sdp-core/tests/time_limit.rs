@@ -5,10 +5,12 @@
 //! `SLACK` = 50 ms is for process noise, not for the solver: on the shared 2-core CI machine
 //! a thread can wait a scheduler time slice or two (tens of ms under load) before it runs
 //! again, and `solve` also frees the iterates after the check. The limit is checked once per
-//! interior-point iteration (ipm.rs), so a problem whose single iteration (or set-up) takes
-//! longer than `0.1 × limit + SLACK` would overshoot: the problems here are chosen so that
-//! one iteration takes a few ms to ~30 ms (measured, see the robustness report), and the
-//! measured overshoot is printed. `TIME_LIMIT_RUNS=20` repeats each solve for a measurement.
+//! interior-point iteration (ipm.rs), stopping before an iteration as long as the last one
+//! (the first: as long as allocating the buffers) would end past it, and once in the set-up,
+//! before the iterations' buffers are allocated (see `time_limit_is_honoured_when_the_set_up_is_long`).
+//! The SDPLIB problems here take a few ms to ~30 ms an iteration (measured, see the
+//! robustness report), and the measured overshoot is printed. `TIME_LIMIT_RUNS=20` repeats
+//! each solve for a measurement.
 
 mod common;
 
@@ -45,9 +47,10 @@ fn check(name: &str, p: &Problem, limit: f64, threads: usize, late: &mut Vec<Str
             let sol = solve(p, &s).unwrap();
             let elapsed = t0.elapsed().as_secs_f64();
             eprintln!(
-                "{name}: limit {limit} s, threads {threads}: {} after {} iterations, elapsed {elapsed:.4} s (overshoot {:+.1} ms)",
+                "{name}: limit {limit} s, threads {threads}: {} after {} iterations, elapsed {elapsed:.4} s (solve {:.4} s, overshoot {:+.1} ms)",
                 sol.status,
                 sol.info.iterations,
+                sol.info.solve_seconds,
                 1e3 * (elapsed - limit)
             );
             if sol.status != Status::TimeLimit && elapsed <= 1.1 * limit + SLACK && limit > 0.05 {
@@ -99,6 +102,47 @@ fn time_limit_is_honoured_within_ten_percent() {
         for &threads in threads {
             worst = worst.max(check(name, &p, limit(default), threads, &mut late));
         }
+    }
+    eprintln!("worst overshoot: {:+.1} ms", 1e3 * worst);
+    assert!(late.is_empty(), "{late:#?}");
+}
+
+/// `k` dense blocks of order 2, each with `x₁ I + 0.25 x₁ (E₁₂ + E₂₁) ⪰ diag(f, 0)`: a
+/// problem whose set-up and iterations are dominated by per-block work (60,000 blocks: about
+/// 0.15 s to the starting point, 0.2–0.3 s for the iterations' buffers, 0.1–0.2 s an
+/// iteration; 13 iterations, 2.5 s, to `optimal`).
+fn many_small_blocks(k: usize) -> Problem {
+    let mut b = sdp_core::ProblemBuilder::new(vec![sdp_core::Block::Psd(2); k], 1);
+    b.set_objective(0, 1.0).unwrap();
+    for blk in 0..k {
+        b.add_entry(1, blk, 0, 0, 1.0).unwrap();
+        b.add_entry(1, blk, 1, 1, 1.0).unwrap();
+        b.add_entry(1, blk, 0, 1, 0.25).unwrap();
+        b.add_entry(0, blk, 0, 0, (blk % 97) as f64 / 97.0).unwrap();
+    }
+    b.build().unwrap()
+}
+
+/// The limit holds where the set-up is long too: with 60,000 small blocks, building the
+/// iterations' buffers takes longer than an iteration of most problems, and before
+/// 2026-12-20 the limit was first checked after them (200,000 blocks: 1.85 s for a 0.5 s
+/// limit). The set-up now stops with the starting point when the buffers and the answer
+/// would end past the limit, and the first iteration is estimated by the buffers' time. A
+/// limit below the time to the starting point and back (the standard form, the independence
+/// test, the answer in the user's units: about 0.2 s here) ends at that time.
+#[test]
+fn time_limit_is_honoured_when_the_set_up_is_long() {
+    let p = many_small_blocks(60_000);
+    let mut late = Vec::new();
+    let mut worst = f64::NEG_INFINITY;
+    for default in [0.6, 1.2] {
+        worst = worst.max(check(
+            "60,000 blocks of order 2",
+            &p,
+            limit(default),
+            1,
+            &mut late,
+        ));
     }
     eprintln!("worst overshoot: {:+.1} ms", 1e3 * worst);
     assert!(late.is_empty(), "{late:#?}");

@@ -204,7 +204,10 @@ mod allocator_tests {
                     assert!(std::slice::from_raw_parts(z, size).iter().all(|&b| b == 0));
                     Heap.dealloc(z, layout);
                     let p = Heap.alloc(layout);
-                    assert!(!p.is_null() && (p as usize).is_multiple_of(align), "{size} {align}");
+                    assert!(
+                        !p.is_null() && (p as usize).is_multiple_of(align),
+                        "{size} {align}"
+                    );
                     p.write_bytes(tag, size);
                     live.push((p, layout, tag));
                 }
