@@ -975,14 +975,20 @@ pub(crate) fn run(
             .min(end_game_budget(dd_cost, phases.schur_flops, settings))
             .min(settings.max_iterations - iterations);
         let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
-        let (nx, ny, nz, k) = refine::run(&eg, sx, sy, sz, budget, |x, y, z, restart| {
-            if restart {
-                // A higher-precision phase starts: its stall count starts afresh.
-                (eg_best, eg_since) = (f64::INFINITY, 0);
-            }
-            let me = ctx.measures(x, y, z);
-            if verbose {
-                eprintln!(
+        let rerun_below = refine::RERUN_WITHIN
+            * settings
+                .tol_gap
+                .max(settings.tol_primal)
+                .max(settings.tol_dual);
+        let (nx, ny, nz, k) =
+            refine::run(&eg, sx, sy, sz, budget, rerun_below, |x, y, z, restart| {
+                if restart {
+                    // A higher-precision phase starts: its stall count starts afresh.
+                    (eg_best, eg_since) = (f64::INFINITY, 0);
+                }
+                let me = ctx.measures(x, y, z);
+                if verbose {
+                    eprintln!(
                     "{:>3}x {:>14.7e} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>6} {:>6} {:>9.2e}",
                     "",
                     me.user_pobj,
@@ -994,41 +1000,41 @@ pub(crate) fn run(
                     "",
                     me.mu
                 );
-            }
-            // Accepted only if its rounding to `f64` keeps both matrices semidefinite, which
-            // `finish` checks in the user's units (see `cone_measures`).
-            if is_optimal(&me, settings) && cone_measures(&ctx, x, y, z) <= CONE_TOLERANCE {
-                reached = Some(Status::Optimal);
-                return refine::Verdict::Accept;
-            }
-            let now = start.elapsed().as_secs_f64();
-            let last_iteration = now - previous_tick;
-            previous_tick = now;
-            if settings
-                .time_limit
-                .is_some_and(|t| now >= t || now + last_iteration > 1.05 * t)
-            {
-                reached = Some(Status::TimeLimit);
-                return refine::Verdict::Stop;
-            }
-            // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
-            // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
-            // on to the iteration or time limit, so the iteration count depended on the
-            // machine's speed; the answer, the best iterate, does not change). On a small
-            // problem a double-double phase that stalls is run again in triple-double
-            // (`refine::run`), with the count reset above.
-            let w = worst_measure(&me);
-            if w < 0.9 * eg_best {
-                eg_best = w;
-                eg_since = 0;
-            } else {
-                eg_since += 1;
-                if eg_since >= END_GAME_STALL {
-                    return refine::Verdict::Stall;
                 }
-            }
-            refine::Verdict::Continue(w)
-        });
+                // Accepted only if its rounding to `f64` keeps both matrices semidefinite, which
+                // `finish` checks in the user's units (see `cone_measures`).
+                if is_optimal(&me, settings) && cone_measures(&ctx, x, y, z) <= CONE_TOLERANCE {
+                    reached = Some(Status::Optimal);
+                    return refine::Verdict::Accept;
+                }
+                let now = start.elapsed().as_secs_f64();
+                let last_iteration = now - previous_tick;
+                previous_tick = now;
+                if settings
+                    .time_limit
+                    .is_some_and(|t| now >= t || now + last_iteration > 1.05 * t)
+                {
+                    reached = Some(Status::TimeLimit);
+                    return refine::Verdict::Stop;
+                }
+                // Stop once END_GAME_STALL iterations in a row gained less than 10 % on the
+                // best worst measure (hinf5: no gain after its 22nd iteration, which then ran
+                // on to the iteration or time limit, so the iteration count depended on the
+                // machine's speed; the answer, the best iterate, does not change). On a small
+                // problem a double-double phase that stalls is run again in triple-double
+                // (`refine::run`), with the count reset above.
+                let w = worst_measure(&me);
+                if w < 0.9 * eg_best {
+                    eg_best = w;
+                    eg_since = 0;
+                } else {
+                    eg_since += 1;
+                    if eg_since >= END_GAME_STALL {
+                        return refine::Verdict::Stall;
+                    }
+                }
+                refine::Verdict::Continue(w)
+            });
         // Keep whichever is better: the end game's answer or the point it replaces.
         let me = ctx.measures(&nx, &ny, &nz);
         if reached == Some(Status::Optimal) || worst_measure(&me) < worst_measure(&meas) {

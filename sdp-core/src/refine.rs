@@ -851,6 +851,16 @@ pub(crate) struct EndGame<'a> {
 /// iterations at a few milliseconds (hinf5: 9.6e3).
 const TRIPLE_MAX_COST: f64 = 3e4;
 
+/// The triple-double rerun of [`run`] is made only when the double-double phase's best
+/// measure is within this many times the tolerance. Measured 2026-12-20 (AMD EPYC Zen 5) on
+/// hinf1–8, qap6, control1–4, truss1 and truss4, each file and its renumberings (261 solves)
+/// at the tolerances 1e-8 and 1e-7: every rerun that reached the tolerance started from a
+/// double-double best of at most 2.49 times it (hinf7 at 1e-8: 1.79e-8, 2.34e-8, 2.49e-8;
+/// hinf8 up to 1.53e-8; hinf5 at 1e-7: 1.05e-7), and none of the 41 from 5.4–10.5 times it
+/// did (hinf5 at 1e-8: best 5.4e-8–1.05e-7 before the rerun, 5.5e-8–9.8e-8 after, all
+/// `reduced_accuracy`). Skipping those saves hinf5 its 14 triple-double iterations.
+pub(crate) const RERUN_WITHIN: f64 = 4.0;
+
 /// Double-double iterations from `(x, y, z)`, with a callback judging each iterate's `f64`
 /// rounding ([`Verdict`]); on small problems ([`TRIPLE_MAX_COST`]) a double-double phase that
 /// stalls or fails is run again in triple-double ([`Q`]) from the same start, the callback told so by
@@ -874,6 +884,11 @@ const TRIPLE_MAX_COST: f64 = 3e4;
 /// (measured 2026-12-16 at 810f1be). The rerun is now in triple-double, which gives the
 /// same answers at less cost (see [`Q`]).
 ///
+/// The rerun is made only when the double-double phase's best measure is within
+/// `rerun_below` (the caller's [`RERUN_WITHIN`] times its tolerance): it retraces that
+/// phase's iterates to a few digits and gains a factor of 1.0–2.5 on the best measure, never
+/// more (see [`RERUN_WITHIN`]).
+///
 /// Runs at most `max_iter` iterations in all and returns the accepted iterate, or else the
 /// rounded iterate with the smallest measure seen (the starting point if none is better),
 /// and how many iterations ran.
@@ -883,6 +898,7 @@ pub(crate) fn run(
     y0: &[f64],
     z0: &[BlockValue],
     max_iter: usize,
+    rerun_below: f64,
     mut judge: impl FnMut(&[BlockValue], &[f64], &[BlockValue], bool) -> Verdict,
 ) -> (Vec<BlockValue>, Vec<f64>, Vec<BlockValue>, usize) {
     let _ftz = FlushDenormals::new();
@@ -890,7 +906,10 @@ pub(crate) fn run(
     let dd = phase::<D>(eg, x0, y0, z0, max_iter, small, &mut |x, y, z| {
         judge(x, y, z, false)
     });
-    let rerun = small && dd.iterations < max_iter && matches!(dd.end, End::Stall | End::Failed);
+    let rerun = small
+        && dd.iterations < max_iter
+        && matches!(dd.end, End::Stall | End::Failed)
+        && dd.worst <= rerun_below;
     if !rerun {
         let (xr, yr, zr) = dd.rounded;
         return (xr, yr, zr, dd.iterations);

@@ -75,3 +75,28 @@ fn a_stalled_end_game_stops_after_four_iterations_without_gain() {
         sol.info.iterations
     );
 }
+
+/// The triple-double rerun is made only when the double-double phase ended within
+/// `refine::RERUN_WITHIN` = 4 times the tolerance. On hinf5 at 1e-8 it ends near 6–8e-8 and
+/// the rerun never reached the tolerance from there (41 of 41 orderings `reduced_accuracy`
+/// with or without it), so it is not made: 22 extended iterations instead of 35, the answer
+/// still `reduced_accuracy` within 1.1e-7 and SDPLIB's 3.63e+02 by the README's rule. At
+/// 1e-7 the answer stays `optimal` (on the file the double-double phase reaches it; of 41
+/// orderings one needed the rerun, from 1.05 times the tolerance, and was still given it).
+#[test]
+fn the_rerun_is_made_only_near_the_tolerance() {
+    let p = sdplib("hinf5.dat-s");
+    let sol = solve(&p, &Settings::default()).unwrap();
+    assert_eq!(sol.status, Status::ReducedAccuracy);
+    let worst = sol.info.dimacs.iter().fold(0.0f64, |w, v| w.max(v.abs()));
+    assert!(worst <= 1.1e-7, "{:?}", sol.info.dimacs);
+    assert!((sol.primal_objective - 363.0).abs() <= 1.0);
+    assert!(
+        sol.info.extended_iterations <= 25,
+        "{} extended iterations: the rerun ran",
+        sol.info.extended_iterations
+    );
+    let loose = Settings::builder().tolerance(1e-7).build().unwrap();
+    let sol = solve(&p, &loose).unwrap();
+    assert_eq!(sol.status, Status::Optimal, "{:?}", sol.info.dimacs);
+}
