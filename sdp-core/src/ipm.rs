@@ -1836,10 +1836,18 @@ fn independent_constraints(sf: &StdForm, plan: Option<&GramPlan>) -> Vec<usize> 
     if m == 0 || m > GRAM_MAX_M {
         return all;
     }
-    let mut g = match plan {
-        Some(plan) => plan.gram(sf),
-        None => gram(sf),
+    let built;
+    let plan = match plan {
+        Some(plan) => plan,
+        None => {
+            built = GramPlan::of(sf);
+            &built
+        }
     };
+    if plan.independent_by_structure(sf) {
+        return all;
+    }
+    let mut g = plan.gram(sf);
     let dmax = (0..m).map(|i| g[(i, i)]).fold(0.0f64, f64::max);
     if !(dmax > 0.0) {
         return all;
@@ -1886,6 +1894,10 @@ fn gram(sf: &StdForm) -> Mat<f64> {
 #[derive(Clone, Debug)]
 pub(crate) struct GramPlan {
     blocks: Vec<GramBlock>,
+    /// The entries that are alone at their position in their block, as `(var, block, k, t)`:
+    /// the entry `upper[t]` of the block's `cons[k]`, of variable `var` (see
+    /// [`GramPlan::independent_by_structure`]).
+    alone: Vec<(usize, usize, usize, usize)>,
 }
 
 /// One block of a [`GramPlan`].
@@ -1914,10 +1926,12 @@ fn gram_weight(a: usize, b: usize) -> f64 {
 impl GramPlan {
     /// The plan of `sf`'s structure.
     fn of(sf: &StdForm) -> Self {
+        let mut alone = Vec::new();
         let blocks = sf
             .blocks
             .iter()
-            .map(|bd| {
+            .enumerate()
+            .map(|(blk, bd)| {
                 let mut pos = crate::stdform::PairMap::<usize>::default();
                 let mut at: Vec<Vec<(usize, usize, usize, f64)>> = Vec::new();
                 for (k, cb) in bd.cons.iter().enumerate() {
@@ -1930,6 +1944,11 @@ impl GramPlan {
                         at[p].push((cb.var, k, t, gram_weight(a, b)));
                     }
                 }
+                alone.extend(
+                    at.iter()
+                        .filter(|l| l.len() == 1)
+                        .map(|l| (l[0].0, blk, l[0].1, l[0].2)),
+                );
                 let sparse_cost: f64 = at.iter().map(|l| (l.len() * l.len()) as f64).sum();
                 let dense_cost = (at.len() * bd.cons.len() * bd.cons.len()) as f64;
                 if sparse_cost <= 0.2 * dense_cost {
@@ -1954,7 +1973,42 @@ impl GramPlan {
                 }
             })
             .collect();
-        GramPlan { blocks }
+        GramPlan { blocks, alone }
+    }
+
+    /// Whether every constraint of `sf` (whose structure the plan was made for) is
+    /// independent of the others by its sparsity alone: it has an entry at a position where
+    /// no other constraint has one, large enough that the pivoted Cholesky factorisation of
+    /// the Gram matrix in [`independent_constraints`] would keep it. `Aᵢ`'s distance to the
+    /// span of the others is then at least that entry (weighted as in the Gram matrix), so
+    /// every pivot passes the rank test `L²ₖₖ > 1e-12 max ‖Aᵢ‖²`; the entry is asked to pass
+    /// it 100 times over (1e-10), so that rounding cannot decide. The Gram matrix (theta2:
+    /// 498 × 498, 3 ms of a 41 ms solve) is then not formed. Values are read now, not when
+    /// the plan was made: a re-solve may have new data.
+    fn independent_by_structure(&self, sf: &StdForm) -> bool {
+        let m = sf.m;
+        let mut norm2 = vec![0.0f64; m];
+        for bd in &sf.blocks {
+            for cb in &bd.cons {
+                norm2[cb.var] += cb
+                    .upper
+                    .iter()
+                    .map(|&(a, b, v)| (gram_weight(a, b) * v).powi(2))
+                    .sum::<f64>();
+            }
+        }
+        let dmax = norm2.iter().copied().fold(0.0f64, f64::max);
+        if !(dmax > 0.0 && dmax.is_finite()) {
+            return false;
+        }
+        let mut owned = vec![false; m];
+        for &(var, blk, k, t) in &self.alone {
+            let (a, b, v) = sf.blocks[blk].cons[k].upper[t];
+            if (gram_weight(a, b) * v).powi(2) > 1e-10 * dmax {
+                owned[var] = true;
+            }
+        }
+        owned.iter().all(|&o| o)
     }
 
     /// The Gram matrix of `sf`, whose structure the plan was made for.
@@ -2009,5 +2063,98 @@ impl GramPlan {
             }
         }
         g
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ProblemBuilder;
+
+    /// The standard form of `blocks` with constraints given as `(var, block, row, col, value)`.
+    fn form(
+        blocks: Vec<Block>,
+        m: usize,
+        entries: &[(usize, usize, usize, usize, f64)],
+    ) -> StdForm {
+        let mut b = ProblemBuilder::new(blocks, m);
+        for i in 0..m {
+            b.set_objective(i, 1.0).unwrap();
+        }
+        for &(var, blk, r, c, v) in entries {
+            b.add_entry(var + 1, blk, r, c, v).unwrap();
+        }
+        let p = b.build().unwrap();
+        StdForm::new(&p, &Scaling::identity(&p))
+    }
+
+    /// A constraint with an entry where no other constraint has one is independent of them;
+    /// when every constraint has one, the Gram matrix is not needed, and the answer is the
+    /// one the pivoted Cholesky factorisation gives (all kept). Without such an entry for
+    /// every constraint, or with one too small to pass the rank test by a wide margin, the
+    /// Gram matrix decides, and a dependent constraint is still dropped.
+    #[test]
+    fn constraints_with_a_position_of_their_own_are_independent() {
+        // theta-like: X₀₀ + X₁₁ + X₂₂ (trace), X₀₁, X₁₂ — every one owns a position.
+        let sf = form(
+            vec![Block::Psd(3)],
+            3,
+            &[
+                (0, 0, 0, 0, 1.0),
+                (0, 0, 1, 1, 1.0),
+                (0, 0, 2, 2, 1.0),
+                (1, 0, 0, 1, 1.0),
+                (2, 0, 1, 2, 1.0),
+            ],
+        );
+        let plan = GramPlan::of(&sf);
+        assert!(plan.independent_by_structure(&sf));
+        assert_eq!(independent_constraints(&sf, Some(&plan)), vec![0, 1, 2]);
+        let gram = plan.gram(&sf);
+        let chol = gram.llt(Side::Lower);
+        assert!(chol.is_ok(), "the Gram matrix is positive definite");
+        // A third constraint twice the trace, 2 X₀₀ + 2 X₁₁ + 2 X₂₂: dependent, and it and
+        // the trace own no position, so the Gram matrix decides and drops one of the two.
+        let sf = form(
+            vec![Block::Psd(3)],
+            3,
+            &[
+                (0, 0, 0, 0, 1.0),
+                (0, 0, 1, 1, 1.0),
+                (0, 0, 2, 2, 1.0),
+                (1, 0, 0, 1, 1.0),
+                (2, 0, 0, 0, 2.0),
+                (2, 0, 1, 1, 2.0),
+                (2, 0, 2, 2, 2.0),
+            ],
+        );
+        let plan = GramPlan::of(&sf);
+        assert!(!plan.independent_by_structure(&sf));
+        assert_eq!(independent_constraints(&sf, Some(&plan)).len(), 2);
+        // Two constraints alike but for an entry of their own each, E₀₀ + s E₂₂ and
+        // E₀₀ + s E₁₁: nearly dependent for a small s (the second's distance to the first is
+        // about √2 s). At s = 1e-7 the own entries fail the margin ((1e-7)² < 1e-10), so the
+        // Gram matrix decides, and its rank test (2e-14 < 1e-12) drops one; at s = 1e-4 the
+        // margin holds and both ways keep both.
+        for (tiny, kept, by_structure) in [(1e-7, 1, false), (1e-4, 2, true)] {
+            let sf = form(
+                vec![Block::Psd(3)],
+                2,
+                &[
+                    (0, 0, 0, 0, 1.0),
+                    (0, 0, 2, 2, tiny),
+                    (1, 0, 0, 0, 1.0),
+                    (1, 0, 1, 1, tiny),
+                ],
+            );
+            let plan = GramPlan::of(&sf);
+            assert_eq!(plan.independent_by_structure(&sf), by_structure, "{tiny}");
+            assert_eq!(
+                independent_constraints(&sf, Some(&plan)).len(),
+                kept,
+                "{tiny}"
+            );
+            assert_eq!(independent_constraints(&sf, None).len(), kept, "{tiny}");
+        }
     }
 }
