@@ -2095,42 +2095,27 @@ mod tests {
     /// Gram matrix decides, and a dependent constraint is still dropped.
     #[test]
     fn constraints_with_a_position_of_their_own_are_independent() {
-        // theta-like: X₀₀ + X₁₁ + X₂₂ (trace), X₀₁, X₁₂ — every one owns a position.
-        let sf = form(
-            vec![Block::Psd(3)],
-            3,
-            &[
-                (0, 0, 0, 0, 1.0),
-                (0, 0, 1, 1, 1.0),
-                (0, 0, 2, 2, 1.0),
-                (1, 0, 0, 1, 1.0),
-                (2, 0, 1, 2, 1.0),
-            ],
-        );
-        let plan = GramPlan::of(&sf);
-        assert!(plan.independent_by_structure(&sf));
-        assert_eq!(independent_constraints(&sf, Some(&plan)), vec![0, 1, 2]);
-        let gram = plan.gram(&sf);
-        let chol = gram.llt(Side::Lower);
-        assert!(chol.is_ok(), "the Gram matrix is positive definite");
-        // A third constraint twice the trace, 2 X₀₀ + 2 X₁₁ + 2 X₂₂: dependent, and it and
-        // the trace own no position, so the Gram matrix decides and drops one of the two.
-        let sf = form(
-            vec![Block::Psd(3)],
-            3,
-            &[
-                (0, 0, 0, 0, 1.0),
-                (0, 0, 1, 1, 1.0),
-                (0, 0, 2, 2, 1.0),
-                (1, 0, 0, 1, 1.0),
-                (2, 0, 0, 0, 2.0),
-                (2, 0, 1, 1, 2.0),
-                (2, 0, 2, 2, 2.0),
-            ],
-        );
-        let plan = GramPlan::of(&sf);
-        assert!(!plan.independent_by_structure(&sf));
-        assert_eq!(independent_constraints(&sf, Some(&plan)).len(), 2);
+        // The trace X₀₀ + X₁₁ + X₂₂ and X₀₁ (as in theta problems), then a third
+        // constraint: X₁₂, which owns its position (and the trace its diagonal: all
+        // independent by structure); or twice the trace, dependent, where neither it nor the
+        // trace owns a position, so the Gram matrix decides and drops one of the two.
+        let trace_and_x01 = [
+            (0, 0, 0, 0, 1.0),
+            (0, 0, 1, 1, 1.0),
+            (0, 0, 2, 2, 1.0),
+            (1, 0, 0, 1, 1.0),
+        ];
+        let x12 = [(2, 0, 1, 2, 1.0)];
+        let twice_trace = [(2, 0, 0, 0, 2.0), (2, 0, 1, 1, 2.0), (2, 0, 2, 2, 2.0)];
+        for (third, by_structure, kept) in [(&x12[..], true, 3), (&twice_trace[..], false, 2)] {
+            let entries: Vec<_> = trace_and_x01.iter().chain(third).copied().collect();
+            let sf = form(vec![Block::Psd(3)], 3, &entries);
+            let plan = GramPlan::of(&sf);
+            assert_eq!(plan.independent_by_structure(&sf), by_structure);
+            assert_eq!(independent_constraints(&sf, Some(&plan)).len(), kept);
+            // The Gram matrix agrees: positive definite exactly when all are independent.
+            assert_eq!(plan.gram(&sf).llt(Side::Lower).is_ok(), kept == 3);
+        }
         // Two constraints alike but for an entry of their own each, E₀₀ + s E₂₂ and
         // E₀₀ + s E₁₁: nearly dependent for a small s (the second's distance to the first is
         // about √2 s). At s = 1e-7 the own entries fail the margin ((1e-7)² < 1e-10), so the
