@@ -321,12 +321,16 @@ pub(crate) fn op_a_into(sf: &StdForm, h: &[BlockValue], out: &mut [f64]) {
 }
 
 /// Scratch of one solve: the largest faer stack any block kernel needs, and two dense
-/// buffers per block for the step lengths.
+/// buffers and a Householder buffer for the step lengths per block order (the step lengths
+/// visit one block at a time, so blocks of one order share them: 20,000 blocks of order 2
+/// keep one set, not 20,000).
 pub(crate) struct Workspace {
     buf: MemBuffer,
-    /// Per dense block: two `n×n` buffers (empty for diagonal blocks).
+    /// Per block, the index of its order's buffers in `sq` and `householder`.
+    slot: Vec<usize>,
+    /// Per order of dense block: two `n×n` buffers (empty for diagonal blocks).
     sq: Vec<(Mat<f64>, Mat<f64>)>,
-    /// Householder factor buffer of the tridiagonal reduction per block.
+    /// Per order: the Householder factor buffer of the tridiagonal reduction.
     householder: Vec<Mat<f64>>,
     /// Diagonal and off-diagonal of the tridiagonal matrix.
     d: Vec<f64>,
@@ -338,9 +342,23 @@ impl Workspace {
     pub(crate) fn new(like: &[BlockValue], m: usize, parallel: bool) -> Self {
         let mut req = StackReq::EMPTY;
         let mut nmax = 0;
-        let mut sq = Vec::with_capacity(like.len());
-        let mut householder = Vec::with_capacity(like.len());
+        let mut sq = Vec::new();
+        let mut householder = Vec::new();
+        let mut slot = Vec::with_capacity(like.len());
+        // The slot of each dense order seen so far (order 0 for the diagonal blocks' empty
+        // buffers).
+        let mut slot_of: std::collections::HashMap<usize, usize> = Default::default();
         for b in like {
+            let order = match b {
+                BlockValue::Dense(g) => g.nrows(),
+                BlockValue::Diag(_) => 0,
+            };
+            if let Some(&k) = slot_of.get(&order) {
+                slot.push(k);
+                continue;
+            }
+            slot_of.insert(order, sq.len());
+            slot.push(sq.len());
             match b {
                 BlockValue::Dense(g) => {
                     let n = g.nrows();
@@ -381,6 +399,7 @@ impl Workspace {
         ));
         Workspace {
             buf: MemBuffer::new(req),
+            slot,
             sq,
             householder,
             d: Vec::with_capacity(nmax),
@@ -552,7 +571,7 @@ pub(crate) fn max_step(
                 if n == 0 {
                     continue;
                 }
-                let (w, wt) = &mut ws.sq[k];
+                let (w, wt) = &mut ws.sq[ws.slot[k]];
                 // A block with A + αΔA ≻ 0 cannot lower α: one Cholesky factorisation of
                 // the trial point, before any triangular solve (three blocks in four pass
                 // it on Theorem 1). Its backward error, of order n·ε·‖A + αΔA‖, is what the
@@ -611,7 +630,7 @@ pub(crate) fn max_step(
                 let lam = min_eigenvalue_below(
                     wt.as_mut(),
                     finite,
-                    &mut ws.householder[k],
+                    &mut ws.householder[ws.slot[k]],
                     &mut ws.d,
                     &mut ws.e,
                     &mut ws.buf,
