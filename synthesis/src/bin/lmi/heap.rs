@@ -137,6 +137,10 @@ unsafe impl std::alloc::GlobalAlloc for Heap {
     }
 }
 
+/// Serialises the tests of this file, which all allocate from the one process heap.
+#[cfg(test)]
+static TEST_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[cfg(all(test, target_os = "linux", target_env = "gnu"))]
 mod tests {
     use super::keep_freed_memory;
@@ -165,15 +169,22 @@ mod tests {
     }
 
     /// With the policy, a block freed and taken again is not faulted in again: glibc's
-    /// default serves a 1 MiB block by `mmap` twice here (the first `free` raises its
-    /// threshold to exactly 1 MiB, which the next request of 1 MiB plus its header still
-    /// reaches), about 256 faults each time.
+    /// default serves a block of 16 MiB by `mmap`, 4,096 faults each time. 16 MiB, not less:
+    /// the other tests of this binary free a few MiB of touched heap, which the policy keeps
+    /// (that is its point), so a smaller first request could be served from pages already
+    /// mapped; at least half of these 16 MiB are new. The heap tests take
+    /// [`super::TEST_LOCK`], so that no other allocation of theirs lands in the freed block
+    /// between the two touches.
     #[test]
     fn freed_memory_is_reused_without_faults() {
+        let _serial = super::TEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         keep_freed_memory();
-        let first = touch(1 << 20);
-        let again = touch(1 << 20);
-        assert!(first >= 200, "the first touch faults every page: {first}");
+        let first = touch(16 << 20);
+        let again = touch(16 << 20);
+        assert!(
+            first >= 2048,
+            "the first touch faults every new page: {first}"
+        );
         assert!(
             again < 20,
             "taken again, the pages are still mapped: {again} faults"
@@ -191,6 +202,7 @@ mod allocator_tests {
     /// zeroes, `realloc` keeps the common prefix, and everything is freed.
     #[test]
     fn blocks_are_aligned_writable_and_kept_through_realloc() {
+        let _serial = super::TEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         let mut live: Vec<(*mut u8, Layout, u8)> = Vec::new();
         let mut tag = 0u8;
         for align in (0..=12).map(|k| 1usize << k) {
@@ -239,6 +251,7 @@ mod allocator_tests {
     /// Cholesky factor give what they give on any allocator.
     #[test]
     fn faer_runs_on_it() {
+        let _serial = super::TEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
         let a = faer::Mat::<f64>::from_fn(37, 37, |i, j| {
             if i == j {
                 40.0
