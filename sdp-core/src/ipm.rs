@@ -13,8 +13,8 @@ use crate::solution::{
 use crate::stdform::{Prepared, StdForm};
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
-    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, SchurFactor, SolveBufs, StepUse,
-    Workspace,
+    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, OrderScratch, SchurFactor,
+    SolveBufs, StepUse, Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -548,7 +548,6 @@ pub(crate) fn run(
     let mut bufs = DirBuffers::new(&x, red.m);
     let mut xrdw = zeros_like(&x);
     let mut corr = zeros_like(&x);
-    let mut tmp2 = zeros_like(&x);
     let mut dxa = zeros_like(&x);
     let mut dza = zeros_like(&x);
     let mut dx = zeros_like(&x);
@@ -741,7 +740,7 @@ pub(crate) fn run(
             break;
         }
         // X Rd Z⁻¹
-        triple_blocks(&mut xrdw, &x, &meas.rd, &w, &mut tmp2, parallel);
+        triple_blocks(&mut xrdw, &x, &meas.rd, &w, &mut bufs.tmp2, parallel);
         let dir = Direction {
             red,
             x: &x,
@@ -817,7 +816,7 @@ pub(crate) fn run(
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
             let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
             // Corrector.
-            triple_blocks(&mut corr, &dxa, &dza, &w, &mut tmp2, parallel);
+            triple_blocks(&mut corr, &dxa, &dza, &w, &mut bufs.tmp2, parallel);
             let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
             (dy, step_fraction(ap.min(ad)))
         };
@@ -1617,7 +1616,8 @@ fn project_primal(
 struct DirBuffers {
     base: Blocks,
     tmp: Blocks,
-    tmp2: Blocks,
+    /// The products' scratch ([`triple_blocks`]), one matrix per block order.
+    tmp2: OrderScratch,
     aty: Blocks,
     ah: Vec<f64>,
     sb: SolveBufs,
@@ -1632,7 +1632,7 @@ impl DirBuffers {
         DirBuffers {
             base: zeros_like(like),
             tmp: zeros_like(like),
-            tmp2: zeros_like(like),
+            tmp2: OrderScratch::new(like),
             aty: zeros_like(like),
             ah: vec![0.0; m],
             sb: SolveBufs::new(m),

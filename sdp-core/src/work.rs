@@ -209,22 +209,35 @@ pub(crate) fn triple_into(
     p: &BlockValue,
     q: &BlockValue,
     r: &BlockValue,
-    tmp: &mut BlockValue,
+    tmp: &mut Mat<f64>,
     parallel: bool,
 ) {
-    match (out, p, q, r, tmp) {
+    match (out, p, q, r) {
         (
             BlockValue::Dense(o),
             BlockValue::Dense(p),
             BlockValue::Dense(q),
             BlockValue::Dense(r),
-            BlockValue::Dense(t),
         ) => {
             let par = block_par(o.nrows(), parallel);
-            matmul(t.as_mut(), Accum::Replace, q.as_ref(), r.as_ref(), 1.0, par);
-            matmul(o.as_mut(), Accum::Replace, p.as_ref(), t.as_ref(), 1.0, par);
+            matmul(
+                tmp.as_mut(),
+                Accum::Replace,
+                q.as_ref(),
+                r.as_ref(),
+                1.0,
+                par,
+            );
+            matmul(
+                o.as_mut(),
+                Accum::Replace,
+                p.as_ref(),
+                tmp.as_ref(),
+                1.0,
+                par,
+            );
         }
-        (BlockValue::Diag(o), BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), _) => {
+        (BlockValue::Diag(o), BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r)) => {
             for (k, v) in o.iter_mut().enumerate() {
                 *v = p[k] * q[k] * r[k];
             }
@@ -239,11 +252,46 @@ pub(crate) fn triple_blocks(
     p: &[BlockValue],
     q: &[BlockValue],
     r: &[BlockValue],
-    tmp: &mut [BlockValue],
+    tmp: &mut OrderScratch,
     parallel: bool,
 ) {
-    for ((((o, p), q), r), t) in out.iter_mut().zip(p).zip(q).zip(r).zip(tmp.iter_mut()) {
-        triple_into(o, p, q, r, t, parallel);
+    for (k, (((o, p), q), r)) in out.iter_mut().zip(p).zip(q).zip(r).enumerate() {
+        triple_into(o, p, q, r, tmp.for_block(k), parallel);
+    }
+}
+
+/// One `n×n` scratch matrix per order `n` of the dense blocks of a block structure (empty
+/// for diagonal blocks): [`triple_blocks`] visits one block at a time, so blocks of one
+/// order share it (20,000 blocks of order 2 keep one, not 20,000).
+pub(crate) struct OrderScratch {
+    /// Per block, the index of its order's matrix in `mats`.
+    slot: Vec<usize>,
+    mats: Vec<Mat<f64>>,
+}
+
+impl OrderScratch {
+    /// The scratch for blocks shaped like `like`.
+    pub(crate) fn new(like: &[BlockValue]) -> Self {
+        let mut slot = Vec::with_capacity(like.len());
+        let mut mats: Vec<Mat<f64>> = Vec::new();
+        let mut slot_of: std::collections::HashMap<usize, usize> = Default::default();
+        for b in like {
+            let n = match b {
+                BlockValue::Dense(g) => g.nrows(),
+                BlockValue::Diag(_) => 0,
+            };
+            let k = *slot_of.entry(n).or_insert_with(|| {
+                mats.push(Mat::zeros(n, n));
+                mats.len() - 1
+            });
+            slot.push(k);
+        }
+        OrderScratch { slot, mats }
+    }
+
+    /// The matrix for block `k`.
+    fn for_block(&mut self, k: usize) -> &mut Mat<f64> {
+        &mut self.mats[self.slot[k]]
     }
 }
 
