@@ -500,11 +500,12 @@ pub(crate) fn run(
     let end_game_available = settings.extended_precision && dd_cost <= settings.extended_budget;
     let keep_best_below = settings.tol_reduced.max(1e-3);
     // See NEAR_TOLERANCE.
-    let near_tolerances = NEAR_TOLERANCE
-        * settings
-            .tol_gap
-            .max(settings.tol_primal)
-            .max(settings.tol_dual);
+    // The loosest of the three optimality tolerances.
+    let tol_max = settings
+        .tol_gap
+        .max(settings.tol_primal)
+        .max(settings.tol_dual);
+    let near_tolerances = NEAR_TOLERANCE * tol_max;
     let mut phases = PhaseTimes::default();
     // What returning an answer will take (see FINISH_STARTING_POINTS).
     let finish_seconds = FINISH_STARTING_POINTS * start_point_seconds;
@@ -928,9 +929,9 @@ pub(crate) fn run(
         && iterations < settings.max_iterations;
     // Not when its first iteration (estimated) would end more than 5 % past the limit: the
     // time limit then is what stopped the solve, and the status says so.
-    let fits_in_time = settings
-        .time_limit
-        .is_none_or(|t| start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * dd_cost <= 1.05 * t);
+    let fits_in_time = settings.time_limit.is_none_or(|t| {
+        start.elapsed().as_secs_f64() + DD_SECONDS_PER_MADD * dd_cost + finish_seconds <= 1.05 * t
+    });
     if wants_end_game && !fits_in_time {
         status = Status::TimeLimit;
     }
@@ -974,11 +975,7 @@ pub(crate) fn run(
             .min(end_game_budget(dd_cost, phases.schur_flops, settings))
             .min(settings.max_iterations - iterations);
         let (mut eg_best, mut eg_since) = (f64::INFINITY, 0usize);
-        let rerun_below = refine::RERUN_WITHIN
-            * settings
-                .tol_gap
-                .max(settings.tol_primal)
-                .max(settings.tol_dual);
+        let rerun_below = refine::RERUN_WITHIN * tol_max;
         let (nx, ny, nz, k) =
             refine::run(&eg, sx, sy, sz, budget, rerun_below, |x, y, z, restart| {
                 if restart {
@@ -1011,7 +1008,7 @@ pub(crate) fn run(
                 previous_tick = now;
                 if settings
                     .time_limit
-                    .is_some_and(|t| now >= t || now + last_iteration > 1.05 * t)
+                    .is_some_and(|t| now >= t || now + last_iteration + finish_seconds > 1.05 * t)
                 {
                     reached = Some(Status::TimeLimit);
                     return refine::Verdict::Stop;

@@ -260,6 +260,26 @@ pub(crate) fn triple_blocks(
     }
 }
 
+/// The dense-block orders of a block structure, for scratch kept once per order by kernels
+/// that visit one block at a time: per block, the index of its order among `orders` (the
+/// distinct orders in order of first appearance; 0 stands for every diagonal block).
+fn order_slots(like: &[BlockValue]) -> (Vec<usize>, Vec<usize>) {
+    let mut slot = Vec::with_capacity(like.len());
+    let mut orders = Vec::new();
+    let mut slot_of: std::collections::HashMap<usize, usize> = Default::default();
+    for b in like {
+        let n = match b {
+            BlockValue::Dense(g) => g.nrows(),
+            BlockValue::Diag(_) => 0,
+        };
+        slot.push(*slot_of.entry(n).or_insert_with(|| {
+            orders.push(n);
+            orders.len() - 1
+        }));
+    }
+    (slot, orders)
+}
+
 /// One `n×n` scratch matrix per order `n` of the dense blocks of a block structure (empty
 /// for diagonal blocks): [`triple_blocks`] visits one block at a time, so blocks of one
 /// order share it (20,000 blocks of order 2 keep one, not 20,000).
@@ -272,20 +292,8 @@ pub(crate) struct OrderScratch {
 impl OrderScratch {
     /// The scratch for blocks shaped like `like`.
     pub(crate) fn new(like: &[BlockValue]) -> Self {
-        let mut slot = Vec::with_capacity(like.len());
-        let mut mats: Vec<Mat<f64>> = Vec::new();
-        let mut slot_of: std::collections::HashMap<usize, usize> = Default::default();
-        for b in like {
-            let n = match b {
-                BlockValue::Dense(g) => g.nrows(),
-                BlockValue::Diag(_) => 0,
-            };
-            let k = *slot_of.entry(n).or_insert_with(|| {
-                mats.push(Mat::zeros(n, n));
-                mats.len() - 1
-            });
-            slot.push(k);
-        }
+        let (slot, orders) = order_slots(like);
+        let mats = orders.iter().map(|&n| Mat::zeros(n, n)).collect();
         OrderScratch { slot, mats }
     }
 
@@ -390,26 +398,12 @@ impl Workspace {
     pub(crate) fn new(like: &[BlockValue], m: usize, parallel: bool) -> Self {
         let mut req = StackReq::EMPTY;
         let mut nmax = 0;
-        let mut sq = Vec::new();
-        let mut householder = Vec::new();
-        let mut slot = Vec::with_capacity(like.len());
-        // The slot of each dense order seen so far (order 0 for the diagonal blocks' empty
-        // buffers).
-        let mut slot_of: std::collections::HashMap<usize, usize> = Default::default();
-        for b in like {
-            let order = match b {
-                BlockValue::Dense(g) => g.nrows(),
-                BlockValue::Diag(_) => 0,
-            };
-            if let Some(&k) = slot_of.get(&order) {
-                slot.push(k);
-                continue;
-            }
-            slot_of.insert(order, sq.len());
-            slot.push(sq.len());
-            match b {
-                BlockValue::Dense(g) => {
-                    let n = g.nrows();
+        let (slot, orders) = order_slots(like);
+        let mut sq = Vec::with_capacity(orders.len());
+        let mut householder = Vec::with_capacity(orders.len());
+        for &n in &orders {
+            match n {
+                1.. => {
                     let par = block_par(n, parallel);
                     nmax = nmax.max(n);
                     req = req.or(llt::factor::cholesky_in_place_scratch::<f64>(
@@ -433,7 +427,8 @@ impl Workspace {
                     }
                     sq.push((Mat::zeros(n, n), Mat::zeros(n, n)));
                 }
-                BlockValue::Diag(_) => {
+                // The diagonal blocks' slot.
+                0 => {
                     sq.push((Mat::zeros(0, 0), Mat::zeros(0, 0)));
                     householder.push(Mat::zeros(0, 0));
                 }
