@@ -487,6 +487,10 @@ pub(crate) fn run(
     // μ half-way through a run of iterates without progress (see NO_PROGRESS_ITERATIONS).
     let mut mu_half_way = f64::INFINITY;
     let mut best_worst: Option<f64> = None;
+    // The user's `x` at the first iterate whose worst measure fell below each power of ten
+    // (at most one per iteration), for the recession test (`crate::recession`).
+    let mut snapshots: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut next_snapshot = 1.0f64;
     // The previous iterate's primal infeasibility (see LOST_FEASIBILITY_FACTOR).
     let mut previous_primal = f64::INFINITY;
     let mut dependent_cert = if keep.len() < m {
@@ -577,6 +581,12 @@ pub(crate) fn run(
             );
         }
         let worst = worst_measure(&meas);
+        if worst < next_snapshot {
+            snapshots.push((worst, user_x(&ctx.sc, &y)));
+            while next_snapshot > worst && next_snapshot > f64::MIN_POSITIVE {
+                next_snapshot /= 10.0;
+            }
+        }
         // The iterate kept for the next solve: after a warm start, the centred point of the
         // first step (see `centring` below); else the first with a small gap.
         if settings.keep_warm_start
@@ -1054,6 +1064,7 @@ pub(crate) fn run(
             None => status,
         };
     }
+    let final_worst = worst_measure(&meas);
     let mut sol = finish(
         &ctx,
         status,
@@ -1069,6 +1080,13 @@ pub(crate) fn run(
     );
     sol.info.warm_started = warm_started;
     sol.info.extended_iterations = extended_iterations;
+    if matches!(sol.status, Status::Optimal | Status::ReducedAccuracy) {
+        sol.info.recession = crate::recession::detect(problem, &sol.x, final_worst, &snapshots);
+        // The test's time (an eigenvalue per block) is part of the solve's.
+        let seconds = start.elapsed().as_secs_f64();
+        sol.info.phases.other_seconds += (seconds - sol.info.solve_seconds).max(0.0);
+        sol.info.solve_seconds = seconds;
+    }
     sol.warm_start = warm_record;
     if verbose {
         let p = &sol.info.phases;
@@ -1439,6 +1457,7 @@ fn finish(
         phases,
         warm_started: false,
         extended_iterations: 0,
+        recession: None,
     };
     Solution {
         status,
@@ -1456,11 +1475,7 @@ fn finish(
 /// The iterate `(X, y, Z)` of the standard form in the user's units:
 /// `x = β s ∘ x̃` (`x̃ = −y`), primal slack `β D⁻¹ Z D⁻¹`, dual `Y = γ D X D`.
 fn to_user(sc: &Scaling, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> WarmStart {
-    let xs: Vec<f64> = y
-        .iter()
-        .zip(&sc.s)
-        .map(|(yi, si)| -sc.beta * si * yi)
-        .collect();
+    let xs = user_x(sc, y);
     let primal_slack = congruence(sc, z, &|a, b| sc.beta / (a * b));
     let dual = congruence(sc, x, &|a, b| sc.gamma * a * b);
     WarmStart {
@@ -1468,6 +1483,14 @@ fn to_user(sc: &Scaling, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> WarmS
         primal_slack,
         dual,
     }
+}
+
+/// The user's `x = β s ∘ x̃` (`x̃ = −y`) of the standard form's `y`.
+fn user_x(sc: &Scaling, y: &[f64]) -> Vec<f64> {
+    y.iter()
+        .zip(&sc.s)
+        .map(|(yi, si)| -sc.beta * si * yi)
+        .collect()
 }
 
 /// The inverse of [`to_user`] for a warm start, if it is an interior point after the

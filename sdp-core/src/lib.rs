@@ -35,6 +35,7 @@ pub mod linalg;
 pub mod memory;
 mod merge;
 pub mod problem;
+pub mod recession;
 mod refine;
 pub mod scaling;
 mod schur;

@@ -301,6 +301,13 @@ pub struct Info {
     /// tolerances or the end game did not start.
     #[serde(default)]
     pub extended_iterations: usize,
+    /// For an `optimal` or `reduced_accuracy` answer: evidence that the iterates ran off
+    /// along a ray of `x` (`‖x‖` growing as the gap closed, along a `d` with
+    /// `Σ dᵢ Fᵢ ⪰ 0` and `cᵀd = 0`), so that the dual has no strictly feasible `Y` and the
+    /// optimum is approached only as `‖x‖ → ∞` (see [`crate::recession`]); `None` when the
+    /// iterates showed no such trend.
+    #[serde(default)]
+    pub recession: Option<crate::recession::Recession>,
 }
 
 /// Wall-clock seconds of a solve by phase ([`Info::phases`]); the four add up to

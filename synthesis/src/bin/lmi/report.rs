@@ -54,6 +54,12 @@ pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
             c.violation(problem)
         ));
     }
+    if let Some(r) = &sol.info.recession {
+        s.push_str(&format!(
+            "no interior       the optimum is approached only as x grows: ‖x‖ = {:.1e}, {:.3} times that of an iterate {:.0e} times less accurate, along d with λmin(Σ dᵢFᵢ) = {:.1e}·‖Σ dᵢFᵢ‖ and cᵀd = {:.1e}·‖c‖; so no Y ≻ 0 satisfies ⟨Fᵢ,Y⟩ = cᵢ (see sdp_core::recession)\n",
+            r.norm_x, r.growth, r.gap_fall, r.min_eigenvalue, r.objective_slope
+        ));
+    }
     s
 }
 
@@ -76,6 +82,9 @@ pub fn to_json(name: &str, problem: &Problem, sol: &Solution) -> Value {
     });
     if let Some(c) = &sol.certificate {
         v["certificate_violation"] = json!(c.violation(problem));
+    }
+    if let Some(r) = &sol.info.recession {
+        v["recession"] = json!(r);
     }
     v
 }
