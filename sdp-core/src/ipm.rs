@@ -907,6 +907,12 @@ pub(crate) fn run(
             stall = 0;
         }
     }
+    // The iterations' buffers are not needed any more: freed now, their memory serves the
+    // end game's and the answer's allocations (`lmi` keeps freed memory in the process, so
+    // these need no new pages; each new page costs a fault of about 4 µs).
+    drop((
+        ws, fx, fz, w, schur, bufs, xrdw, corr, dxa, dza, dx, dz, rp_red, rp_after,
+    ));
     // Fall back on the best iterate when the method stopped without an answer: within
     // `tol_reduced` it is a reduced-accuracy answer; above it, it is still returned when it
     // is better than the last iterate (the status stays what stopped the method).
