@@ -48,6 +48,64 @@ fn solve_control1_json() {
     assert!(stdout.contains("optimal"), "{stdout}");
 }
 
+/// hinf1's dual has no strictly feasible point: the JSON carries the ray of `x` that
+/// `Info::recession` reports, and the summary says so.
+#[test]
+fn solve_hinf1_reports_its_ray() {
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--json", "--quiet"])
+        .arg(sdplib("hinf1.dat-s"))
+        .output()
+        .expect("run lmi");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().expect("output"))
+        .expect("JSON on the last line");
+    let r = &v["recession"];
+    let d: Vec<f64> = r["direction"]
+        .as_array()
+        .expect("direction")
+        .iter()
+        .map(|a| a.as_f64().expect("number"))
+        .collect();
+    assert_eq!(d.len(), 13, "{r}");
+    assert!(
+        (d.iter().map(|a| a * a).sum::<f64>() - 1.0).abs() < 1e-12,
+        "{r}"
+    );
+    // c = (−1, 0, …, 0): cᵀd = −d₁, 0 along the ray.
+    assert!(d[0].abs() <= 1e-7, "{r}");
+    assert!(r["growth"].as_f64().expect("growth") >= 10.0, "{r}");
+    assert!(stdout.contains("no interior"), "{stdout}");
+    // control1 has an interior: no such key.
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--json", "--quiet"])
+        .arg(sdplib("control1.dat-s"))
+        .output()
+        .expect("run lmi");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!stdout.contains("recession"), "{stdout}");
+}
+
+/// Standard output closed by its reader (`lmi solve … | head -0`): the process ends
+/// without a panic message on standard error. The reading end is closed before `lmi`
+/// writes anything (it solves first), so its first write meets the closed pipe.
+#[test]
+fn a_closed_standard_output_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "--json", "--quiet"])
+        .arg(sdplib("control1.dat-s"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run lmi");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!stderr.contains("Broken pipe"), "{stderr}");
+}
+
 #[test]
 fn malformed_file_exits_2_naming_the_line() {
     let path = std::env::temp_dir().join(format!("lmi-cli-bad-{}.dat-s", std::process::id()));

@@ -62,7 +62,28 @@ enum Command {
     Sweep(sweep::SweepArgs),
 }
 
+/// A closed standard output (`lmi solve FILE | head -3`) ends the process quietly, as it
+/// does a C program's: Rust ignores `SIGPIPE`, so the next `println!` would panic with
+/// "failed printing to stdout: Broken pipe" and a backtrace. The default action is
+/// restored instead; the shell then sees the usual status 141.
+fn die_quietly_on_closed_output() {
+    #[cfg(unix)]
+    {
+        extern "C" {
+            fn signal(signum: i32, handler: usize) -> usize;
+        }
+        const SIGPIPE: i32 = 13;
+        const SIG_DFL: usize = 0;
+        // SAFETY: resets one signal's disposition to the default before any other thread
+        // exists; no handler code is installed.
+        unsafe {
+            signal(SIGPIPE, SIG_DFL);
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    die_quietly_on_closed_output();
     heap::keep_freed_memory();
     let cli = Cli::parse();
     let code = match cli.command {
