@@ -53,6 +53,12 @@ pub struct LmiSolution {
     pub feasibility_margin: Option<f64>,
     /// One check per constraint, in the order they were added.
     pub residuals: Vec<Residual>,
+    /// When the solver's iterates ran off along a ray of the variables
+    /// ([`sdp_core::Info::recession`]: the optimum is approached only as they grow without
+    /// bound, and the dual of the lowered SDP has no strictly feasible point): each
+    /// variable's part of the unit direction, by name, largest (Frobenius norm) first.
+    /// A design read from such a solution has large, arbitrary entries along these parts.
+    pub ray: Option<Vec<(String, Mat<f64>)>>,
     /// The raw solution of the lowered SDP.
     pub sdp: sdp_core::Solution,
     model: u64,
@@ -146,6 +152,25 @@ impl fmt::Display for LmiSolution {
             write!(f, ", feasibility margin t = {t:.3e}")?;
         }
         writeln!(f)?;
+        if let Some(ray) = &self.ray {
+            let parts: Vec<String> = ray
+                .iter()
+                .filter(|(_, m)| m.norm_l2() >= 1e-6)
+                .map(|(n, m)| format!("{n} {:.3}", m.norm_l2()))
+                .collect();
+            writeln!(
+                f,
+                "no interior: the optimum is approached only as the variables grow without bound \
+                 along a ray (‖x‖ = {:.1e}); the ray's parts (Frobenius norms of a unit \
+                 direction): {}",
+                self.sdp
+                    .info
+                    .recession
+                    .as_ref()
+                    .map_or(f64::NAN, |r| r.norm_x),
+                parts.join(", ")
+            )?;
+        }
         let w = self
             .residuals
             .iter()
@@ -282,7 +307,26 @@ impl Model {
             _ => None,
         };
         let x = low.scalars(&sol.x);
-        let values = self.vars.iter().map(|v| v.value(&x)).collect();
+        let values: Vec<Mat<f64>> = self.vars.iter().map(|v| v.value(&x)).collect();
+        // The ray's image on each variable: value(x) − value(x − d) (the map is affine).
+        let ray = sol.info.recession.as_ref().map(|r| {
+            let back: Vec<f64> = sol.x.iter().zip(&r.direction).map(|(a, d)| a - d).collect();
+            let xb = low.scalars(&back);
+            let mut parts: Vec<(String, Mat<f64>, f64)> = self
+                .vars
+                .iter()
+                .zip(&values)
+                .map(|(v, val)| {
+                    let b = v.value(&xb);
+                    let part =
+                        Mat::from_fn(val.nrows(), val.ncols(), |i, j| val[(i, j)] - b[(i, j)]);
+                    let size = part.norm_l2();
+                    (v.name.clone(), part, size)
+                })
+                .collect();
+            parts.sort_by(|a, b| b.2.total_cmp(&a.2));
+            parts.into_iter().map(|(n, m, _)| (n, m)).collect()
+        });
         let residuals = self
             .constraints
             .iter()
@@ -330,6 +374,7 @@ impl Model {
             objective,
             feasibility_margin,
             residuals,
+            ray,
             sdp: sol,
             model: self.id,
             names: self.vars.iter().map(|v| v.name.clone()).collect(),
