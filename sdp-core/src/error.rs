@@ -158,6 +158,27 @@ pub enum SdpaError {
         /// The operating system's message.
         message: String,
     },
+    /// A byte that cannot be in an SDPA text file (a NUL byte, or not UTF-8): a binary file
+    /// or a device such as `/dev/zero`. Reading stops there.
+    #[error(
+        "line {line}: byte {offset} of the file is not text ({what}); an SDPA file is plain text"
+    )]
+    NotText {
+        /// 1-based line of the byte.
+        line: usize,
+        /// 0-based offset of the byte in the file.
+        offset: u64,
+        /// What the byte is (`a NUL byte`, `invalid UTF-8`).
+        what: String,
+    },
+    /// The file is longer than the reader's limit (see [`crate::sdpa::read_file_within`]).
+    #[error("{path}: longer than {limit} bytes, the most this reader holds in memory")]
+    TooLong {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The limit in bytes.
+        limit: u64,
+    },
     /// The file ended before the data were complete.
     #[error("line {line}: unexpected end of file: expected {expected}")]
     Truncated {

@@ -63,14 +63,95 @@ pub fn read_str(text: &str) -> Result<Problem, SdpaError> {
     Reader::new(text).read()
 }
 
-/// Reads and parses an SDPA sparse file.
+/// Reads and parses an SDPA sparse file, holding at most half the machine's physical
+/// memory of text ([`read_file_within`] with that limit; 8 GiB where the physical memory
+/// cannot be read).
 pub fn read_file(path: &Path) -> Result<Problem, SdpaError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SdpaError::Io {
+    let limit = crate::memory::physical_memory().map_or(8 << 30, |b| b / 2);
+    read_file_within(path, limit)
+}
+
+/// Reads and parses an SDPA sparse file of at most `max_bytes` bytes.
+///
+/// The file is read in pieces of up to [`READ_PIECE`] bytes, and reading stops at the first
+/// byte that cannot be in a text file ([`SdpaError::NotText`]: a NUL byte or invalid
+/// UTF-8, naming the line) or past `max_bytes` ([`SdpaError::TooLong`]). So a binary file
+/// or a device (`/dev/zero`, `/dev/urandom`) is refused after one piece instead of being
+/// read until memory runs out, and an endless stream (a pipe) stops at the limit.
+///
+/// ```
+/// let path = std::env::temp_dir().join(format!("read-within-{}.dat-s", std::process::id()));
+/// std::fs::write(&path, "1\n1\n1\n1.0\n1 1 1 1 1.0\n").unwrap();
+/// let p = sdp_core::sdpa::read_file_within(&path, 1 << 20).unwrap();
+/// assert_eq!(p.num_vars(), 1);
+/// let e = sdp_core::sdpa::read_file_within(&path, 8).unwrap_err();
+/// assert!(e.to_string().contains("longer than 8 bytes"), "{e}");
+/// std::fs::remove_file(&path).unwrap();
+/// ```
+pub fn read_file_within(path: &Path, max_bytes: u64) -> Result<Problem, SdpaError> {
+    use std::io::Read;
+    let io = |e: std::io::Error| SdpaError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes: Vec<u8> = Vec::new();
+    // Bytes checked so far (valid UTF-8 without NUL), and their lines.
+    let (mut checked, mut lines) = (0usize, 1usize);
+    loop {
+        let room = max_bytes.saturating_sub(bytes.len() as u64);
+        // One byte beyond the limit tells a file of exactly `max_bytes` from a longer one.
+        let want = (READ_PIECE as u64).min(room.saturating_add(1)) as usize;
+        // Appended without zero-filling: a 2 kB file takes a 2 kB buffer.
+        let got = (&mut file)
+            .take(want as u64)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > max_bytes {
+            return Err(SdpaError::TooLong {
+                path: path.to_path_buf(),
+                limit: max_bytes,
+            });
+        }
+        let at_end = got == 0;
+        // Check the new bytes (a UTF-8 sequence cut by the piece's end waits for the next).
+        let fresh = &bytes[checked..];
+        let (valid, bad) = match std::str::from_utf8(fresh) {
+            Ok(_) => (fresh.len(), None),
+            Err(e) => match e.error_len() {
+                Some(_) => (e.valid_up_to(), Some("invalid UTF-8")),
+                None if at_end => (e.valid_up_to(), Some("invalid UTF-8")),
+                None => (e.valid_up_to(), None),
+            },
+        };
+        let nul = fresh[..valid].iter().position(|&b| b == 0);
+        let (valid, bad) = match nul {
+            Some(k) => (k, Some("a NUL byte")),
+            None => (valid, bad),
+        };
+        lines += fresh[..valid].iter().filter(|&&b| b == b'\n').count();
+        checked += valid;
+        if let Some(what) = bad {
+            return Err(SdpaError::NotText {
+                line: lines,
+                offset: checked as u64,
+                what: what.to_string(),
+            });
+        }
+        if at_end {
+            break;
+        }
+    }
+    // Every byte was checked to be UTF-8 above.
+    let text = String::from_utf8(bytes).map_err(|e| SdpaError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
     read_str(&text)
 }
+
+/// The size of the pieces [`read_file_within`] reads.
+pub const READ_PIECE: usize = 1 << 20;
 
 /// Writes `p` in SDPA sparse format, every number at full precision so that reading the
 /// result gives back `p` exactly.

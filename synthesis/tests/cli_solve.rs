@@ -106,6 +106,37 @@ fn a_closed_standard_output_ends_quietly() {
     assert!(!stderr.contains("Broken pipe"), "{stderr}");
 }
 
+/// An endless stream on standard input (`yes "1 1 1 1 1.0" | lmi solve /dev/stdin`) is read
+/// only up to the memory limit, then refused with exit code 2.
+#[test]
+fn an_endless_stream_stops_at_the_memory_limit() {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args(["solve", "/dev/stdin", "--quiet", "--memory-limit", "0.001"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run lmi");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let writer = std::thread::spawn(move || {
+        let line = b"1 1 1 1 1.0\n".repeat(1000);
+        let mut written = 0usize;
+        // Until lmi closes the pipe (or 1 GB, far past the limit, if it never did).
+        while written < 1 << 30 && stdin.write_all(&line).is_ok() {
+            written += line.len();
+        }
+        written
+    });
+    let out = child.wait_with_output().expect("wait");
+    let written = writer.join().expect("writer");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr:\n{stderr}");
+    assert!(stderr.contains("longer than 1000000 bytes"), "{stderr}");
+    assert!(written < 1 << 30, "lmi read {written} bytes");
+}
+
 #[test]
 fn malformed_file_exits_2_naming_the_line() {
     let path = std::env::temp_dir().join(format!("lmi-cli-bad-{}.dat-s", std::process::id()));

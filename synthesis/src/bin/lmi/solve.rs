@@ -27,6 +27,7 @@ pub struct SolveArgs {
     pub threads: Option<usize>,
     /// Most working memory the solve may be estimated to take, in GB (default: the
     /// machine's physical memory); a larger problem is refused before anything is allocated.
+    /// The file's text is read up to this size (default: half the physical memory).
     #[arg(long, value_name = "GB")]
     pub memory_limit: Option<f64>,
     /// Do not print the iteration log.
@@ -75,10 +76,17 @@ pub fn run(args: &SolveArgs) -> i32 {
             return 2;
         }
     };
-    let problem = match sdpa::read_file(&args.file) {
+    // The file's text counts against the memory limit too (a pipe that never ends, such
+    // as `yes | lmi solve /dev/stdin`, stops there); by default half the physical memory.
+    let text_limit = args
+        .memory_limit
+        .map(|gb| (gb * 1e9) as u64)
+        .or_else(|| sdp_core::memory::physical_memory().map(|b| b / 2))
+        .unwrap_or(8 << 30);
+    let problem = match sdpa::read_file_within(&args.file, text_limit) {
         Ok(p) => p,
         // An I/O error names the path itself.
-        Err(e @ sdpa::SdpaError::Io { .. }) => {
+        Err(e @ (sdpa::SdpaError::Io { .. } | sdpa::SdpaError::TooLong { .. })) => {
             eprintln!("lmi solve: {e}");
             return 2;
         }
