@@ -134,6 +134,19 @@ pub enum SolveError {
         /// limit's source.
         what: String,
     },
+    /// A number of the data beyond the solver's range ([`crate::MAX_MAGNITUDE`]): the
+    /// products of two such numbers overflow (SDPLIB's truss1 with every `Fᵢ` scaled by
+    /// 1e200 ran to the iteration limit, a 2×2 problem with entries of 1e308 was declared
+    /// dual infeasible). Nothing was solved.
+    #[error("{place} = {value:e} is beyond the solver's range (|value| ≤ {limit:e}, so that products of two numbers of the data stay finite); rescale the problem's units")]
+    OutOfRange {
+        /// Where: `c5`, or `F3 block 2 entry (1, 4)` (1-based, as in an SDPA file).
+        place: String,
+        /// The number.
+        value: f64,
+        /// [`crate::MAX_MAGNITUDE`].
+        limit: f64,
+    },
     /// The problem and the solver were set up for different structures.
     #[error("the new problem data has a different structure (blocks or sparsity) from the one the solver was set up for")]
     StructureChanged,

@@ -140,6 +140,7 @@ fn run(
     cache: Option<&mut SetupCache>,
 ) -> Result<Solution, SolveError> {
     settings.validate()?;
+    check_range(problem)?;
     memory::check(problem, settings)?;
     Ok(match merge::ScalarMerge::of(problem) {
         Some(merge) => {
@@ -153,6 +154,48 @@ fn run(
         }
         None => run_on_pool(problem, settings, start, cache),
     })
+}
+
+/// The largest magnitude of a number of the data (`c` and the entries of `F₀ … F_m`) that
+/// [`solve`] accepts: the squares and products of two such numbers stay finite (they
+/// overflow from 1.3e154). Measured 2026-12-20 on SDPLIB's truss1 with every `Fᵢ` (or `c`)
+/// scaled by a power of ten: `optimal` with the unscaled answer from 1e-300 to 1e150, not
+/// beyond (1e200: `max_iterations` or `numerical_error`).
+pub const MAX_MAGNITUDE: f64 = 1e150;
+
+/// [`SolveError::OutOfRange`] for the first number of the data beyond [`MAX_MAGNITUDE`].
+fn check_range(problem: &Problem) -> Result<(), SolveError> {
+    let out = |place: String, value: f64| SolveError::OutOfRange {
+        place,
+        value,
+        limit: MAX_MAGNITUDE,
+    };
+    if let Some((i, v)) = problem
+        .c()
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() > MAX_MAGNITUDE)
+    {
+        return Err(out(format!("c{}", i + 1), *v));
+    }
+    for matrix in 0..=problem.num_vars() {
+        if let Some(e) = problem
+            .entries(matrix)
+            .iter()
+            .find(|e| e.value.abs() > MAX_MAGNITUDE)
+        {
+            return Err(out(
+                format!(
+                    "F{matrix} block {} entry ({}, {})",
+                    e.block + 1,
+                    e.row + 1,
+                    e.col + 1
+                ),
+                e.value,
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The workers of a pool for `threads` requested ([`Settings::threads`], > 1): at most the

@@ -1,8 +1,8 @@
 //! Degenerate problems, each with the status an honest solver must give and, where the
 //! optimum is known in closed form, its value: a rank-deficient constraint set (consistent and
 //! inconsistent), a variable in no constraint with a nonzero cost, problems whose primal or
-//! dual feasible set has no interior, the empty problem (m = 0), and data near 1e300 and
-//! 1e-300. `Optimal` answers and certificates are checked here, independently of the solver's
+//! dual feasible set has no interior, the empty problem (m = 0), data near 1e150 and
+//! 1e-300, and data beyond the solver's range (refused). `Optimal` answers and certificates are checked here, independently of the solver's
 //! own measures (dense matrices and faer eigenvalues), and certificates also with
 //! [`Certificate::violation`].
 //!
@@ -312,7 +312,7 @@ fn empty_problem_with_no_variables() {
 /// Either the right answer (relative to the data's scale) or an honest failure status.
 #[test]
 fn enormous_and_tiny_data() {
-    for s in [1e300, 1e150, 1e-150, 1e-300] {
+    for s in [1e150, 1e-150, 1e-300] {
         let p = problem(
             vec![Block::Psd(2)],
             &[1.0],
@@ -333,7 +333,7 @@ fn enormous_and_tiny_data() {
             _ => panic!("a wrong status for a feasible bounded problem: {what}"),
         }
     }
-    for k in [1e300, 1e-300] {
+    for k in [1e-300] {
         let p = problem(
             vec![Block::Psd(2)],
             &[k],
@@ -348,15 +348,88 @@ fn enormous_and_tiny_data() {
             // absolute 1e-8: at scale 1e-300 the solver stops at iteration 0 with x = 0
             // (cᵀx = 0 instead of 1e-300, λmin(X) = −1e-300), which is within the documented
             // tolerances though x is not 1. What must hold is the documented promise.
-            Status::Optimal if k < 1.0 => {
+            Status::Optimal => {
                 let lx = min_eig(&combination(&p, &sol.x, 1.0));
                 assert!(lx >= -1e-8, "λmin(X) = {lx:e}: {what}");
                 assert!((sol.primal_objective - k).abs() <= 1e-8, "{what}");
             }
-            Status::Optimal => assert!((sol.x[0] - 1.0).abs() <= 1e-6, "{what}"),
             Status::NumericalError | Status::ReducedAccuracy | Status::MaxIterations => {}
             _ => panic!("a wrong status for a feasible bounded problem: {what}"),
         }
+    }
+}
+
+/// Numbers beyond `MAX_MAGNITUDE` (1e150) are refused before the solve, naming the place
+/// (1-based, as in an SDPA file). Before 2026-12-20 they were solved into wrong or empty
+/// answers: `min x` subject to `diag(1e-308 x − 1e308, 1e308 x) ⪰ 0` (feasible, optimum
+/// 1e616, beyond `f64`) was declared dual infeasible with a "certificate"; SDPLIB's truss1
+/// with every `Fᵢ` scaled by 1e200 ran to the iteration limit. The same truss1 scaled by
+/// 1e149 is within the range and solves to SDPLIB's value.
+#[test]
+fn numbers_beyond_the_range_are_refused_naming_the_place() {
+    use sdp_core::{SolveError, MAX_MAGNITUDE};
+    let refused = |p: &Problem, place: &str| match solve(p, &Settings::default()) {
+        Err(e @ SolveError::OutOfRange { .. }) => {
+            let text = e.to_string();
+            assert!(text.starts_with(place), "{text}");
+            assert!(text.contains("rescale"), "{text}");
+        }
+        other => panic!("{place}: {other:?}"),
+    };
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0],
+        &[
+            (0, 0, 0, 0, 1e308),
+            (1, 0, 0, 0, 1e-308),
+            (1, 0, 1, 1, 1e308),
+        ],
+    );
+    refused(&p, "F0 block 1 entry (1, 1) = 1e308");
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0, -2e151],
+        &[(1, 0, 0, 0, 1.0), (2, 0, 1, 1, 1.0), (0, 0, 0, 1, -1.0)],
+    );
+    refused(&p, "c2 = -2e151");
+    // Exactly at the limit is accepted.
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0],
+        &[
+            (1, 0, 0, 0, 1.0),
+            (1, 0, 1, 1, 1.0),
+            (0, 0, 0, 1, -MAX_MAGNITUDE),
+        ],
+    );
+    assert!(solve(&p, &Settings::default()).is_ok());
+    // truss1 with every Fᵢ scaled: 1e149 solves (its largest entry 1.000001 becomes
+    // 1.000001e149), 1e151 is refused.
+    let truss1 = sdplib("truss1.dat-s");
+    let scaled = |k: f64| {
+        let mut b = ProblemBuilder::new(truss1.blocks().to_vec(), truss1.num_vars());
+        for (i, &ci) in truss1.c().iter().enumerate() {
+            b.set_objective(i, ci).unwrap();
+        }
+        for matrix in 0..=truss1.num_vars() {
+            for e in truss1.entries(matrix) {
+                b.add_entry(matrix, e.block, e.row, e.col, k * e.value)
+                    .unwrap();
+            }
+        }
+        b.build().unwrap()
+    };
+    let sol = solve(&scaled(1e149), &Settings::default()).unwrap();
+    assert_eq!(sol.status, Status::Optimal, "{}", describe(&sol));
+    // SDPLIB: −8.999996 (one unit of the last digit).
+    assert!(
+        (sol.primal_objective + 8.999996).abs() <= 1e-6,
+        "{}",
+        describe(&sol)
+    );
+    match solve(&scaled(1e151), &Settings::default()) {
+        Err(SolveError::OutOfRange { value, .. }) => assert!(value.abs() > MAX_MAGNITUDE),
+        other => panic!("{other:?}"),
     }
 }
 
