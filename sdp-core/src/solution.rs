@@ -160,6 +160,11 @@ impl BlockMatrix {
 
 /// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form).
 pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
+    combination(problem, x, -1.0)
+}
+
+/// `Σ xᵢ Fᵢ + f₀ F₀` (entries added in the order of the data).
+fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix {
     let mut out = BlockMatrix::zeros(problem.blocks());
     let mut add = |matrix: usize, scale: f64| {
         for e in problem.entries(matrix) {
@@ -175,7 +180,9 @@ pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
             }
         }
     };
-    add(0, -1.0);
+    if f0 != 0.0 {
+        add(0, f0);
+    }
     for (i, &xi) in x.iter().enumerate() {
         if xi != 0.0 {
             add(i + 1, xi);
@@ -224,18 +231,9 @@ impl Certificate {
                 if !(t > 0.0) {
                     return f64::INFINITY;
                 }
-                let mut s = primal_slack(problem, x);
-                // primal_slack subtracts F0; add it back: we want Σ xᵢ Fᵢ.
-                let f0 = primal_slack(problem, &vec![0.0; problem.num_vars()]);
-                for (a, b) in s.blocks.iter_mut().zip(&f0.blocks) {
-                    match (a, b) {
-                        (BlockValue::Dense(a), BlockValue::Dense(b)) => *a = &*a - b,
-                        (BlockValue::Diag(a), BlockValue::Diag(b)) => {
-                            a.iter_mut().zip(b).for_each(|(u, v)| *u -= v)
-                        }
-                        _ => unreachable!("same block structure"),
-                    }
-                }
+                // Σ xᵢ Fᵢ itself, not X + F₀: with a large F₀ the difference would lose
+                // Σ xᵢ Fᵢ to cancellation (entries of 1e308 made a wrong ray pass).
+                let s = combination(problem, x, 0.0);
                 let scale: f64 = x
                     .iter()
                     .enumerate()

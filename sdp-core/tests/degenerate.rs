@@ -509,3 +509,26 @@ fn enormous_declared_sizes_are_refused_before_allocating() {
     check_optimal(&p, &sol, 1.0, 1.0, 1e-7);
     assert!(Settings::builder().memory_limit(0).build().is_err());
 }
+
+/// `Certificate::violation` of a dual ray computes `Σ xᵢ Fᵢ` itself: beside `F₀ = diag(1e140, 0)`
+/// the wrong ray `x = −1` for `F₁ = diag(1, 0)` (`Σ xᵢFᵢ = diag(−1, 0)`, not semidefinite)
+/// passed as exact when the check took `(X + F₀)`, which loses the −1 to cancellation.
+#[test]
+fn a_wrong_ray_fails_the_check_beside_a_large_f0() {
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0],
+        &[(0, 0, 0, 0, 1e140), (1, 0, 0, 0, 1.0)],
+    );
+    let wrong = Certificate::DualInfeasible { x: vec![-1.0] };
+    let v = wrong.violation(&p);
+    assert!((v - 1.0).abs() <= 1e-12, "violation {v:e}");
+    // A true ray of the same F₁ (none exists with cᵀx < 0 here; take c = −1 instead).
+    let q = problem(
+        vec![Block::Psd(2)],
+        &[-1.0],
+        &[(0, 0, 0, 0, 1e140), (1, 0, 0, 0, 1.0)],
+    );
+    let right = Certificate::DualInfeasible { x: vec![1.0] };
+    assert_eq!(right.violation(&q), 0.0);
+}
