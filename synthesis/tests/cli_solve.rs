@@ -189,3 +189,30 @@ fn enormous_block_is_refused_with_exit_3() {
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// `--memory-limit inf` is no limit (as `--time-limit inf` is no deadline); NaN and 0 are
+/// refused with exit code 2.
+#[test]
+fn memory_limit_inf_is_no_limit() {
+    let run = |limit: &str| {
+        Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .args(["solve", "--quiet", "--memory-limit", limit])
+            .arg(sdplib("control1.dat-s"))
+            .output()
+            .expect("run lmi")
+    };
+    let out = run("inf");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("optimal"));
+    for bad in ["nan", "0"] {
+        let out = run(bad);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {stderr}");
+        assert!(stderr.contains("memory_limit"), "{bad}: {stderr}");
+    }
+}

@@ -27,7 +27,8 @@ pub struct SolveArgs {
     pub threads: Option<usize>,
     /// Most working memory the solve may be estimated to take, in GB (default: the
     /// machine's physical memory); a larger problem is refused before anything is allocated.
-    /// The file's text is read up to this size (default: half the physical memory).
+    /// The file's text is read up to this size (default: half the physical memory); `inf`
+    /// sets no limit.
     #[arg(long, value_name = "GB")]
     pub memory_limit: Option<f64>,
     /// Do not print the iteration log.
@@ -55,8 +56,8 @@ pub fn settings(args: &SolveArgs) -> Result<Settings, sdp_core::SettingsError> {
         b = b.threads(n);
     }
     if let Some(gb) = args.memory_limit {
-        // (`as u64` saturates beyond 1.8e10 GB.)
-        if gb.is_nan() || gb <= 0.0 || gb.is_infinite() {
+        // (`as u64` saturates beyond 1.8e10 GB, so `inf` is no limit, as for the time.)
+        if gb.is_nan() || gb <= 0.0 {
             return Err(sdp_core::SettingsError::NotPositive {
                 name: "memory_limit",
                 value: gb,
