@@ -1086,7 +1086,11 @@ pub(crate) fn run(
     );
     sol.info.warm_started = warm_started;
     sol.info.extended_iterations = extended_iterations;
-    if matches!(sol.status, Status::Optimal | Status::ReducedAccuracy) {
+    // The test costs an eigenvalue per dense block: not when that would pass the time limit.
+    let test_fits = settings.time_limit.is_none_or(|t| {
+        start.elapsed().as_secs_f64() + crate::recession::seconds_bound(problem) <= t
+    });
+    if matches!(sol.status, Status::Optimal | Status::ReducedAccuracy) && test_fits {
         sol.info.recession = crate::recession::detect(problem, &sol.x, final_worst, &snapshots);
         // The test's time (an eigenvalue per block) is part of the solve's.
         let seconds = start.elapsed().as_secs_f64();

@@ -118,6 +118,23 @@ pub(crate) fn detect(
     })
 }
 
+/// A bound on the seconds [`detect`] takes when its eigenvalue test runs: `S(d)` from the
+/// nonzeros, and per dense block of order `n` a tridiagonal reduction (`4n³/3` flops),
+/// counted at 1e9 flops per second (measured 2026-12-20 on the 2-core EPYC with
+/// `linalg::min_eigenvalue`: 3.8e9 at order 100, 2.3e10 at 400, 3.1e10 at 1,000).
+pub(crate) fn seconds_bound(problem: &Problem) -> f64 {
+    let flops: f64 = problem
+        .blocks()
+        .iter()
+        .map(|b| match b {
+            Block::Psd(n) => 4.0 / 3.0 * (*n as f64).powi(3) + (*n as f64).powi(2),
+            Block::Diag(n) => *n as f64,
+        })
+        .sum::<f64>()
+        + 2.0 * problem.nnz() as f64;
+    flops / 1e9
+}
+
 /// `λmin(S(d)) / ‖S(d)‖_F` with `S(d) = Σ dᵢ Fᵢ` over all blocks; `None` if `S(d) = 0`
 /// (the direction moves nothing: dependent `Fᵢ`, not a ray of `X`).
 fn relative_min_eigenvalue(problem: &Problem, d: &[f64]) -> Option<f64> {
