@@ -925,7 +925,24 @@ pub fn simulate(
             }
         }
     };
-    let steps = (cfg.duration / h).round() as usize;
+    // The trajectory is kept (`t`, `x`, `u`: 1 + n + m numbers a sample): a duration whose
+    // samples would take more than a quarter of the machine's memory is refused before
+    // anything is allocated (`lmi sweep --seconds 1e9` asked for 800 GB and aborted, 1e300
+    // panicked in a capacity overflow).
+    let samples = (cfg.duration / h).round();
+    let bytes = samples * 8.0 * (1 + n + m) as f64;
+    let limit = sdp_core::memory::physical_memory().map_or(4e9, |b| b as f64 / 4.0);
+    if bytes.is_nan() || bytes > limit {
+        return Err(option(
+            "duration",
+            format!(
+                "{} s at h = {h} s is {samples:.3e} samples, whose trajectory ({:.3e} bytes) \
+                 would take more than a quarter of this machine's memory ({limit:.3e} bytes)",
+                cfg.duration, bytes
+            ),
+        ));
+    }
+    let steps = samples as usize;
     let first = (cfg.burn_in / h).round() as usize;
     let q = ctrl.measure.nrows();
     let sd: Vec<f64> = ctrl.noise_variance.iter().map(|v| v.sqrt()).collect();

@@ -344,3 +344,42 @@ fn invalid_options_are_errors() {
     let r = simulate(&Plant::linear_mip(&p).unwrap(), &bad, &cfg);
     assert!(r.is_err() || r.unwrap().theta().iter().any(|v| v.abs() > 1.0));
 }
+
+/// A duration whose trajectory would not fit in a quarter of the machine's memory is an
+/// error before anything is allocated (`lmi sweep --seconds 1e9` aborted on an 800 GB
+/// allocation, 1e300 panicked in a capacity overflow); the limit is not reached by a
+/// 30 s run.
+#[test]
+fn an_impossible_duration_is_refused_before_allocating() {
+    let p = MipParameters::table1();
+    let plant = Plant::nonlinear(&p).unwrap();
+    let ctrl =
+        DigitalController::state_feedback(table2_k().as_ref(), &[0, 1, 2, 3], 4, &[0.0; 4], 0.01)
+            .unwrap();
+    for duration in [1e9, 1e300] {
+        let cfg = SimConfig {
+            duration,
+            ..SimConfig::mip_default()
+        };
+        let t = std::time::Instant::now();
+        match simulate(&plant, &ctrl, &cfg) {
+            Err(
+                e @ synthesis::simulate::SimError::Option {
+                    name: "duration", ..
+                },
+            ) => {
+                assert!(
+                    e.to_string().contains("quarter of this machine's memory"),
+                    "{e}"
+                );
+            }
+            other => panic!("{duration:e}: {:?}", other.map(|r| r.moments)),
+        }
+        assert!(t.elapsed().as_secs_f64() < 1.0);
+    }
+    let cfg = SimConfig {
+        duration: 30.0,
+        ..SimConfig::mip_default()
+    };
+    assert!(simulate(&plant, &ctrl, &cfg).is_ok());
+}
