@@ -122,6 +122,20 @@ enum Tok {
     Op(char),
 }
 
+/// `s` itself up to 80 characters, else its first 77 and `...`: an error message quotes
+/// the expression, which may be a long one.
+fn shortened(s: &str) -> String {
+    if s.chars().count() <= 80 {
+        s.to_string()
+    } else {
+        format!("{}...", s.chars().take(77).collect::<String>())
+    }
+}
+
+/// The most tokens (numbers, names, operators, parentheses) an expression may have; the
+/// article's longest is about 40.
+pub const MAX_EXPRESSION_TOKENS: usize = 500;
+
 /// Parses `src` against the known parameter names. The error carries the 1-based character
 /// position.
 fn parse_expr(src: &str, names: &[String]) -> Result<Expr, (usize, String)> {
@@ -166,6 +180,18 @@ fn parse_expr(src: &str, names: &[String]) -> Result<Expr, (usize, String)> {
         } else {
             return Err((i + 1, format!("unexpected character `{c}`")));
         }
+    }
+    // Every token adds at most one level to the parser's recursion, to the tree and so to
+    // `eval` and the tree's drop: a bound on the tokens bounds the stack they take (a
+    // hundred thousand nested parentheses overflowed the stack and aborted the process).
+    if let Some((at, _)) = toks.get(MAX_EXPRESSION_TOKENS) {
+        return Err((
+            *at,
+            format!(
+                "the expression has more than {MAX_EXPRESSION_TOKENS} numbers, names and \
+                 operators; split it with a parameter"
+            ),
+        ));
     }
     let mut p = Parser {
         toks,
@@ -428,7 +454,7 @@ fn compile(
                     err(
                         &format!("{field}[{i}][{j}]"),
                         Some(eline),
-                        format!("expression `{s}`, position {pos}: {msg}"),
+                        format!("expression `{}`, position {pos}: {msg}", shortened(s)),
                     )
                 })?,
             };
@@ -927,5 +953,28 @@ mod tests {
         assert!(parse_expr("(a + 1", &names).is_err());
         assert!(parse_expr("a +", &names).is_err());
         assert!(parse_expr("a $ 1", &names).is_err());
+    }
+
+    /// A hundred thousand nested parentheses (or minus signs) overflowed the stack and
+    /// aborted the process; beyond MAX_EXPRESSION_TOKENS tokens the expression is an error
+    /// at the first token too many, and up to it every form parses and evaluates.
+    #[test]
+    fn expressions_deeper_than_the_limit_are_errors() {
+        let names = vec!["a".to_string()];
+        let deep = format!("{}1{}", "(".repeat(100_000), ")".repeat(100_000));
+        let (pos, msg) = parse_expr(&deep, &names).unwrap_err();
+        assert_eq!(pos, MAX_EXPRESSION_TOKENS + 1);
+        assert!(msg.contains("more than 500"), "{msg}");
+        assert!(parse_expr(&"-".repeat(100_000), &names).is_err());
+        let mut s = ParameterSpace::new();
+        s.push(Parameter::fixed("a", 2.0).unwrap()).unwrap();
+        let v = s.nominal();
+        // 249 levels of parentheses around `a` (499 tokens), and 250 terms a + a + … (499).
+        let nested = format!("{}a{}", "(".repeat(249), ")".repeat(249));
+        assert_eq!(parse_expr(&nested, &names).unwrap().eval(&v).unwrap(), 2.0);
+        let chain = vec!["a"; 250].join(" + ");
+        assert_eq!(parse_expr(&chain, &names).unwrap().eval(&v).unwrap(), 500.0);
+        let too_long = vec!["a"; 251].join(" + ");
+        assert!(parse_expr(&too_long, &names).is_err());
     }
 }
