@@ -12,7 +12,7 @@
 //! ray, not a "solution" in the engineer's sense: a controller or Lyapunov matrix read
 //! from it has huge, arbitrary entries.
 //!
-//! [`detect`] compares the final `x` with the `x` of an earlier iterate (one whose worst
+//! The solver compares the final `x` with the `x` of an earlier iterate (one whose worst
 //! measure was at least [`GAP_FALL`] times the final one's) and reports a [`Recession`]
 //! when `x` grew at least [`MIN_GROWTH`] times along a direction that passes both tests
 //! above to [`SLOPE_TOLERANCE`] and [`EIGENVALUE_TOLERANCE`], measured on the user's data.
