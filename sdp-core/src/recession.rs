@@ -17,6 +17,23 @@
 //! when `x` grew at least [`MIN_GROWTH`] times along a direction that passes both tests
 //! above to [`SLOPE_TOLERANCE`] and [`EIGENVALUE_TOLERANCE`], measured on the user's data.
 //! The tests are cheap to repeat: [`Recession::direction`] is in the user's `x`.
+//!
+//! ```
+//! use sdp_core::{solve, Block, ProblemBuilder, Settings, Status};
+//! // minimise x₁ subject to [x₁ 1; 1 x₂] ⪰ 0: x₁x₂ ≥ 1, so the infimum 0 is approached
+//! // only as x₂ → ∞, along d = (0, 1).
+//! let mut b = ProblemBuilder::new(vec![Block::Psd(2)], 2);
+//! b.set_objective(0, 1.0)?;
+//! b.add_entry(1, 0, 0, 0, 1.0)?;
+//! b.add_entry(2, 0, 1, 1, 1.0)?;
+//! b.add_entry(0, 0, 0, 1, -1.0)?;
+//! let sol = solve(&b.build()?, &Settings::default())?;
+//! assert_eq!(sol.status, Status::Optimal);
+//! let ray = sol.info.recession.expect("the iterates ran off along a ray");
+//! assert!(ray.direction[0].abs() < 1e-3 && ray.direction[1] > 0.999);
+//! assert!(ray.growth > 10.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use serde::{Deserialize, Serialize};
 
