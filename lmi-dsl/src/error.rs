@@ -66,6 +66,17 @@ pub(crate) fn check_dense(
     let n = (rows as u128)
         .checked_mul(cols as u128)
         .and_then(|rc| rc.checked_mul(unknowns as u128 + 1));
+    // Each side on its own too: a `usize::MAX × 0` zero block stores no number, but faer
+    // cannot lay out its columns (it panicked in a capacity overflow).
+    if rows.max(cols) > MAX_DENSE_ENTRIES {
+        return Err(LmiError::new(
+            ErrorKind::TooLarge,
+            format!(
+                "{what} is {}: a side longer than the limit MAX_DENSE_ENTRIES = {MAX_DENSE_ENTRIES}",
+                sz(rows, cols)
+            ),
+        ));
+    }
     if n.is_none_or(|n| n > MAX_DENSE_ENTRIES as u128) {
         let n = n.map_or_else(|| "over 2^128".to_string(), |n| n.to_string());
         return Err(LmiError::new(

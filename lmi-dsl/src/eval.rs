@@ -451,6 +451,7 @@ impl Model {
                 rows.len(),
                 rows.first().map_or(0, Vec::len)
             )),
+            Node::TooDeep => s.push_str("<expression too deep>"),
         }
     }
 
@@ -590,6 +591,7 @@ impl Model {
             }
             Node::Mul(a, b) => self.eval_mul(e, a, b, hint)?,
             Node::Block(rows) => self.eval_block(rows, false)?.affine,
+            Node::TooDeep => return Err(crate::expr::too_deep_error()),
         };
         Ok(out)
     }

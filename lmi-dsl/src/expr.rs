@@ -69,9 +69,32 @@ impl Param {
 pub struct I;
 
 /// An affine matrix expression in the variables of a model (see the
-/// [module documentation](self)).
+/// [module documentation](self)). The second field is the tree's depth (a leaf is 1).
 #[derive(Clone, Debug)]
-pub struct Expr(pub(crate) Arc<Node>);
+pub struct Expr(pub(crate) Arc<Node>, pub(crate) u32);
+
+/// The deepest an expression tree may be (levels of nested operations). Trees are
+/// evaluated, described and dropped by recursion, and a deeper one overflowed the stack and
+/// aborted the process: `e = e + 0.0` twelve thousand times on an 8 MB main thread. An
+/// operation that would pass the limit gives an expression that holds only the error, and
+/// every use of it ([`Model::add`](crate::Model::add), objectives) reports
+/// [`ErrorKind::TooLarge`](crate::ErrorKind::TooLarge). A thousand levels take well under
+/// 1 MB of stack (a 2 MB test thread evaluates them, `lmi-dsl/tests/errors.rs`); a sum of
+/// more terms, built one term at a time, should be built as a balanced sum or split with an
+/// auxiliary variable.
+pub const MAX_EXPR_DEPTH: u32 = 1000;
+
+/// The error of an expression that passed [`MAX_EXPR_DEPTH`].
+pub(crate) fn too_deep_error() -> crate::LmiError {
+    crate::LmiError::new(
+        crate::ErrorKind::TooLarge,
+        format!(
+            "an expression is nested deeper than MAX_EXPR_DEPTH = {MAX_EXPR_DEPTH} levels of \
+             operations (a sum of that many terms built one at a time?); build it as a \
+             balanced sum or split it with an auxiliary variable"
+        ),
+    )
+}
 
 #[derive(Debug)]
 pub(crate) enum Node {
@@ -80,6 +103,8 @@ pub(crate) enum Node {
     Const(Mat<f64>),
     Identity(Option<usize>),
     Zero(Option<(usize, usize)>),
+    /// What an operation gives when the result would be deeper than [`MAX_EXPR_DEPTH`].
+    TooDeep,
     Add(Expr, Expr),
     Sub(Expr, Expr),
     Neg(Expr),
@@ -109,7 +134,30 @@ impl<T: IntoExpr> From<T> for Cell {
 
 impl Expr {
     fn node(n: Node) -> Expr {
-        Expr(Arc::new(n))
+        let below = match &n {
+            Node::Var(_)
+            | Node::Param(_)
+            | Node::Const(_)
+            | Node::Identity(_)
+            | Node::Zero(_)
+            | Node::TooDeep => 0,
+            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) => a.1.max(b.1),
+            Node::Neg(a) | Node::Scale(_, a) | Node::Transpose(a) | Node::Trace(a) => a.1,
+            Node::Block(rows) => rows
+                .iter()
+                .flatten()
+                .map(|c| match c {
+                    Cell::Expr(e) => e.1,
+                    _ => 0,
+                })
+                .max()
+                .unwrap_or(0),
+        };
+        if below >= MAX_EXPR_DEPTH {
+            // `n` (at most MAX_EXPR_DEPTH deep) is dropped here; the error stands in for it.
+            return Expr(Arc::new(Node::TooDeep), 1);
+        }
+        Expr(Arc::new(n), below + 1)
     }
 
     /// The transpose.
@@ -131,6 +179,7 @@ impl Expr {
             Node::Const(m) => Some((m.nrows(), m.ncols())),
             Node::Identity(n) => n.map(|n| (n, n)),
             Node::Zero(s) => *s,
+            Node::TooDeep => None,
             Node::Add(a, b) | Node::Sub(a, b) => a.shape().or_else(|| b.shape()),
             Node::Neg(a) | Node::Scale(_, a) => a.shape(),
             Node::Transpose(a) => a.shape().map(|(r, c)| (c, r)),
@@ -358,7 +407,12 @@ impl_scalar_lhs!(Expr, &Expr, Var, Param, I);
 pub(crate) fn visit(e: &Expr, f: &mut impl FnMut(&Node)) {
     f(&e.0);
     match &*e.0 {
-        Node::Var(_) | Node::Param(_) | Node::Const(_) | Node::Identity(_) | Node::Zero(_) => {}
+        Node::Var(_)
+        | Node::Param(_)
+        | Node::Const(_)
+        | Node::Identity(_)
+        | Node::Zero(_)
+        | Node::TooDeep => {}
         Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) => {
             visit(a, f);
             visit(b, f);

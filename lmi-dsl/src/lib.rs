@@ -64,7 +64,9 @@ pub mod solve;
 
 pub use error::{ErrorKind, LmiError, MAX_DENSE_ENTRIES, MAX_MAGNITUDE};
 pub use eval::SYMMETRY_RTOL;
-pub use expr::{block, eye, sm, tr, zeros, Cell, Expr, IntoExpr, Param, Transpose, Var, I};
+pub use expr::{
+    block, eye, sm, tr, zeros, Cell, Expr, IntoExpr, Param, Transpose, Var, I, MAX_EXPR_DEPTH,
+};
 pub use model::{
     Constraint, Model, Sense, VarKind, DEFAULT_FEASIBILITY_BOUND, DEFAULT_STRICT_MARGIN,
 };

@@ -481,6 +481,8 @@ impl Model {
         let nr = rows.len();
         let nc = rows.first().map_or(0, |r| r.as_ref().len());
         let mut names: Vec<String> = Vec::new();
+        // Each name's index in `names` (a linear search made 100,000 names take 7.5 s).
+        let mut index: std::collections::HashMap<String, usize> = Default::default();
         let mut basis: Vec<Vec<(usize, usize, f64)>> = Vec::new();
         let mut offset = Mat::<f64>::zeros(nr, nc);
         let mut has_offset = false;
@@ -507,12 +509,11 @@ impl Model {
                                     has_offset = true;
                                 }
                                 Some(s) => {
-                                    let k =
-                                        names.iter().position(|n| *n == s).unwrap_or_else(|| {
-                                            names.push(s.clone());
-                                            basis.push(Vec::new());
-                                            names.len() - 1
-                                        });
+                                    let k = *index.entry(s.clone()).or_insert_with(|| {
+                                        names.push(s);
+                                        basis.push(Vec::new());
+                                        names.len() - 1
+                                    });
                                     basis[k].push((i, j, coef));
                                 }
                             }
@@ -734,6 +735,9 @@ impl Model {
                 .in_constraint(&name));
             }
         }
+        for side in [&c.lhs, &c.rhs] {
+            too_deep(side).map_err(|e| e.in_constraint(&name))?;
+        }
         let (evaluated, cache) = self
             .eval_constraint(&c)
             .map_err(|e| e.in_constraint(&name))?;
@@ -805,6 +809,7 @@ impl Model {
             return Err(e.clone());
         }
         let expr = e.into_expr();
+        too_deep(&expr)?;
         let value = self.eval_objective(&expr)?;
         let params = params_of(&[&expr]);
         self.objective = Some(ObjectiveInfo {
@@ -1109,4 +1114,15 @@ mod tests {
         assert!(parse_affine_entry("a b").is_err());
         assert!(parse_affine_entry("").is_err());
     }
+}
+
+/// `Err(TooLarge)` when `e` holds an operation that passed [`MAX_EXPR_DEPTH`](crate::MAX_EXPR_DEPTH)
+/// (reported before any size inference, which would otherwise fail first on it).
+fn too_deep(e: &Expr) -> Result<(), LmiError> {
+    let mut found = false;
+    crate::expr::visit(e, &mut |n| found |= matches!(n, crate::expr::Node::TooDeep));
+    if found {
+        return Err(crate::expr::too_deep_error());
+    }
+    Ok(())
 }

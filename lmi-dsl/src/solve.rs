@@ -79,7 +79,17 @@ impl LmiSolution {
                 ),
             ));
         }
-        Ok(&self.values[v.index])
+        // A variable declared after the solve (or in a clone of the model, which keeps its
+        // identity) has an index past the solved ones.
+        self.values.get(v.index).ok_or_else(|| {
+            LmiError::new(
+                ErrorKind::UnknownVariable,
+                format!(
+                    "the {} variable was declared after this solve; solve the model again",
+                    sz(v.rows, v.cols)
+                ),
+            )
+        })
     }
 
     /// The value of a 1×1 variable.
@@ -385,7 +395,8 @@ impl Model {
 
     /// Solves the generalised eigenvalue problem `minimise λ subject to A(x) ≺ λ B(x)` (and
     /// the model's other constraints), like LMI Lab's `gevp`, by bisection on `λ` over
-    /// `[lo, hi]` until the bracket is shorter than `tol`. `λ` is a 1×1 [`Param`] used in
+    /// `[lo, hi]` until the bracket is shorter than `tol` (or its ends are adjacent floating-point
+    /// numbers, when `tol` is below their spacing). `λ` is a 1×1 [`Param`] used in
     /// the constraints (e.g. `lmi!{ sm(a.t() * p) < lam * (2.0 * p) }`); the model must also
     /// contain `B(x) ≻ 0`. Each step is a feasibility solve that re-uses the lowered SDP.
     ///
@@ -457,6 +468,11 @@ impl Model {
         let (mut lo, mut hi, mut best) = (lo, hi, at_hi);
         while hi - lo > tol {
             let mid = 0.5 * (lo + hi);
+            // A bracket of adjacent floating-point numbers cannot shrink further: a `tol`
+            // below their spacing (1e-12 at λ ≈ −1e5, where it is 1.5e-11) once looped forever.
+            if mid <= lo || mid >= hi {
+                break;
+            }
             let s = try_at(self, mid)?;
             if s.is_feasible() {
                 hi = mid;

@@ -415,3 +415,115 @@ fn empty_constraint_is_an_error() {
     m.add("x > 0", lmi! { x > 0 }).unwrap();
     m.problem().unwrap();
 }
+
+/// `e = e + 0.0` twelve thousand times overflowed the stack in `Model::add` (an abort, not
+/// a panic). Beyond `MAX_EXPR_DEPTH` the expression holds an error that `add` reports; up
+/// to it, a 2 MB thread (the size of a spawned thread's default stack) lowers and solves it.
+#[test]
+fn expressions_deeper_than_the_limit_are_errors_not_stack_overflows() {
+    let run = std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(|| {
+            let mut m = Model::new();
+            let x = m.scalar("x");
+            // Depth 1 (x) + one level per term.
+            let mut ok: Expr = x.into_expr();
+            for _ in 1..lmi_dsl::MAX_EXPR_DEPTH {
+                ok = ok + 1.0;
+            }
+            m.add("deep", lmi! { ok >= 0 }).unwrap();
+            m.add("x <= 1", lmi! { x <= 1.0 }).unwrap();
+            m.minimize(x).unwrap();
+            let sol = m.solve().unwrap();
+            // x + 999 ≥ 0 and x ≤ 1: the minimum is −999.
+            let xv = sol.scalar(x).unwrap();
+            assert!((xv + 999.0).abs() <= 1e-6, "{xv}");
+            let mut deep: Expr = x.into_expr();
+            for _ in 0..12_000 {
+                deep = deep + 0.0;
+            }
+            let e = m.add("too deep", lmi! { deep.clone() >= 0 }).unwrap_err();
+            assert_eq!(e.kind(), ErrorKind::TooLarge);
+            has(&e, &["constraint 'too deep'", "MAX_EXPR_DEPTH = 1000"]);
+            let e = m.minimize(deep).unwrap_err();
+            assert_eq!(e.kind(), ErrorKind::TooLarge);
+        })
+        .unwrap();
+    run.join().expect("no stack overflow, no panic");
+}
+
+/// A variable declared after a solve (or in a clone of the model) is an error for that
+/// solution's `value`, not an index out of bounds.
+#[test]
+fn a_variable_declared_after_the_solve_is_unknown_to_it() {
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    let sol = m.solve().unwrap();
+    let q = m.scalar("q");
+    let e = sol.value(q).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::UnknownVariable);
+    has(&e, &["declared after this solve"]);
+    assert!(sol.scalar(q).is_err());
+    let mut c = m.clone();
+    let r = c.scalar("r");
+    assert!(sol.value(r).is_err());
+}
+
+/// A zero block `usize::MAX × 0` stores no number, but faer cannot lay it out: a
+/// `TooLarge` error instead of a capacity-overflow panic.
+#[test]
+fn a_zero_block_with_an_enormous_side_is_refused() {
+    let mut m = Model::new();
+    let x = m.scalar("x");
+    let e = m
+        .add("k", lmi! { zeros(usize::MAX, 0) * zeros(0, 1) * x >= 0 })
+        .unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::TooLarge);
+    has(&e, &["MAX_DENSE_ENTRIES"]);
+}
+
+/// `gevp` with a tolerance below the floating-point spacing at the optimum looped forever
+/// (the midpoint of adjacent numbers is one of them); it now stops at adjacent ends.
+#[test]
+fn gevp_with_a_tolerance_below_the_spacing_stops() {
+    // Decay rate of A = [−1 1; 0 −2]: λ = −α = −1.
+    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let lam = m.param_scalar("lambda", 0.0);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("decay", lmi! { sm(a.t() * p) < lam * (2.0 * p) })
+        .unwrap();
+    let g = m.gevp(lam, -10.0, 10.0, 1e-17).unwrap();
+    assert!((g.lambda + 1.0).abs() < 1e-4, "{}", g.lambda);
+    // 2 end solves and one per halving down to adjacent numbers (about 55 from a bracket
+    // of 20 at magnitude 1).
+    assert!(g.solves <= 70, "{} solves", g.solves);
+    assert!(
+        g.lambda - g.lower <= 4.0 * f64::EPSILON,
+        "[{}, {}]",
+        g.lower,
+        g.lambda
+    );
+}
+
+/// `structured` with many distinct names: each name is one unknown, repeated names share
+/// theirs (names are looked up by hash; a linear search made 100,000 names take 7.5 s).
+#[test]
+fn structured_variables_with_many_names_share_repeated_ones() {
+    let n = 2_000;
+    let entry = (0..n)
+        .map(|k| format!("x{}", k % (n / 2)))
+        .collect::<Vec<_>>()
+        .join("+");
+    let t = std::time::Instant::now();
+    let mut m = Model::new();
+    let s = m.structured("S", &[[entry.as_str()]]);
+    m.add("S >= 1", lmi! { s >= 1.0 }).unwrap();
+    m.minimize(s).unwrap();
+    eprintln!("{n} terms, {} distinct: {:?}", n / 2, t.elapsed());
+    // S = 2 Σ x_k over n/2 unknowns: min S subject to S ≥ 1 is 1.
+    let sol = m.solve().unwrap();
+    assert!((sol.objective.unwrap() - 1.0).abs() <= 1e-6, "{sol}");
+}

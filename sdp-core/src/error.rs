@@ -23,6 +23,12 @@ pub enum ProblemError {
         /// Number of variables.
         m: usize,
     },
+    /// `m` so large that the problem's vectors of length `m` cannot be allocated.
+    #[error("m = {m} variables: the problem's vectors of that length cannot be allocated")]
+    TooManyVariables {
+        /// Number of variables.
+        m: usize,
+    },
     /// A variable index beyond `m`.
     #[error("variable x{var} does not exist: the problem has m = {m} variables")]
     VariableIndex {

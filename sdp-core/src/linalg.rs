@@ -33,14 +33,17 @@ pub fn is_positive_definite(a: MatRef<'_, f64>) -> bool {
     .is_ok()
 }
 
-/// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure), read from
-/// its lower triangle.
+/// The smallest eigenvalue of a symmetric matrix (`+∞` if empty, NaN on failure or when
+/// `a` is not square), read from its lower triangle.
 ///
 /// faer reduces the matrix to tridiagonal form (Householder, `tridiag_in_place`); the
 /// smallest eigenvalue of the tridiagonal matrix is then found by Sturm-sequence bisection
 /// to full precision. Only one eigenvalue is needed for a step length, and this costs about
 /// half of a full eigenvalue decomposition.
 pub fn min_eigenvalue(a: MatRef<'_, f64>) -> f64 {
+    if a.nrows() != a.ncols() {
+        return f64::NAN;
+    }
     min_eigenvalue_below(a, f64::INFINITY).unwrap_or(f64::INFINITY)
 }
 

@@ -218,38 +218,44 @@ impl Problem {
 #[derive(Clone, Debug)]
 pub struct ProblemBuilder {
     blocks: Vec<Block>,
-    c: Vec<f64>,
-    matrices: Vec<Vec<Entry>>,
+    m: usize,
+    /// `(var, value)` in the order set (a later value replaces an earlier one).
+    c: Vec<(usize, f64)>,
+    /// `(matrix, entry)` in the order added; grouped by matrix in [`ProblemBuilder::build`].
+    entries: Vec<(usize, Entry)>,
 }
 
 impl ProblemBuilder {
     /// A builder for `m` variables over the given block structure, with `c = 0` and all
-    /// `Fᵢ = 0`.
+    /// `Fᵢ = 0`. Nothing of size `m` is allocated before [`ProblemBuilder::build`], which
+    /// refuses an `m` whose vectors cannot be allocated ([`ProblemError::TooManyVariables`]),
+    /// so that a huge `m` is an error, not an abort.
     pub fn new(blocks: Vec<Block>, m: usize) -> Self {
         ProblemBuilder {
             blocks,
-            c: vec![0.0; m],
-            matrices: vec![Vec::new(); m + 1],
+            m,
+            c: Vec::new(),
+            entries: Vec::new(),
         }
     }
 
     /// Number of variables `m`.
     pub fn num_vars(&self) -> usize {
-        self.c.len()
+        self.m
     }
 
     /// Sets `c_var` (0-based `var`, so `var = 0` is `c₁`).
     pub fn set_objective(&mut self, var: usize, value: f64) -> Result<(), ProblemError> {
-        if var >= self.c.len() {
+        if var >= self.m {
             return Err(ProblemError::VariableIndex {
                 var: var + 1,
-                m: self.c.len(),
+                m: self.m,
             });
         }
         if !value.is_finite() {
             return Err(ProblemError::NonFiniteObjective { var: var + 1 });
         }
-        self.c[var] = value;
+        self.c.push((var, value));
         Ok(())
     }
 
@@ -263,7 +269,7 @@ impl ProblemBuilder {
         col: usize,
         value: f64,
     ) -> Result<(), ProblemError> {
-        let m = self.c.len();
+        let m = self.m;
         if matrix > m {
             return Err(ProblemError::MatrixIndex { matrix, m });
         }
@@ -301,27 +307,52 @@ impl ProblemBuilder {
             });
         }
         let (row, col) = if row <= col { (row, col) } else { (col, row) };
-        self.matrices[matrix].push(Entry {
-            block,
-            row,
-            col,
-            value,
-        });
+        self.entries.push((
+            matrix,
+            Entry {
+                block,
+                row,
+                col,
+                value,
+            },
+        ));
         Ok(())
     }
 
     /// Validates the block structure, merges duplicates and returns the [`Problem`].
-    pub fn build(mut self) -> Result<Problem, ProblemError> {
+    pub fn build(self) -> Result<Problem, ProblemError> {
         if self.blocks.is_empty() {
             return Err(ProblemError::NoBlocks);
         }
         if let Some(k) = self.blocks.iter().position(|b| b.dim() == 0) {
             return Err(ProblemError::EmptyBlock { block: k + 1 });
         }
-        for list in &mut self.matrices {
+        let m = self.m;
+        let too_many = || ProblemError::TooManyVariables { m };
+        let mut c: Vec<f64> = Vec::new();
+        c.try_reserve_exact(m).map_err(|_| too_many())?;
+        c.resize(m, 0.0);
+        for &(var, value) in &self.c {
+            c[var] = value;
+        }
+        // The entries grouped by matrix, in the order added (a counting sort).
+        let lists = m.checked_add(1).ok_or_else(too_many)?;
+        let mut count: Vec<usize> = Vec::new();
+        count.try_reserve_exact(lists).map_err(|_| too_many())?;
+        count.resize(lists, 0);
+        for (matrix, _) in &self.entries {
+            count[*matrix] += 1;
+        }
+        let mut matrices: Vec<Vec<Entry>> = Vec::new();
+        matrices.try_reserve_exact(lists).map_err(|_| too_many())?;
+        matrices.extend(count.iter().map(|&k| Vec::with_capacity(k)));
+        for (matrix, e) in self.entries {
+            matrices[matrix].push(e);
+        }
+        for list in &mut matrices {
             canonicalize(list);
         }
-        for (matrix, list) in self.matrices.iter().enumerate() {
+        for (matrix, list) in matrices.iter().enumerate() {
             if let Some(e) = list.iter().find(|e| !e.value.is_finite()) {
                 return Err(ProblemError::NonFiniteEntry {
                     matrix,
@@ -333,8 +364,8 @@ impl ProblemBuilder {
         }
         Ok(Problem {
             blocks: self.blocks,
-            c: self.c,
-            matrices: self.matrices,
+            c,
+            matrices,
         })
     }
 }
@@ -403,6 +434,34 @@ mod tests {
         assert!(e.contains("F2 does not exist"), "{e}");
         let e = err(r#"{"blocks":[{"Psd":0}],"c":[],"matrices":[[]]}"#);
         assert!(e.contains("size 0"), "{e}");
+    }
+
+    /// `new` allocated `m` numbers and `m + 1` lists at once: `m = usize::MAX` panicked in
+    /// a capacity overflow and `m = 2⁴⁰` aborted on an 8 TB allocation. Now nothing of size
+    /// `m` is allocated before `build`, which refuses what it cannot allocate.
+    #[test]
+    fn an_enormous_m_is_an_error_not_an_abort() {
+        for m in [usize::MAX, 1usize << 40, 1usize << 60] {
+            let mut b = ProblemBuilder::new(vec![Block::Psd(1)], m);
+            assert_eq!(b.num_vars(), m);
+            b.set_objective(m - 1, 1.0).unwrap();
+            b.add_entry(m, 0, 0, 0, 1.0).unwrap();
+            match b.build() {
+                Err(ProblemError::TooManyVariables { m: k }) => assert_eq!(k, m),
+                other => panic!("m = {m}: {other:?}"),
+            }
+        }
+        // Set twice: the later value stands; entries keep their matrices.
+        let mut b = ProblemBuilder::new(vec![Block::Diag(2)], 2);
+        b.set_objective(1, 3.0).unwrap();
+        b.set_objective(1, 4.0).unwrap();
+        b.add_entry(2, 0, 1, 1, 5.0).unwrap();
+        b.add_entry(0, 0, 0, 0, 6.0).unwrap();
+        let p = b.build().unwrap();
+        assert_eq!(p.c(), &[0.0, 4.0]);
+        assert_eq!(p.entries(0).len(), 1);
+        assert!(p.entries(1).is_empty());
+        assert_eq!(p.entries(2)[0].value, 5.0);
     }
 
     #[test]

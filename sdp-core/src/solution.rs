@@ -76,17 +76,17 @@ pub enum BlockValue {
 }
 
 impl BlockValue {
-    /// Entry `(i, j)` of the block (0 off the diagonal of a diagonal block).
+    /// Entry `(i, j)` of the block (0 off the diagonal of a diagonal block); NaN outside
+    /// the block.
     pub fn get(&self, i: usize, j: usize) -> f64 {
         match self {
-            BlockValue::Dense(m) => m[(i, j)],
-            BlockValue::Diag(d) => {
-                if i == j {
-                    d[i]
-                } else {
-                    0.0
-                }
-            }
+            BlockValue::Dense(m) if i < m.nrows() && j < m.ncols() => m[(i, j)],
+            BlockValue::Dense(_) => f64::NAN,
+            BlockValue::Diag(d) => match d.get(i) {
+                Some(v) if i == j => *v,
+                Some(_) if j < d.len() => 0.0,
+                _ => f64::NAN,
+            },
         }
     }
 
@@ -109,6 +109,10 @@ pub struct BlockMatrix {
 
 impl BlockMatrix {
     /// The zero matrix with this block structure.
+    ///
+    /// # Panics
+    /// When the blocks cannot be allocated (as `vec!` does); a solve's structure is checked
+    /// against the memory limit before it allocates (`crate::memory`).
     pub fn zeros(structure: &[Block]) -> Self {
         BlockMatrix {
             blocks: structure
@@ -121,13 +125,20 @@ impl BlockMatrix {
         }
     }
 
-    /// `⟨F_matrix, self⟩ = tr(F_matrix · self)` for the problem's sparse `F_matrix`.
+    /// `⟨F_matrix, self⟩ = tr(F_matrix · self)` for the problem's sparse `F_matrix`; NaN
+    /// when `matrix > m` or `self` does not have the problem's block structure.
     pub fn inner_with(&self, problem: &Problem, matrix: usize) -> f64 {
+        if matrix > problem.num_vars() {
+            return f64::NAN;
+        }
         problem
             .entries(matrix)
             .iter()
             .map(|e| {
-                let v = self.blocks[e.block].get(e.row, e.col);
+                let v = self
+                    .blocks
+                    .get(e.block)
+                    .map_or(f64::NAN, |b| b.get(e.row, e.col));
                 if e.row == e.col {
                     e.value * v
                 } else {
@@ -135,6 +146,20 @@ impl BlockMatrix {
                 }
             })
             .sum()
+    }
+
+    /// Whether the blocks have these kinds and sizes.
+    pub fn has_structure(&self, structure: &[Block]) -> bool {
+        self.blocks.len() == structure.len()
+            && self
+                .blocks
+                .iter()
+                .zip(structure)
+                .all(|(v, b)| match (v, b) {
+                    (BlockValue::Dense(m), Block::Psd(n)) => m.nrows() == *n && m.ncols() == *n,
+                    (BlockValue::Diag(d), Block::Diag(n)) => d.len() == *n,
+                    _ => false,
+                })
     }
 
     /// The smallest eigenvalue over all blocks.
@@ -158,7 +183,8 @@ impl BlockMatrix {
     }
 }
 
-/// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form).
+/// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form). `x` should have
+/// length m; missing entries count as 0 and extra ones are ignored.
 pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
     combination(problem, x, -1.0)
 }
@@ -183,7 +209,7 @@ fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix {
     if f0 != 0.0 {
         add(0, f0);
     }
-    for (i, &xi) in x.iter().enumerate() {
+    for (i, &xi) in x.iter().take(problem.num_vars()).enumerate() {
         if xi != 0.0 {
             add(i + 1, xi);
         }
@@ -208,12 +234,17 @@ pub enum Certificate {
 }
 
 impl Certificate {
-    /// How far the certificate is from exact, relative to the data: for a primal
+    /// How far the certificate is from exact, relative to the data (`+∞` when it does not
+    /// have the problem's sizes): for a primal
     /// certificate `max(maxᵢ |⟨Fᵢ,Y⟩| / ‖Fᵢ‖, max(0, −λmin(Y)))` after normalising
     /// `⟨F₀,Y⟩ = 1`; for a dual one `max(0, −λmin(Σ xᵢFᵢ)) / Σ|xᵢ|‖Fᵢ‖` after normalising
     /// `cᵀx = −1`. Infinite when the normalising value has the wrong sign.
     pub fn violation(&self, problem: &Problem) -> f64 {
         match self {
+            Certificate::PrimalInfeasible { y } if !y.has_structure(problem.blocks()) => {
+                f64::INFINITY
+            }
+            Certificate::DualInfeasible { x } if x.len() != problem.num_vars() => f64::INFINITY,
             Certificate::PrimalInfeasible { y } => {
                 let t = y.inner_with(problem, 0);
                 if !(t > 0.0) {

@@ -532,3 +532,38 @@ fn a_wrong_ray_fails_the_check_beside_a_large_f0() {
     let right = Certificate::DualInfeasible { x: vec![1.0] };
     assert_eq!(right.violation(&q), 0.0);
 }
+
+/// The public helpers that return plain values take mismatched arguments without a panic
+/// (found by a probe of the public API, 2026-12-20: index out of bounds or faer's shape
+/// assertion in each): `primal_slack` with too long an `x`, `inner_with` and
+/// `Certificate::violation` with the wrong structure, `BlockValue::get` outside the block,
+/// `linalg::min_eigenvalue` of a non-square matrix.
+#[test]
+fn helpers_with_mismatched_arguments_do_not_panic() {
+    use sdp_core::{linalg, solution::primal_slack, BlockMatrix, BlockValue};
+    let p = problem(
+        vec![Block::Psd(2)],
+        &[1.0],
+        &[(1, 0, 0, 0, 1.0), (1, 0, 1, 1, 1.0), (0, 0, 0, 1, -1.0)],
+    );
+    // Extra entries of x are ignored: the same as x = (2).
+    let long = primal_slack(&p, &[2.0, 5.0, 7.0]);
+    assert_eq!(long, primal_slack(&p, &[2.0]));
+    let wrong = BlockMatrix::zeros(&[Block::Diag(1), Block::Psd(3)]);
+    assert!(wrong.inner_with(&p, 1).is_nan());
+    assert!(BlockMatrix::zeros(p.blocks()).inner_with(&p, 2).is_nan());
+    assert_eq!(
+        Certificate::PrimalInfeasible { y: wrong }.violation(&p),
+        f64::INFINITY
+    );
+    assert_eq!(
+        Certificate::DualInfeasible { x: vec![1.0, 2.0] }.violation(&p),
+        f64::INFINITY
+    );
+    let b = BlockValue::Diag(vec![1.0, 2.0]);
+    assert_eq!((b.get(1, 1), b.get(0, 1)), (2.0, 0.0));
+    assert!(b.get(2, 2).is_nan() && b.get(0, 5).is_nan());
+    let d = BlockValue::Dense(faer::Mat::identity(2, 2));
+    assert!(d.get(2, 0).is_nan());
+    assert!(linalg::min_eigenvalue(faer::Mat::<f64>::zeros(2, 3).as_ref()).is_nan());
+}
