@@ -483,31 +483,6 @@ fn a_zero_block_with_an_enormous_side_is_refused() {
     has(&e, &["MAX_DENSE_ENTRIES"]);
 }
 
-/// `gevp` with a tolerance below the floating-point spacing at the optimum looped forever
-/// (the midpoint of adjacent numbers is one of them); it now stops at adjacent ends.
-#[test]
-fn gevp_with_a_tolerance_below_the_spacing_stops() {
-    // Decay rate of A = [−1 1; 0 −2]: λ = −α = −1.
-    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
-    let mut m = Model::new();
-    let p = m.sym("P", 2);
-    let lam = m.param_scalar("lambda", 0.0);
-    m.add("P > 0", lmi! { p > 0 }).unwrap();
-    m.add("decay", lmi! { sm(a.t() * p) < lam * (2.0 * p) })
-        .unwrap();
-    let g = m.gevp(lam, -10.0, 10.0, 1e-17).unwrap();
-    assert!((g.lambda + 1.0).abs() < 1e-4, "{}", g.lambda);
-    // 2 end solves and one per halving down to adjacent numbers (about 55 from a bracket
-    // of 20 at magnitude 1).
-    assert!(g.solves <= 70, "{} solves", g.solves);
-    assert!(
-        g.lambda - g.lower <= 4.0 * f64::EPSILON,
-        "[{}, {}]",
-        g.lower,
-        g.lambda
-    );
-}
-
 /// `structured` with many distinct names: each name is one unknown, repeated names share
 /// theirs (names are looked up by hash; a linear search made 100,000 names take 7.5 s).
 #[test]

@@ -148,14 +148,8 @@ fn maximise_and_structured_values() {
 /// and still right.
 #[test]
 fn warm_starts_in_bisection_and_after_relowering() {
-    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
     let decay = |warm: bool| {
-        let mut m = Model::new();
-        let p = m.sym("P", 2);
-        let lam = m.param_scalar("lambda", 0.0);
-        m.add("P > 0", lmi! { p > 0 }).unwrap();
-        m.add("decay", lmi! { sm(a.t() * p) < lam * (2.0 * p) })
-            .unwrap();
+        let (mut m, lam) = decay_model();
         m.set_warm_start(warm);
         m.gevp(lam, -10.0, 10.0, 1e-6).unwrap().lambda
     };
@@ -166,6 +160,7 @@ fn warm_starts_in_bisection_and_after_relowering() {
         "warm λ = {warm}, cold λ = {cold}"
     );
 
+    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
     let (mut m, p, w) = lyapunov_model(&a, Mat::identity(2, 2));
     m.set_warm_start(true);
     let first = m.solve().unwrap();
@@ -304,4 +299,35 @@ fn resolves_reuse_the_solver_set_up_while_the_pattern_stays() {
         x_bits(&coupling_model(-0.25).0.solve().unwrap())
     );
     assert_eq!(m.lowerings(), 1);
+}
+
+/// The decay rate of `A = [−1 1; 0 −2]` as a generalised eigenvalue problem in `λ`:
+/// `AᵀP + PA ≺ 2λP`, `P ≻ 0`; the optimum is `λ = −α = −1`.
+fn decay_model() -> (Model, Param) {
+    let a = mat![[-1.0, 1.0], [0.0, -2.0]];
+    let mut m = Model::new();
+    let p = m.sym("P", 2);
+    let lam = m.param_scalar("lambda", 0.0);
+    m.add("P > 0", lmi! { p > 0 }).unwrap();
+    m.add("decay", lmi! { sm(a.t() * p) < lam * (2.0 * p) })
+        .unwrap();
+    (m, lam)
+}
+
+/// `gevp` with a tolerance below the floating-point spacing at the optimum looped forever
+/// (the midpoint of adjacent numbers is one of them); it now stops at adjacent ends.
+#[test]
+fn gevp_with_a_tolerance_below_the_spacing_stops() {
+    let (mut m, lam) = decay_model();
+    let g = m.gevp(lam, -10.0, 10.0, 1e-17).unwrap();
+    assert!((g.lambda + 1.0).abs() < 1e-4, "{}", g.lambda);
+    // 2 end solves and one per halving down to adjacent numbers (about 55 from a bracket
+    // of 20 at magnitude 1).
+    assert!(g.solves <= 70, "{} solves", g.solves);
+    assert!(
+        g.lambda - g.lower <= 4.0 * f64::EPSILON,
+        "[{}, {}]",
+        g.lower,
+        g.lambda
+    );
 }
