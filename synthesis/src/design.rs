@@ -387,18 +387,27 @@ struct RawFile {
     ties: Vec<Spanned<RawTie>>,
 }
 
-struct Ctx<'a> {
-    src: &'a str,
+struct Ctx {
+    /// The byte offset of every newline of the source, in order.
+    newlines: Vec<usize>,
 }
 
-impl Ctx<'_> {
+impl Ctx {
+    fn new(src: &str) -> Ctx {
+        Ctx {
+            newlines: src
+                .bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(k, _)| k)
+                .collect(),
+        }
+    }
+
+    /// The 1-based line of a byte offset, by binary search (counting the newlines before
+    /// it for every matrix entry made a 300,000-entry row take 25 s).
     fn line(&self, offset: usize) -> usize {
-        let end = offset.min(self.src.len());
-        self.src.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
+        self.newlines.partition_point(|&k| k < offset) + 1
     }
 }
 
@@ -424,7 +433,7 @@ impl ExprMatrix {
 }
 
 fn compile(
-    ctx: &Ctx<'_>,
+    ctx: &Ctx,
     field: &str,
     rows: &[Vec<Spanned<Entry>>],
     line: usize,
@@ -613,7 +622,7 @@ impl DesignFile {
     /// Malformed TOML (with the line), unknown or missing fields, bad expressions (field,
     /// line and position), wrong dimensions (field and sizes), invalid parameters or ties.
     pub fn parse(src: &str) -> Result<Self, DesignFileError> {
-        let ctx = Ctx { src };
+        let ctx = Ctx::new(src);
         let raw: RawFile = toml::from_str(src).map_err(|e| DesignFileError {
             field: None,
             line: e.span().map(|s| ctx.line(s.start)),
@@ -953,6 +962,22 @@ mod tests {
         assert!(parse_expr("(a + 1", &names).is_err());
         assert!(parse_expr("a +", &names).is_err());
         assert!(parse_expr("a $ 1", &names).is_err());
+    }
+
+    /// Lines by binary search over the newlines: the same as counting them before the
+    /// offset (which made a 300,000-entry row take 25 s).
+    #[test]
+    fn lines_of_offsets() {
+        let src = "a\nbc\n\nd";
+        let ctx = Ctx::new(src);
+        for offset in 0..=src.len() + 2 {
+            let counted = src.as_bytes()[..offset.min(src.len())]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1;
+            assert_eq!(ctx.line(offset), counted, "offset {offset}");
+        }
     }
 
     /// A hundred thousand nested parentheses (or minus signs) overflowed the stack and
