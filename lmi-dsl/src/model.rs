@@ -275,6 +275,9 @@ pub struct Model {
     /// [`Model::set_param`] that leaves the SDP's sparsity pattern alone re-uses it (the
     /// cache checks the pattern itself, so a re-lowering needs no invalidation).
     pub(crate) setup: sdp_core::SetupCache,
+    /// Bytes taken by the constraints' evaluated values (`unknowns + 1` padded matrices
+    /// each), checked against [`Model::stored_budget`] as constraints are added.
+    pub(crate) stored: u128,
 }
 
 impl Default for Model {
@@ -306,6 +309,7 @@ impl Model {
             warm_start: false,
             warm: None,
             setup: sdp_core::SetupCache::new(),
+            stored: 0,
         }
     }
 
@@ -741,6 +745,28 @@ impl Model {
         let (evaluated, cache) = self
             .eval_constraint(&c)
             .map_err(|e| e.in_constraint(&name))?;
+        // The model's constraints together, against a quarter of the memory available
+        // (the lowering and the solve need the rest): 4,096 vertex LMIs of a design, each
+        // within MAX_DENSE_ENTRIES, exhausted the memory and panicked in an allocation.
+        let v = &evaluated.value;
+        // faer pads each column to a multiple of 8 numbers; 64 bytes of allocation each.
+        let per_matrix =
+            (v.constant.nrows().div_ceil(8) * 8) as u128 * v.constant.ncols() as u128 * 8 + 64;
+        let bytes = (v.terms.len() as u128 + 1) * per_matrix;
+        let budget = Model::stored_budget();
+        if self.stored + bytes > budget {
+            return Err(LmiError::new(
+                ErrorKind::TooLarge,
+                format!(
+                    "with this one the model's constraints would take {:.2} GB, more than a \
+                     quarter of the memory available ({:.2} GB)",
+                    (self.stored + bytes) as f64 * 1e-9,
+                    budget as f64 * 4e-9
+                ),
+            )
+            .in_constraint(&name));
+        }
+        self.stored += bytes;
         let params = params_of(&[&c.lhs, &c.rhs]);
         self.constraints.push(ConstraintInfo {
             name,
@@ -751,6 +777,13 @@ impl Model {
         });
         self.lowered = None;
         Ok(())
+    }
+
+    /// The most bytes the constraints of a model may take together: a quarter of the
+    /// memory available to the process ([`sdp_core::memory::available_memory`]); no limit
+    /// where that is unknown.
+    pub(crate) fn stored_budget() -> u128 {
+        sdp_core::memory::available_memory().map_or(u128::MAX / 2, |b| b as u128 / 4)
     }
 
     /// Adds one constraint per item (a polytope's vertices, a grid of operating points),

@@ -188,6 +188,44 @@ pub fn physical_memory() -> Option<u64> {
     *TOTAL.get_or_init(read_mem_total)
 }
 
+/// The memory this process may use, in bytes: the physical memory, or the address-space
+/// limit (`ulimit -v`, `RLIMIT_AS`) when that is smaller; `None` when neither is known. The
+/// default limit of a solve ([`crate::Settings::memory_limit`] unset), of the SDPA reader
+/// and of lmi-dsl's models. Read once per process.
+pub fn available_memory() -> Option<u64> {
+    static AVAILABLE: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *AVAILABLE.get_or_init(|| match (physical_memory(), address_space_limit()) {
+        (Some(p), Some(a)) => Some(p.min(a)),
+        (p, a) => p.or(a),
+    })
+}
+
+/// The soft `RLIMIT_AS` in bytes, `None` when unlimited or unknown.
+fn address_space_limit() -> Option<u64> {
+    #[cfg(target_os = "linux")]
+    {
+        #[repr(C)]
+        struct Rlimit {
+            cur: u64,
+            max: u64,
+        }
+        extern "C" {
+            fn getrlimit(resource: i32, rlim: *mut Rlimit) -> i32;
+        }
+        const RLIMIT_AS: i32 = 9;
+        let mut r = Rlimit { cur: 0, max: 0 };
+        // SAFETY: `getrlimit` writes one `struct rlimit` (two 64-bit fields on Linux) into
+        // the pointer given, which points at one.
+        let ok = unsafe { getrlimit(RLIMIT_AS, &mut r) } == 0;
+        // RLIM_INFINITY is all ones.
+        (ok && r.cur != u64::MAX).then_some(r.cur)
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        None
+    }
+}
+
 /// `MemTotal` of `/proc/meminfo`, in bytes.
 fn read_mem_total() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
@@ -212,8 +250,9 @@ pub(crate) fn human(bytes: u64) -> String {
 pub(crate) fn check(problem: &Problem, settings: &Settings) -> Result<(), crate::SolveError> {
     let (limit, source) = match settings.memory_limit {
         Some(l) => (l, "the setting memory_limit"),
-        None => match physical_memory() {
-            Some(l) => (l, "the machine's physical memory"),
+        None => match available_memory() {
+            Some(l) if Some(l) == physical_memory() => (l, "the machine's physical memory"),
+            Some(l) => (l, "the address-space limit (ulimit -v)"),
             None => return Ok(()),
         },
     };

@@ -63,11 +63,11 @@ pub fn read_str(text: &str) -> Result<Problem, SdpaError> {
     Reader::new(text).read()
 }
 
-/// Reads and parses an SDPA sparse file, holding at most half the machine's physical
-/// memory of text ([`read_file_within`] with that limit; 8 GiB where the physical memory
-/// cannot be read).
+/// Reads and parses an SDPA sparse file, holding at most half the memory available
+/// ([`crate::memory::available_memory`]) of text ([`read_file_within`] with that limit;
+/// 8 GiB where it is not known).
 pub fn read_file(path: &Path) -> Result<Problem, SdpaError> {
-    let limit = crate::memory::physical_memory().map_or(8 << 30, |b| b / 2);
+    let limit = crate::memory::available_memory().map_or(8 << 30, |b| b / 2);
     read_file_within(path, limit)
 }
 

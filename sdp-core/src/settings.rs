@@ -84,8 +84,8 @@ pub struct Settings {
     /// The most working memory, in bytes, a solve may be estimated to take
     /// ([`crate::memory::estimate`]); a larger problem is refused with
     /// [`crate::SolveError::TooLarge`] before anything is allocated. `None` (the default)
-    /// means the machine's physical memory ([`crate::memory::physical_memory`]; no limit
-    /// where it cannot be read).
+    /// means the memory available to the process ([`crate::memory::available_memory`]: the
+    /// physical memory, or `ulimit -v` when smaller; no limit where neither can be read).
     pub memory_limit: Option<u64>,
 }
 

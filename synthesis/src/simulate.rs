@@ -931,7 +931,7 @@ pub fn simulate(
     // panicked in a capacity overflow).
     let samples = (cfg.duration / h).round();
     let bytes = samples * 8.0 * (1 + n + m) as f64;
-    let limit = sdp_core::memory::physical_memory().map_or(4e9, |b| b as f64 / 4.0);
+    let limit = sdp_core::memory::available_memory().map_or(4e9, |b| b as f64 / 4.0);
     if bytes.is_nan() || bytes > limit {
         return Err(option(
             "duration",

@@ -35,3 +35,68 @@ fn bytes_that_are_not_text_are_refused_with_their_line() {
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("line 3: not text"), "{stderr}");
 }
+
+/// A design whose vertex LMIs together exceed the memory: 12 uncertain parameters (4,096
+/// vertices) of an 8-degree-of-freedom plant. Under a 2 GB address-space limit it panicked
+/// in an allocation inside lmi-dsl (at 7.9 GB under an 8 GB limit); the model now refuses
+/// the constraint that would pass a quarter of the memory available, with exit code 3.
+#[test]
+fn a_design_too_large_for_the_memory_is_refused() {
+    let n = 8;
+    let k: Vec<String> = (0..12).map(|i| format!("k{i}")).collect();
+    let product = k.join("*");
+    let diag = |f: &dyn Fn(usize) -> String, size: usize| {
+        let rows: Vec<String> = (0..size)
+            .map(|i| {
+                let row: Vec<String> = (0..size)
+                    .map(|j| if i == j { f(i) } else { "0".to_string() })
+                    .collect();
+                format!("[{}]", row.join(","))
+            })
+            .collect();
+        format!("[{}]", rows.join(","))
+    };
+    let col = |v: &str, size: usize| format!("[{}]", vec![format!("[{v}]"); size].join(","));
+    let mut c_rows = Vec::new();
+    for i in 0..n {
+        let row: Vec<&str> = (0..2 * n)
+            .map(|j| if j == n + i { "1" } else { "0" })
+            .collect();
+        c_rows.push(format!("[{}]", row.join(",")));
+    }
+    let mut toml = format!(
+        "M = {}\nD = {}\nS = {}\nB = {}\nF = {}\nQ = {}\nR = [[1]]\nC = [{}]\nV = {}\nW_F = \"nominal_input\"\n",
+        diag(&|_| format!("\"{product}\""), n),
+        diag(&|i| format!("{}", 0.1 + 0.0125 * i as f64), n),
+        diag(&|i| format!("{}", -(i as f64) - 1.0), n),
+        col("1", n),
+        col("1e-6", n),
+        diag(&|_| "1".to_string(), 2 * n),
+        c_rows.join(","),
+        diag(&|_| "0.01".to_string(), n),
+    );
+    for name in &k {
+        toml.push_str(&format!(
+            "[parameters.{name}]\nnominal = 1.0\nrelative = 0.3\n"
+        ));
+    }
+    let p = std::env::temp_dir().join(format!("lmi-design-big-{}.toml", std::process::id()));
+    std::fs::write(&p, toml).unwrap();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 2000000; exec '{}' design '{}'",
+            env!("CARGO_BIN_EXE_lmi"),
+            p.display()
+        ))
+        .output()
+        .expect("run lmi under sh");
+    let _ = std::fs::remove_file(&p);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("quarter of the memory available"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

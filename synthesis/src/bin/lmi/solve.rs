@@ -82,7 +82,7 @@ pub fn run(args: &SolveArgs) -> i32 {
     let text_limit = args
         .memory_limit
         .map(|gb| (gb * 1e9) as u64)
-        .or_else(|| sdp_core::memory::physical_memory().map(|b| b / 2))
+        .or_else(|| sdp_core::memory::available_memory().map(|b| b / 2))
         .unwrap_or(8 << 30);
     let problem = match sdpa::read_file_within(&args.file, text_limit) {
         Ok(p) => p,
