@@ -132,6 +132,24 @@ fn shortened(s: &str) -> String {
     }
 }
 
+/// The most points a stability grid of a design takes while it has more than 2 points per
+/// coordinate: with 8 uncertain groups the tied grid of 5 points each had 390,625 points
+/// and ran past 30 s (the check's verdict is evidence, not a proof, either way).
+pub const MAX_GRID_POINTS: usize = 4096;
+
+/// `preferred` points per coordinate, or fewer (not below 2) until `points^dims` is within
+/// [`MAX_GRID_POINTS`].
+fn grid_points_per_coordinate(preferred: usize, dims: usize) -> usize {
+    let mut p = preferred.max(2);
+    while p > 2
+        && p.checked_pow(dims.try_into().unwrap_or(u32::MAX))
+            .is_none_or(|n| n > MAX_GRID_POINTS)
+    {
+        p -= 1;
+    }
+    p
+}
+
 /// The most tokens (numbers, names, operators, parentheses) an expression may have; the
 /// article's longest is about 40.
 pub const MAX_EXPRESSION_TOKENS: usize = 500;
@@ -508,7 +526,8 @@ pub struct DesignResult {
     /// State feedback `E⁻¹(A + Bu K)` at the vertices.
     pub state_feedback_vertices: StabilityCheck,
     /// State feedback on the tied grid (5 points per group) and the independent box grid (3 per
-    /// parameter), worst of both.
+    /// parameter), worst of both; fewer points per coordinate (down to 2) where a grid would
+    /// pass [`MAX_GRID_POINTS`].
     pub state_feedback_grid: StabilityCheck,
     /// Observer-based closed loop at the vertices.
     pub observer_vertices: StabilityCheck,
@@ -877,10 +896,17 @@ impl DesignFile {
         .map_err(|e| self.design_err(e))?;
         let check = |e: DesignError| self.design_err(e);
         let verts = vertex_points(&self.polytope);
-        let grid = self.polytope.grid(5).map_err(|e| check(e.into()))?;
+        let space = self.polytope.space();
+        let grid = self
+            .polytope
+            .grid(grid_points_per_coordinate(
+                5,
+                space.effective_groups().len(),
+            ))
+            .map_err(|e| check(e.into()))?;
         let boxg = self
             .polytope
-            .grid_independent(3)
+            .grid_independent(grid_points_per_coordinate(3, space.uncertain_count()))
             .map_err(|e| check(e.into()))?;
         let k = result.controller.k.clone();
         let sf = |d: &Descriptor| state_feedback_closed_loop(d, k.as_ref());
@@ -962,6 +988,49 @@ mod tests {
         assert!(parse_expr("(a + 1", &names).is_err());
         assert!(parse_expr("a +", &names).is_err());
         assert!(parse_expr("a $ 1", &names).is_err());
+    }
+
+    /// The grids shrink to at most MAX_GRID_POINTS points while they have more than 2 per
+    /// coordinate (8 groups gave 5⁸ = 390,625 points and ran past 30 s).
+    #[test]
+    fn grids_keep_within_the_point_limit() {
+        for (preferred, dims, expected) in [
+            (5, 0, 5),
+            (5, 2, 5),
+            (5, 5, 5),
+            (5, 6, 4),
+            (5, 7, 3),
+            (5, 8, 2),
+            (3, 7, 3),
+            (3, 8, 2),
+            (3, 30, 2),
+            (5, usize::MAX, 2),
+        ] {
+            let p = grid_points_per_coordinate(preferred, dims);
+            assert_eq!(p, expected, "{preferred} per coordinate, {dims} dims");
+            if p > 2 {
+                assert!(p.pow(dims as u32) <= MAX_GRID_POINTS);
+            }
+        }
+    }
+
+    /// More than MAX_GROUPS groups is an error (13 groups took 17 s, 18 ran past a minute).
+    #[test]
+    fn vertices_beyond_the_group_limit_are_an_error() {
+        let space = |groups: usize| {
+            let mut s = ParameterSpace::new();
+            for k in 0..groups {
+                s.push(Parameter::relative(&format!("k{k}"), 1.0, 0.3).unwrap())
+                    .unwrap();
+            }
+            s
+        };
+        assert_eq!(
+            space(crate::model::MAX_GROUPS).vertices().unwrap().len(),
+            4096
+        );
+        let e = space(crate::model::MAX_GROUPS + 1).vertices().unwrap_err();
+        assert!(e.to_string().contains("at most 12 groups"), "{e}");
     }
 
     /// Lines by binary search over the newlines: the same as counting them before the

@@ -556,7 +556,7 @@ impl ParameterSpace {
             .collect()
     }
 
-    fn effective_groups(&self) -> Vec<Vec<usize>> {
+    pub(crate) fn effective_groups(&self) -> Vec<Vec<usize>> {
         let mut g = self.groups.clone();
         for (i, p) in self.params.iter().enumerate() {
             if p.is_uncertain() && !g.iter().any(|gr| gr.contains(&i)) {
@@ -612,12 +612,13 @@ impl ParameterSpace {
     /// The `2^g` vertices (group k at min when bit k of the vertex index is 0, at max when 1).
     ///
     /// # Errors
-    /// [`ModelError::Request`] for more than 20 groups.
+    /// [`ModelError::Request`] for more than [`MAX_GROUPS`] groups.
     pub fn vertices(&self) -> Result<Vec<ParameterValues>, ModelError> {
         let g = self.effective_groups().len();
-        if g > 20 {
+        if g > MAX_GROUPS {
             return Err(ModelError::Request(format!(
-                "{g} groups give 2^{g} vertices; at most 20 groups are supported"
+                "{g} groups give 2^{g} vertices; at most {MAX_GROUPS} groups (4,096 vertex \
+                 LMIs) are supported: tie parameters that move together ([[ties]])"
             )));
         }
         (0..1usize << g)
@@ -637,6 +638,11 @@ impl ParameterSpace {
     pub fn grid(&self, points_per_group: usize) -> Result<Vec<ParameterValues>, ModelError> {
         let g = self.effective_groups().len();
         grid_points(g, points_per_group, |t| self.at_group_coordinates(t))
+    }
+
+    /// How many parameters are uncertain (the dimensions of [`ParameterSpace::grid_independent`]).
+    pub(crate) fn uncertain_count(&self) -> usize {
+        self.params.iter().filter(|p| p.is_uncertain()).count()
     }
 
     /// Uniform grid over the full box with every uncertain parameter varied independently
@@ -867,3 +873,8 @@ impl Polytope {
 pub fn values_map(v: &ParameterValues) -> BTreeMap<String, f64> {
     v.iter().map(|(n, x)| (n.to_string(), x)).collect()
 }
+
+/// The most uncertain groups a parameter space may have for its vertices: `2^12 = 4,096`
+/// vertex LMIs. With 13 groups (8,192 vertices) a design took 17 s and ended in
+/// `numerical_error`, with 18 or 20 it ran past a minute (1.6–4 GB); the article's robot has 2.
+pub const MAX_GROUPS: usize = 12;
