@@ -950,6 +950,9 @@ impl DesignFile {
             field
         };
         let what = match &e {
+            DesignError::NotSolved { status, .. } if status.contains("time_limit") => {
+                format!("{e}: raise --time-limit or simplify the design")
+            }
             DesignError::NotSolved { .. } => {
                 format!("the design is infeasible or failed: {e} (check M, D, S, B, F, Q, R, C, V)")
             }

@@ -100,3 +100,35 @@ fn a_design_too_large_for_the_memory_is_refused() {
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// `--time-limit S` bounds each SDP solve of the design: the article's design within 60 s,
+/// a limit of 1e-9 s ends it with exit code 3 and a message that names the limit, and 0 is
+/// refused as an invalid option.
+#[test]
+fn the_time_limit_bounds_each_solve() {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/mip.toml");
+    let run = |limit: &str| {
+        Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .arg("design")
+            .arg(&file)
+            .args(["--time-limit", limit])
+            .output()
+            .expect("run lmi")
+    };
+    let ok = run("60");
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let late = run("1e-9");
+    let stderr = String::from_utf8_lossy(&late.stderr);
+    assert_eq!(late.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("time_limit") && stderr.contains("--time-limit"),
+        "{stderr}"
+    );
+    let bad = run("0");
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -1,4 +1,4 @@
-//! `lmi design FILE.toml [--json]`: Algorithm 1 for a user's second-order system described in a
+//! `lmi design FILE.toml [--json] [--time-limit S]`: Algorithm 1 for a user's second-order system described in a
 //! TOML design file (`synthesis::design`; example: `examples/mip.toml`). Prints `K`, `L`, the
 //! cost bounds `tr Γ` of Theorems 1 and 2 and the robust-stability verdict; with `--json` the
 //! last line of stdout is one JSON object.
@@ -19,6 +19,10 @@ pub struct DesignArgs {
     /// Print the result as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
+    /// Wall-clock limit in seconds for each SDP solve of Theorems 1 and 2 (default: none);
+    /// a solve that reaches it ends the design with exit code 3.
+    #[arg(long, value_name = "S")]
+    pub time_limit: Option<f64>,
 }
 
 /// The most a design file may hold: they are a few hundred bytes, and a device such as
@@ -64,7 +68,17 @@ pub fn run(args: &DesignArgs) -> i32 {
             return 2;
         }
     };
-    match file.design(&LmiOptions::default()) {
+    let mut options = LmiOptions::default();
+    if let Some(t) = args.time_limit {
+        match sdp_core::Settings::builder().time_limit(t).build() {
+            Ok(settings) => options.settings = Some(settings),
+            Err(e) => {
+                eprintln!("lmi design: {e}");
+                return 2;
+            }
+        }
+    }
+    match file.design(&options) {
         Ok(res) => {
             println!("design {shown}");
             print!("{}", res.to_text());
