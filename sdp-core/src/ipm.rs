@@ -1808,9 +1808,26 @@ fn dependent_certificate(
     } else {
         None
     };
+    // How well the kept constraints determine the coefficients λ: a lower estimate of their
+    // condition number from the Cholesky factor of their Gram matrix (its diagonal's spread,
+    // the square root of the Gram matrix's). λ, and with it `c_k − Σ λⱼ cⱼ`, is known only
+    // to about ε times this; an inconsistency below that cannot be told from rounding.
+    let kappa = llt.as_ref().map_or(1.0, |l| {
+        let d = l.L().diagonal();
+        let (lo, hi) = (0..r).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+            let v = d[i].abs();
+            (lo.min(v), hi.max(v))
+        });
+        if lo > 0.0 {
+            hi / lo
+        } else {
+            f64::INFINITY
+        }
+    });
+    let consistency_tolerance = 1e-8f64.max(1e3 * f64::EPSILON * kappa);
     let c = problem.c();
     for k in (0..m).filter(|k| keep.binary_search(k).is_err()) {
-        let lambda: Vec<f64> = match &llt {
+        let mut lambda: Vec<f64> = match &llt {
             Some(l) => {
                 use faer::linalg::solvers::Solve;
                 let rhs = Mat::<f64>::from_fn(r, 1, |a, _| g[(keep[a], k)]);
@@ -1819,25 +1836,62 @@ fn dependent_certificate(
             }
             None => Vec::new(),
         };
+        // Refined against the data itself: the Gram matrix squares the conditioning, and on
+        // badly scaled constraint sets its λ missed by enough (1e-6 relative) to call a
+        // consistent dependent constraint inconsistent, and a dual-feasible problem dual
+        // infeasible (found by a probe with random problems of known answer, 2026-12-20).
+        // Each pass solves the normal equations for the residual `F_k − Σ λⱼ Fⱼ` formed from
+        // the entries (semi-normal equations with refinement).
+        if let Some(l) = &llt {
+            use faer::linalg::solvers::Solve;
+            for _ in 0..DEPENDENT_REFINEMENTS {
+                let mut x = vec![0.0; m];
+                x[k] = 1.0;
+                for (lj, &j) in lambda.iter().zip(keep) {
+                    x[j] = -lj;
+                }
+                let residual = crate::solution::combination(problem, &x, 0.0);
+                let rhs =
+                    Mat::<f64>::from_fn(r, 1, |a, _| residual.inner_with(problem, keep[a] + 1));
+                let step = l.solve(&rhs);
+                for (a, lj) in lambda.iter_mut().enumerate() {
+                    *lj += step[(a, 0)];
+                }
+            }
+        }
         let gkk = g[(k, k)];
         let fit: f64 = lambda.iter().zip(keep).map(|(l, &j)| l * g[(j, k)]).sum();
         if !(gkk - fit <= 1e-10 * gkk) {
             continue; // not (numerically) dependent after all
         }
         let delta = c[k] - lambda.iter().zip(keep).map(|(l, &j)| l * c[j]).sum::<f64>();
-        let size = c[k].abs()
-            + lambda
-                .iter()
-                .zip(keep)
-                .map(|(l, &j)| (l * c[j]).abs())
-                .sum::<f64>();
-        if !(delta.abs() > 1e-8 * size.max(f64::MIN_POSITIVE)) {
-            continue; // consistent: the constraint is merely redundant
+        // The scale of `c` the combination reads: |c_k| and ‖λ‖₁ times the largest kept
+        // |cⱼ|, not Σ |λⱼ cⱼ|. A coefficient that is rounding noise (1e-60 on a constraint
+        // that is not in the combination) otherwise set the scale alone when the others'
+        // cⱼ were 0, and made `F₂ = F₁` with c₁ = c₂ = 0 "inconsistent" (a probe: 243 of
+        // 6,659 dual-feasible problems declared dual infeasible at iteration 0).
+        let c_kept = keep.iter().map(|&j| c[j].abs()).fold(0.0f64, f64::max);
+        let size = c[k].abs() + lambda.iter().map(|l| l.abs()).sum::<f64>() * c_kept;
+        if !(delta.abs() > consistency_tolerance * size.max(f64::MIN_POSITIVE)) {
+            continue; // consistent (or not decidable): the constraint is merely redundant
         }
         let mut x = vec![0.0; m];
         x[k] = 1.0;
         for (l, &j) in lambda.iter().zip(keep) {
             x[j] -= l;
+        }
+        // And the dependence must hold in the data to rounding: `F_k − Σ λⱼ Fⱼ` against the
+        // terms summed (the pivoted Cholesky's threshold lets a constraint independent at
+        // 1e-6 through).
+        let residual = crate::solution::combination(problem, &x, 0.0).norm_fro();
+        let terms: f64 = x
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v != 0.0)
+            .map(|(i, v)| v.abs() * crate::solution::entry_norm(problem, i + 1))
+            .sum();
+        if !(residual <= DEPENDENCE_EXACT * terms) {
+            continue;
         }
         for v in &mut x {
             *v /= -delta;
@@ -1849,6 +1903,14 @@ fn dependent_certificate(
     }
     None
 }
+
+/// How exactly `F_k = Σ λⱼ Fⱼ` must hold in [`dependent_certificate`] for an inconsistent
+/// `c_k` to make a certificate: the Frobenius norm of the difference against
+/// `‖F_k‖ + Σ |λⱼ| ‖Fⱼ‖` (a few hundred roundings).
+const DEPENDENCE_EXACT: f64 = 1e-13;
+
+/// Refinement passes of a dependent constraint's coefficients in [`dependent_certificate`].
+const DEPENDENT_REFINEMENTS: usize = 3;
 
 /// The largest `m` for which [`independent_constraints`] forms the Gram matrix.
 const GRAM_MAX_M: usize = 3000;

@@ -190,7 +190,7 @@ pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
 }
 
 /// `Σ xᵢ Fᵢ + f₀ F₀` (entries added in the order of the data).
-fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix {
+pub(crate) fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix {
     let mut out = BlockMatrix::zeros(problem.blocks());
     let mut add = |matrix: usize, scale: f64| {
         for e in problem.entries(matrix) {

@@ -567,3 +567,44 @@ fn helpers_with_mismatched_arguments_do_not_panic() {
     assert!(d.get(2, 0).is_nan());
     assert!(linalg::min_eigenvalue(faer::Mat::<f64>::zeros(2, 3).as_ref()).is_nan());
 }
+
+/// Duplicated constraints whose objective coefficients agree are redundant, not a proof of
+/// dual infeasibility. A probe with 8,000 random problems of known answer (2026-12-20) found
+/// 243 of 6,659 dual-feasible ones declared `dual_infeasible` at iteration 0; the smallest:
+/// `min x₃` over one diagonal block with `F₁ = F₂ = diag(−1, 0, 1)`, `F₃ = diag(−2, 1, 3)`,
+/// `F₀ = 0`, `c = (0, 0, 1)` (dual point `y = (½, ½, ½) > 0`). The dependence coefficient of
+/// `F₂` on `F₃` came out as 1e-60 instead of 0 and alone set the scale of the consistency
+/// test, so `c₂ = c₁` looked inconsistent and the "ray" `x = (7e59, −7e59, −1)` passed its
+/// check. The optimum is 0 (see below). The same with `F₂ = 2F₁`, and with every data entry
+/// scaled by powers of two, as the probe's files were.
+#[test]
+fn duplicated_constraints_with_agreeing_costs_are_not_a_certificate() {
+    for (f2, scale) in [
+        (1.0, 1.0),
+        (2.0, 1.0),
+        (1.0, 2f64.powi(20)),
+        (2.0, 2f64.powi(-17)),
+    ] {
+        let p = problem(
+            vec![Block::Diag(3)],
+            &[0.0, 0.0, scale],
+            &[
+                (1, 0, 0, 0, -scale),
+                (1, 0, 2, 2, scale),
+                (2, 0, 0, 0, -f2 * scale),
+                (2, 0, 2, 2, f2 * scale),
+                (3, 0, 0, 0, -2.0 * scale),
+                (3, 0, 1, 1, scale),
+                (3, 0, 2, 2, 3.0 * scale),
+            ],
+        );
+        let sol = solve(&p, &Settings::default()).unwrap();
+        let what = format!("F₂ = {f2}·F₁, scale {scale:e}: {}", describe(&sol));
+        assert_eq!(sol.status, Status::Optimal, "{what}");
+        // The optimum: min x₃ subject to −x₁ − f x₂ − 2x₃ ≥ 0, x₃ ≥ 0, x₁ + f x₂ + 3x₃ ≥ 0
+        // (adding the first and third: x₃ ≥ 0) is x₃ = 0, x₁ + f x₂ = 0: value 0, to the
+        // absolute 1e-8 the gap tolerance gives at a zero optimum.
+        assert!(sol.primal_objective.abs() <= 1e-7, "{what}");
+        assert!(sol.certificate.is_none(), "{what}");
+    }
+}
