@@ -223,6 +223,9 @@ struct Context<'a> {
     user_c_inf: f64,
     user_f0_max: f64,
     n: f64,
+    /// The settings' gap and reduced-accuracy tolerances (for `finish`'s final check).
+    tol_gap: f64,
+    tol_reduced: f64,
 }
 
 impl Context<'_> {
@@ -382,6 +385,8 @@ pub(crate) fn run(
         sc,
         c_blocks,
         norm_b,
+        tol_gap: settings.tol_gap,
+        tol_reduced: settings.tol_reduced,
     };
     let sf = ctx.sf;
     let red = ctx.red();
@@ -1444,6 +1449,24 @@ fn finish(
     } = to_user(&ctx.sc, &x, &y, &z);
     let mut dimacs = meas.dimacs;
     (dimacs[1], dimacs[3]) = cone_errors(ctx, &dual, &primal_slack);
+    // `cᵀx` of the `x` returned, summed in twice the working precision: along a ray that
+    // leaves `X` and the objective unchanged `x` can be huge (5.6e6 with cᵢ ≈ 2.6e6), and the
+    // plain sum lost 4.9e-4 of it to cancellation, reported as an `optimal` 0 (a probe with
+    // problems of known answer, 2026-12-20). The gap is measured with it.
+    let primal_objective = compensated_dot(ctx.problem.c(), &xs);
+    if primal_objective.is_finite() {
+        let old_denom = 1.0 + meas.user_pobj.abs() + meas.user_dobj.abs();
+        let denom = 1.0 + primal_objective.abs() + meas.user_dobj.abs();
+        dimacs[4] = (primal_objective - meas.user_dobj) / denom;
+        dimacs[5] *= old_denom / denom;
+        if status == Status::Optimal && dimacs[4].abs() > ctx.tol_gap {
+            status = if dimacs[4].abs() <= ctx.tol_reduced {
+                Status::ReducedAccuracy
+            } else {
+                Status::NumericalError
+            };
+        }
+    }
     if status == Status::Optimal
         && (dimacs[1].max(dimacs[3]) > CONE_TOLERANCE || dimacs.iter().any(|v| v.is_nan()))
     {
@@ -1474,7 +1497,11 @@ fn finish(
         x: xs,
         primal_slack,
         dual,
-        primal_objective: meas.user_pobj,
+        primal_objective: if primal_objective.is_finite() {
+            primal_objective
+        } else {
+            meas.user_pobj
+        },
         dual_objective: meas.user_dobj,
         info,
         certificate,
@@ -1493,6 +1520,22 @@ fn to_user(sc: &Scaling, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> WarmS
         primal_slack,
         dual,
     }
+}
+
+/// `Σ aᵢ bᵢ` as accurately as if computed in twice the working precision and then rounded
+/// (Ogita, Rump and Oishi's `Dot2`: each product split exactly by an FMA, the sum carried
+/// with its rounding errors).
+pub(crate) fn compensated_dot(a: &[f64], b: &[f64]) -> f64 {
+    let (mut s, mut err) = (0.0f64, 0.0f64);
+    for (x, y) in a.iter().zip(b) {
+        let p = x * y;
+        let e = x.mul_add(*y, -p);
+        let t = s + p;
+        let z = t - s;
+        err += (s - (t - z)) + (p - z) + e;
+        s = t;
+    }
+    s + err
 }
 
 /// The user's `x = β s ∘ x̃` (`x̃ = −y`) of the standard form's `y`.

@@ -608,3 +608,47 @@ fn duplicated_constraints_with_agreeing_costs_are_not_a_certificate() {
         assert!(sol.certificate.is_none(), "{what}");
     }
 }
+
+/// A problem whose iterates run off along a ray that leaves `X` and `cᵀx` unchanged
+/// (`c = (1572864, 2621440, 0)`, the ray `x₂ = −0.6 x₁`): the returned `x` is in the
+/// millions and the plain sum `Σ cᵢxᵢ` lost 4.9e-4 to cancellation, reported as an `optimal`
+/// objective of 0 (the optimum is 0; a probe with problems of known answer, 2026-12-20).
+/// The objective of the `x` returned is now summed in twice the working precision and the
+/// gap measured with it: an `optimal` answer must have it within the tolerance of 0.
+#[test]
+fn the_objective_of_a_huge_x_is_summed_without_cancellation() {
+    let text = "3\n2\n-7 -1\n1572864.0 2621440.0 0.0\n\
+        0 1 2 2 -0.00048828125\n0 1 4 4 -262144.0\n0 1 5 5 -4.0\n0 1 6 6 -7168.0\n\
+        0 2 1 1 -5120.0\n1 1 1 1 12288.0\n1 2 1 1 1024.0\n2 1 1 1 20480.0\n\
+        2 2 1 1 -3072.0\n3 1 2 2 -6.103515625e-05\n3 2 1 1 2048.0\n";
+    let p = sdp_core::sdpa::read_str(text).unwrap();
+    let sol = solve(&p, &Settings::default()).unwrap();
+    let what = describe(&sol);
+    // cᵀx of the returned x, by exact products (FMA) summed from the smallest up.
+    let mut parts: Vec<f64> = Vec::new();
+    for (c, x) in p.c().iter().zip(&sol.x) {
+        let prod = c * x;
+        parts.push(prod);
+        parts.push(c.mul_add(*x, -prod));
+    }
+    parts.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let (mut s, mut comp) = (0.0f64, 0.0f64);
+    for v in parts {
+        let t = s + v;
+        comp += if s.abs() >= v.abs() {
+            (s - t) + v
+        } else {
+            (v - t) + s
+        };
+        s = t;
+    }
+    let cx = s + comp;
+    assert!(
+        (sol.primal_objective - cx).abs() <= 1e-12 * (1.0 + cx.abs()),
+        "reported {} against cᵀx = {cx}: {what}",
+        sol.primal_objective
+    );
+    if sol.status == Status::Optimal {
+        assert!(cx.abs() <= 1e-7, "optimal with cᵀx = {cx}: {what}");
+    }
+}
