@@ -155,45 +155,11 @@ pub(crate) fn seconds_bound(problem: &Problem) -> f64 {
 /// `λmin(S(d)) / ‖S(d)‖_F` with `S(d) = Σ dᵢ Fᵢ` over all blocks; `None` if `S(d) = 0`
 /// (the direction moves nothing: dependent `Fᵢ`, not a ray of `X`).
 fn relative_min_eigenvalue(problem: &Problem, d: &[f64]) -> Option<f64> {
-    let blocks = problem.blocks();
-    let mut s: Vec<faer::Mat<f64>> = blocks
-        .iter()
-        .map(|b| match b {
-            Block::Psd(n) => faer::Mat::zeros(*n, *n),
-            Block::Diag(n) => faer::Mat::zeros(*n, 1),
-        })
-        .collect();
-    for (i, di) in d.iter().enumerate() {
-        if *di == 0.0 {
-            continue;
-        }
-        for e in problem.entries(i + 1) {
-            let v = di * e.value;
-            match blocks[e.block] {
-                Block::Psd(_) => {
-                    s[e.block][(e.row, e.col)] += v;
-                    if e.row != e.col {
-                        s[e.block][(e.col, e.row)] += v;
-                    }
-                }
-                Block::Diag(_) => s[e.block][(e.row, 0)] += v,
-            }
-        }
-    }
-    let frobenius = s.iter().map(|m| m.squared_norm_l2()).sum::<f64>().sqrt();
+    let s = crate::solution::combination(problem, d, 0.0);
+    let frobenius = s.norm_fro();
     if !(frobenius > 0.0 && frobenius.is_finite()) {
         return None;
     }
-    let mut lmin = f64::INFINITY;
-    for (b, m) in blocks.iter().zip(&s) {
-        let l = match b {
-            Block::Psd(0) | Block::Diag(0) => continue,
-            Block::Psd(_) => crate::linalg::min_eigenvalue(m.as_ref()),
-            Block::Diag(_) => (0..m.nrows())
-                .map(|i| m[(i, 0)])
-                .fold(f64::INFINITY, f64::min),
-        };
-        lmin = lmin.min(l);
-    }
+    let lmin = s.min_eigenvalue();
     lmin.is_finite().then_some(lmin / frobenius)
 }
