@@ -180,7 +180,7 @@ pub enum SdpaError {
     /// A byte that cannot be in an SDPA text file (a NUL byte, or not UTF-8): a binary file
     /// or a device such as `/dev/zero`. Reading stops there.
     #[error(
-        "line {line}: byte {offset} of the file is not text ({what}); an SDPA file is plain text"
+        "line {line}: byte {offset} of the file is not text ({what}); the file must be plain text"
     )]
     NotText {
         /// 1-based line of the byte.

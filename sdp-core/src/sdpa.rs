@@ -89,6 +89,14 @@ pub fn read_file(path: &Path) -> Result<Problem, SdpaError> {
 /// std::fs::remove_file(&path).unwrap();
 /// ```
 pub fn read_file_within(path: &Path, max_bytes: u64) -> Result<Problem, SdpaError> {
+    read_str(&read_text_within(path, max_bytes)?)
+}
+
+/// The text of a file of at most `max_bytes` bytes, read as [`read_file_within`] reads an
+/// SDPA file: in pieces, refused at the first byte that is not text
+/// ([`SdpaError::NotText`]) or past the limit ([`SdpaError::TooLong`]). For other text
+/// inputs too (`lmi design` reads its TOML files with it).
+pub fn read_text_within(path: &Path, max_bytes: u64) -> Result<String, SdpaError> {
     use std::io::Read;
     let io = |e: std::io::Error| SdpaError::Io {
         path: path.to_path_buf(),
@@ -143,11 +151,10 @@ pub fn read_file_within(path: &Path, max_bytes: u64) -> Result<Problem, SdpaErro
         }
     }
     // Every byte was checked to be UTF-8 above.
-    let text = String::from_utf8(bytes).map_err(|e| SdpaError::Io {
+    String::from_utf8(bytes).map_err(|e| SdpaError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })?;
-    read_str(&text)
+    })
 }
 
 /// The size of the pieces [`read_file_within`] reads.

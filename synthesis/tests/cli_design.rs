@@ -1,6 +1,7 @@
-//! `lmi design` end to end on inputs that are not design files: a device is refused after
-//! at most `MAX_DESIGN_BYTES` (1 MiB) read, bytes that are not UTF-8 are refused with their
-//! line, both with exit code 2 and no panic.
+//! `lmi design` end to end on inputs that are not design files: a device is refused at its
+//! first byte that is not text (files are read as sdp-core's SDPA reader reads, in pieces,
+//! up to `MAX_DESIGN_BYTES`), bytes that are not UTF-8 are refused with their line, both
+//! with exit code 2 and no panic.
 
 use std::process::Command;
 
@@ -21,9 +22,26 @@ fn a_device_is_refused_after_a_bounded_read() {
     let t = std::time::Instant::now();
     let (code, stderr) = design(std::path::Path::new("/dev/zero"));
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("longer than 1048576 bytes"), "{stderr}");
+    // Refused at its first byte (a NUL), not after reading it.
+    assert!(
+        stderr.contains("line 1: byte 0") && stderr.contains("not text"),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(t.elapsed().as_secs_f64() < 10.0, "{:?}", t.elapsed());
+}
+
+/// A text file longer than `MAX_DESIGN_BYTES` is refused, naming the limit.
+#[test]
+fn a_design_file_longer_than_the_limit_is_refused() {
+    let p = std::env::temp_dir().join(format!("lmi-design-long-{}.toml", std::process::id()));
+    let mut text = String::from("# padding\n");
+    text.push_str(&"#".repeat(1 << 20));
+    std::fs::write(&p, text).unwrap();
+    let (code, stderr) = design(&p);
+    let _ = std::fs::remove_file(&p);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("longer than 1048576 bytes"), "{stderr}");
 }
 
 #[test]
@@ -33,7 +51,10 @@ fn bytes_that_are_not_text_are_refused_with_their_line() {
     let (code, stderr) = design(&p);
     let _ = std::fs::remove_file(&p);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("line 3: not text"), "{stderr}");
+    assert!(
+        stderr.contains("line 3: byte") && stderr.contains("not text"),
+        "{stderr}"
+    );
 }
 
 /// A design whose vertex LMIs together exceed the memory: 12 uncertain parameters (4,096

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use sdp_core::sdpa::SdpaError;
 use synthesis::design::DesignFile;
 use synthesis::theorem1::LmiOptions;
 
@@ -29,35 +30,18 @@ pub struct DesignArgs {
 /// `/dev/zero` given by mistake must not be read until memory runs out.
 pub const MAX_DESIGN_BYTES: u64 = 1 << 20;
 
-/// The text of a design file of at most [`MAX_DESIGN_BYTES`] bytes.
-fn read_design_text(path: &std::path::Path) -> Result<String, String> {
-    use std::io::Read;
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut bytes = Vec::new();
-    file.take(MAX_DESIGN_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| e.to_string())?;
-    if bytes.len() as u64 > MAX_DESIGN_BYTES {
-        return Err(format!(
-            "longer than {MAX_DESIGN_BYTES} bytes; a design file is a short TOML text"
-        ));
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        format!("line {line}: not text (invalid UTF-8); a design file is TOML")
-    })
-}
-
 /// Runs the design; returns the exit code.
 pub fn run(args: &DesignArgs) -> i32 {
     let shown = args.file.display();
-    let src = match read_design_text(&args.file) {
+    let src = match sdp_core::sdpa::read_text_within(&args.file, MAX_DESIGN_BYTES) {
         Ok(s) => s,
+        // These name the path themselves.
+        Err(e @ (SdpaError::Io { .. } | SdpaError::TooLong { .. })) => {
+            eprintln!("lmi design: {e}");
+            return 2;
+        }
         Err(e) => {
-            eprintln!("lmi design: cannot read {shown}: {e}");
+            eprintln!("lmi design: {shown}: {e}");
             return 2;
         }
     };
