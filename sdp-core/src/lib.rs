@@ -203,8 +203,16 @@ fn check_range(problem: &Problem) -> Result<(), SolveError> {
 /// free: 5,000 requested took 18.5 s for a 4 ms problem before the cap); the answers do not
 /// depend on the count (the parallel kernels do the same operations per entry).
 fn worker_count(threads: usize) -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    threads.min(cores)
+    threads.min(cores())
+}
+
+/// The machine's cores as the standard library counts them (affinity mask and cgroup
+/// quota), found once per process: the count reads `/proc/self/cgroup` and two cgroup
+/// files, which took a tenth of a warm 0.3 ms solve of truss4 when it was asked on every
+/// solve.
+fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// `threads = n > 1` runs on a pool of n workers (at most the machine's cores,
@@ -215,10 +223,12 @@ fn run_on_pool(
     start: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
 ) -> Solution {
-    let workers = worker_count(settings.threads);
-    if settings.threads > 1 && workers > 1 && workers != rayon::current_num_threads() {
-        if let Ok(pool) = rayon::ThreadPoolBuilder::new().num_threads(workers).build() {
-            return pool.install(|| ipm::run(problem, settings, start, cache));
+    if settings.threads > 1 {
+        let workers = worker_count(settings.threads);
+        if workers > 1 && workers != rayon::current_num_threads() {
+            if let Ok(pool) = rayon::ThreadPoolBuilder::new().num_threads(workers).build() {
+                return pool.install(|| ipm::run(problem, settings, start, cache));
+            }
         }
     }
     ipm::run(problem, settings, start, cache)

@@ -99,6 +99,33 @@ pub(crate) fn tridiagonal_min_eigenvalue_below(
     e: &[f64],
     threshold: f64,
 ) -> Option<f64> {
+    bisect(d, e, threshold, 0.0).map(|(lo, hi)| 0.5 * (lo + hi))
+}
+
+/// A lower bound `λ ≤ λmin` of the tridiagonal `(d, e)` within the fraction
+/// [`STEP_EIGENVALUE_TOLERANCE`] of `|λ|` (or at the rounding level), if `λmin` is below
+/// `threshold`: what a step to the boundary of the cone needs. The step `−1/λ` it gives is
+/// never longer than the boundary's and shorter by that fraction at most, far inside the
+/// fraction of the way the iterations keep from the boundary (and every step must still pass
+/// its Cholesky factorisation). Bisection stops about 35 halvings earlier than for the
+/// eigenvalue itself ([`tridiagonal_min_eigenvalue_below`]): on truss4 the bisection was
+/// 15 % of a warm solve.
+pub(crate) fn tridiagonal_step_eigenvalue_below(
+    d: &[f64],
+    e: &[f64],
+    threshold: f64,
+) -> Option<f64> {
+    bisect(d, e, threshold, STEP_EIGENVALUE_TOLERANCE).map(|(lo, _)| lo)
+}
+
+/// The relative accuracy of the eigenvalues behind the step lengths
+/// ([`tridiagonal_step_eigenvalue_below`]).
+pub(crate) const STEP_EIGENVALUE_TOLERANCE: f64 = 1e-5;
+
+/// Bisection for `λmin` of the tridiagonal `(d, e)` below `threshold`: the final interval
+/// `[lo, hi]`, of width at most `2ε·scale` or `rel·|lo|` (see
+/// [`tridiagonal_min_eigenvalue_below`] for the passes).
+fn bisect(d: &[f64], e: &[f64], threshold: f64, rel: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi, scale) = gershgorin(d, e);
     if lo >= threshold {
         return None;
@@ -111,7 +138,9 @@ pub(crate) fn tridiagonal_min_eigenvalue_below(
     }
     let tol = 2.0 * f64::EPSILON * scale;
     // Whether bisection would stop before evaluating `mid` on `[lo, hi]`.
-    let stops = |mid: f64, lo: f64, hi: f64| mid <= lo || mid >= hi || hi - lo <= tol;
+    let stops = |mid: f64, lo: f64, hi: f64| {
+        mid <= lo || mid >= hi || hi - lo <= tol || hi - lo <= rel * lo.abs()
+    };
     let mut steps = 0;
     'passes: while steps < BISECTION_STEPS {
         let m1 = 0.5 * (lo + hi);
@@ -150,7 +179,7 @@ pub(crate) fn tridiagonal_min_eigenvalue_below(
             }
         }
     }
-    Some(0.5 * (lo + hi))
+    Some((lo, hi))
 }
 
 /// Bisection steps at most (each halves the interval: 53 reach the rounding level).

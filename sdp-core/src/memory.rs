@@ -179,13 +179,58 @@ fn diag_bytes(n: u64) -> (u64, u64) {
     )
 }
 
-/// The machine's physical memory in bytes (`MemTotal` of `/proc/meminfo`, read once per
-/// process); `None` where it cannot be read (then no default limit applies).
+/// The machine's physical memory in bytes (`totalram` of `sysinfo(2)`, the figure
+/// `/proc/meminfo` shows as `MemTotal`, asked once per process); `None` where it cannot be
+/// read (then no default limit applies).
 pub fn physical_memory() -> Option<u64> {
-    // Read once: a re-solve loop (1,000 Theorem 1 solves of about half a millisecond each)
-    // should not pay a file read per solve.
+    // Asked once: a re-solve loop (1,000 Theorem 1 solves of about half a millisecond each)
+    // should not pay a system call per solve.
     static TOTAL: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
-    *TOTAL.get_or_init(read_mem_total)
+    *TOTAL.get_or_init(|| total_ram().or_else(read_mem_total))
+}
+
+/// `totalram · mem_unit` of `sysinfo(2)`. One system call instead of reading and parsing
+/// `/proc/meminfo` (1.5 kB of text the kernel formats from several counters): that read was
+/// 3 % of the process time of `lmi solve` on truss4 (about 45 µs of 1.4 ms, perf, AMD EPYC
+/// 2-core KVM, 2026-12-20).
+fn total_ram() -> Option<u64> {
+    #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+    {
+        /// `struct sysinfo` of `<sys/sysinfo.h>` on 64-bit Linux (112 bytes).
+        #[repr(C)]
+        struct SysInfo {
+            uptime: i64,
+            loads: [u64; 3],
+            totalram: u64,
+            freeram: u64,
+            sharedram: u64,
+            bufferram: u64,
+            totalswap: u64,
+            freeswap: u64,
+            procs: u16,
+            pad: u16,
+            totalhigh: u64,
+            freehigh: u64,
+            mem_unit: u32,
+            reserved: [u8; 4],
+        }
+        extern "C" {
+            fn sysinfo(info: *mut SysInfo) -> i32;
+        }
+        // SAFETY: all-zero bytes are a valid `SysInfo` (integers only).
+        let mut info: SysInfo = unsafe { std::mem::zeroed() };
+        // SAFETY: `sysinfo` writes one `struct sysinfo` into the pointer given, which points
+        // at one of the same layout.
+        let ok = unsafe { sysinfo(&mut info) } == 0;
+        let unit = u64::from(info.mem_unit.max(1));
+        (ok && info.totalram > 0)
+            .then(|| info.totalram.checked_mul(unit))
+            .flatten()
+    }
+    #[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+    {
+        None
+    }
 }
 
 /// The memory this process may use, in bytes: the physical memory, or the address-space
@@ -355,6 +400,16 @@ mod tests {
             .build()
             .unwrap();
         assert_eq!(estimate(&p, &Settings::default()).bytes, u64::MAX);
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_system_call_agrees_with_proc_meminfo() {
+        // Both report the kernel's `totalram_pages`, in bytes and in kB (pages of 4 kB at
+        // least, so the kB figure is exact).
+        let from_call = total_ram().expect("sysinfo");
+        assert_eq!(Some(from_call), read_mem_total());
+        assert_eq!(physical_memory(), Some(from_call));
     }
 
     #[test]

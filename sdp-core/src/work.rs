@@ -804,9 +804,11 @@ fn lanczos_min_eigenvalue(
 }
 
 /// The smallest eigenvalue of the symmetric `a` (lower triangle read, `a` destroyed) if it
-/// is below `threshold`, else `None`; NaN on non-finite input (`finite`: whether every
-/// entry of `a` is finite, known to the caller). Tridiagonal reduction by
-/// faer, then Sturm bisection (as [`crate::linalg::min_eigenvalue`]).
+/// is below `threshold`, else `None`, as a lower bound within the fraction
+/// [`crate::linalg::STEP_EIGENVALUE_TOLERANCE`] of itself (what a step length needs); NaN on
+/// non-finite input (`finite`: whether every entry of `a` is finite, known to the caller).
+/// Tridiagonal reduction by faer, then Sturm bisection
+/// ([`crate::linalg::tridiagonal_step_eigenvalue_below`]).
 fn min_eigenvalue_below(
     mut a: MatMut<'_, f64>,
     finite: bool,
@@ -837,7 +839,7 @@ fn min_eigenvalue_below(
         d.extend((0..n).map(|i| a[(i, i)]));
         e.extend((0..n - 1).map(|i| a[(i + 1, i)]));
     }
-    crate::linalg::tridiagonal_min_eigenvalue_below(d, e, threshold)
+    crate::linalg::tridiagonal_step_eigenvalue_below(d, e, threshold)
 }
 
 /// The Schur complement (kept for iterative refinement) and its factorisation, in buffers

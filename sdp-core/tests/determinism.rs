@@ -78,13 +78,14 @@ fn two_thread_solves_are_bit_identical() {
 
 /// The double-double end game on two threads (its Schur columns shared among them) gives the
 /// answer of one thread to the last bit: control3 (its end game's iteration cost ≈ 3e6
-/// multiply-adds, above the threads' 1e6) and control4 (≈ 1.1e7), which end in 3 and 2
-/// double-double iterations in the files' ordering.
+/// multiply-adds, above the threads' 1e6) and control5 (≈ 3e7), which end in 3 and 2
+/// double-double iterations in the files' ordering (control4, used before, now ends without
+/// the end game).
 #[test]
 fn end_game_on_two_threads_is_the_sequential_one() {
     let one = Settings::builder().threads(1).build().unwrap();
     let two = Settings::builder().threads(2).build().unwrap();
-    for name in ["control3.dat-s", "control4.dat-s"] {
+    for name in ["control3.dat-s", "control5.dat-s"] {
         let p = sdplib(name);
         let a = solve(&p, &one).unwrap();
         assert!(

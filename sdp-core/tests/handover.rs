@@ -1,8 +1,11 @@
 //! Where double precision loses `𝒜(X) = b` near the optimum, the double phase hands over to
 //! the double-double end game at once (ipm.rs, `LOST_FEASIBILITY_FACTOR`): on SDPLIB's
-//! control3 and control4 the primal infeasibility jumps from below 1e-9 to about 1e-7 at
-//! iteration 16, and the end game starts from iteration 15 (the last feasible iterate) in
+//! control3 and control4 the primal infeasibility jumped from below 1e-9 to about 1e-7 at
+//! iteration 16, and the end game started from iteration 15 (the last feasible iterate) in
 //! any case; the two iterations the other stall rules took before handing over were wasted.
+//! (Since the step lengths' eigenvalues are bisected to a relative 1e-5 instead of the last
+//! bit, control4 reaches the tolerance in 16 double-precision iterations; control5 loses
+//! feasibility at its 16th.)
 
 mod common;
 
@@ -12,7 +15,7 @@ use sdp_core::{solve, Settings, Status};
 #[test]
 fn double_phase_stops_at_the_first_iterate_that_lost_primal_feasibility() {
     // SDPLIB reference optimal values (../shared/sdplib/README.md, 7 digits).
-    for (name, reference) in [("control3.dat-s", 13.63327), ("control4.dat-s", 19.79423)] {
+    for (name, reference) in [("control3.dat-s", 13.63327), ("control5.dat-s", 16.8836)] {
         let sol = solve(&sdplib(name), &Settings::default()).unwrap();
         assert_eq!(sol.status, Status::Optimal, "{name}");
         assert!(
@@ -54,8 +57,10 @@ fn end_game_with_the_heavier_second_order_term_takes_fewer_iterations() {
 /// The end game stops after 4 iterations without a 10 % gain (ipm.rs, `END_GAME_STALL`; it
 /// was 8). On SDPLIB's hinf7 neither the double-double phase nor its triple-double rerun
 /// reaches 1e-8: the answer is `reduced_accuracy`, within 2e-8 in every DIMACS measure, and
-/// it is the same whichever the count; with 8 it took 53 iterations in all, with 4 it takes
-/// 45.
+/// it is the same whichever the count; with 8 it took 53 iterations in all, with 4 it took
+/// 45 (48 since the step lengths' eigenvalues are bisected to a relative 1e-5: the double
+/// phase's trajectory moved, and hinf7's iteration count varies by a few with any change of
+/// rounding: 43 to 62 over the file and 40 renumberings before, 32 to 53 now).
 #[test]
 fn a_stalled_end_game_stops_after_four_iterations_without_gain() {
     let sol = solve(&sdplib("hinf7.dat-s"), &Settings::default()).unwrap();
@@ -70,7 +75,7 @@ fn a_stalled_end_game_stops_after_four_iterations_without_gain() {
     let worst = sol.info.dimacs.iter().fold(0.0f64, |w, v| w.max(v.abs()));
     assert!(worst <= 2e-8, "{:?}", sol.info.dimacs);
     assert!(
-        sol.info.iterations <= 47,
+        sol.info.iterations <= 48,
         "{} iterations",
         sol.info.iterations
     );

@@ -216,3 +216,54 @@ fn memory_limit_inf_is_no_limit() {
         assert!(stderr.contains("memory_limit"), "{bad}: {stderr}");
     }
 }
+
+/// `lmi solve`'s help and option errors are the whole command's (the binary parses
+/// `lmi solve …` with the parser of `solve` alone and hands anything it does not accept to
+/// the whole command's), and closed standard streams are reopened on `/dev/null` as the
+/// standard library's start-up does (the binary has its own entry point).
+#[test]
+fn help_errors_and_closed_streams() {
+    let lmi = env!("CARGO_BIN_EXE_lmi");
+    let help = Command::new(lmi)
+        .args(["solve", "--help"])
+        .output()
+        .expect("run lmi");
+    assert_eq!(help.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(text.contains("Usage: lmi solve [OPTIONS] <FILE>"), "{text}");
+    assert!(text.contains("--memory-limit <GB>"), "{text}");
+    let bad = Command::new(lmi)
+        .args(["solve", "a.dat-s", "--tol"])
+        .output()
+        .expect("run lmi");
+    assert_eq!(bad.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        text.contains("a value is required for '--tol <T>'") && text.contains("'--help'"),
+        "{text}"
+    );
+    let version = Command::new(lmi)
+        .arg("--version")
+        .output()
+        .expect("run lmi");
+    assert_eq!(
+        String::from_utf8_lossy(&version.stdout).trim(),
+        format!("lmi {}", env!("CARGO_PKG_VERSION"))
+    );
+    // Standard output closed (`>&-`): the report goes nowhere, the exit code is the
+    // solve's, and the file opened for reading does not take descriptor 1.
+    let closed = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "\"{lmi}\" solve \"{}\" --json --quiet >&-",
+            sdplib("truss1.dat-s").display()
+        ))
+        .output()
+        .expect("run sh");
+    assert_eq!(closed.status.code(), Some(0), "{closed:?}");
+    assert!(
+        closed.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&closed.stderr)
+    );
+}

@@ -11,6 +11,8 @@
 //!
 //! Each subcommand lives in its own module under `src/bin/lmi/`; `main` only dispatches.
 
+#![cfg_attr(not(test), no_main)]
+
 #[path = "lmi/demo.rs"]
 #[allow(dead_code)] // superseded as the default by `mip`; kept for its owner
 mod demo;
@@ -32,7 +34,6 @@ mod solve;
 mod sweep;
 
 use clap::{Parser, Subcommand};
-use std::process::ExitCode;
 
 /// Command line of `lmi`.
 #[derive(Debug, Parser)]
@@ -82,10 +83,106 @@ fn die_quietly_on_closed_output() {
     }
 }
 
-fn main() -> ExitCode {
+/// The process's entry point, called by the C runtime in place of the standard library's
+/// `lang_start` (`#![no_main]`).
+///
+/// Why: `lang_start` first installs the main thread's stack-overflow guard, which finds the
+/// stack by reading `/proc/self/maps` (`pthread_getattr_np`) and maps an alternate signal
+/// stack: 6 % of the process time of `lmi solve` on truss4 (about 85 µs of 1.4 ms, perf,
+/// AMD EPYC 2-core KVM, 2026-12-20), on every run, for a message on a stack overflow. What
+/// else it does is done here: standard input, output and error are opened on `/dev/null`
+/// when closed (so that no file the command opens takes their numbers), a panic ends the
+/// process with exit code 101 after its message, and standard output is flushed at the end.
+/// (`std::env::args` does not depend on `lang_start` with glibc: the arguments are captured
+/// from the C runtime's initialisers.) A stack overflow is now a plain `SIGSEGV`; the
+/// command's recursions are bounded (expression depth and length limits in lmi-dsl and the
+/// design reader).
+#[cfg(not(test))]
+#[no_mangle]
+extern "C" fn main(_argc: i32, _argv: *const *const u8) -> i32 {
+    open_closed_standard_streams();
+    let code = std::panic::catch_unwind(run).unwrap_or(101);
+    let _ = std::io::Write::flush(&mut std::io::stdout());
+    i32::from(code)
+}
+
+/// Opens `/dev/null` on each of file descriptors 0, 1 and 2 that is closed, as the standard
+/// library's start-up does (one `poll`, no file opened when all three are open).
+#[cfg(not(test))]
+fn open_closed_standard_streams() {
+    #[cfg(unix)]
+    {
+        #[repr(C)]
+        struct PollFd {
+            fd: i32,
+            events: i16,
+            revents: i16,
+        }
+        extern "C" {
+            fn poll(fds: *mut PollFd, n: u64, timeout: i32) -> i32;
+            fn open(path: *const u8, flags: i32, ...) -> i32;
+        }
+        const POLLNVAL: i16 = 0x20;
+        const O_RDWR: i32 = 2;
+        let mut fds = [0, 1, 2].map(|fd| PollFd {
+            fd,
+            events: 0,
+            revents: 0,
+        });
+        // SAFETY: `poll` reads and writes the three `struct pollfd` of the array it is
+        // given (with its length), with a zero timeout.
+        if unsafe { poll(fds.as_mut_ptr(), 3, 0) } < 0 {
+            return;
+        }
+        for f in fds {
+            if f.revents & POLLNVAL != 0 {
+                // SAFETY: a NUL-terminated path; the lowest free descriptor, which is `f.fd`
+                // since the ones below it are open or were opened here in order.
+                unsafe {
+                    open(c"/dev/null".as_ptr().cast(), O_RDWR);
+                }
+            }
+        }
+    }
+}
+
+/// The command line parsed, as `Cli::parse` does, with a shorter way for `lmi solve`.
+///
+/// Why: `Cli::parse` builds the parser of all four subcommands (about 40 arguments) before
+/// it reads the first word, 8 % of the process time of `lmi solve` on truss4 (about 0.1 ms,
+/// perf, AMD EPYC 2-core KVM, 2026-12-20). When the first word is `solve`, the parser of
+/// `solve` alone is built and its matches read into the same `Cli`. Anything it does not
+/// accept (`--help`, `--version`, an error) goes to `Cli::parse`, so that help and messages
+/// are those of the whole command; the test `the_short_way_parses_as_the_whole_command`
+/// compares the two.
+fn parse(args: Vec<std::ffi::OsString>) -> Cli {
+    use clap::{Args, FromArgMatches};
+    if args.get(1).is_some_and(|a| a == "solve") {
+        let solve = solve::SolveArgs::augment_args(clap::Command::new("solve"));
+        let command = clap::Command::new("lmi")
+            .disable_help_subcommand(true)
+            .subcommand(solve);
+        if let Ok(cli) = command
+            .try_get_matches_from(&args)
+            .map_err(drop)
+            .and_then(|m| Cli::from_arg_matches(&m).map_err(drop))
+        {
+            return cli;
+        }
+    }
+    match Cli::try_parse_from(&args) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    }
+}
+
+/// Parses the command line and runs the subcommand; the exit code. (Called by `main`
+/// only, which the test build does not have.)
+#[cfg_attr(test, allow(dead_code))]
+fn run() -> u8 {
     die_quietly_on_closed_output();
     heap::keep_freed_memory();
-    let cli = Cli::parse();
+    let cli = parse(std::env::args_os().collect());
     let code = match cli.command {
         None => mip::run(&mip::MipArgs::default()),
         Some(Command::Mip(args)) => mip::run(&args),
@@ -93,7 +190,7 @@ fn main() -> ExitCode {
         Some(Command::Solve(args)) => solve::run(&args),
         Some(Command::Sweep(args)) => sweep::run(&args),
     };
-    ExitCode::from(u8::try_from(code).unwrap_or(1))
+    u8::try_from(code).unwrap_or(1)
 }
 
 #[cfg(test)]
@@ -104,6 +201,41 @@ mod tests {
     #[test]
     fn command_line_is_consistent() {
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn the_short_way_parses_as_the_whole_command() {
+        let lines: [&[&str]; 6] = [
+            &["lmi", "solve", "a.dat-s"],
+            &[
+                "lmi", "solve", "a.dat-s", "--json", "--quiet", "--tol", "1e-7",
+            ],
+            &[
+                "lmi",
+                "solve",
+                "--threads",
+                "2",
+                "b.dat-s",
+                "--memory-limit",
+                "inf",
+            ],
+            &[
+                "lmi",
+                "solve",
+                "a.dat-s",
+                "--max-iter=50",
+                "--time-limit",
+                "0.5",
+            ],
+            &["lmi", "solve", "--", "--json"],
+            &["lmi", "solve", "a.dat-s", "--tol=1e-6", "--threads=0"],
+        ];
+        for line in lines {
+            let args: Vec<std::ffi::OsString> = line.iter().map(Into::into).collect();
+            let whole = Cli::try_parse_from(&args).map(|c| format!("{c:?}"));
+            let short = format!("{:?}", parse(args));
+            assert_eq!(short, whole.expect("accepted by both"), "{line:?}");
+        }
     }
 
     #[test]
