@@ -528,7 +528,10 @@ impl<T: Real> StepScratch<T> {
         .is_ok()
     }
 
-    /// [`crate::linalg::min_eigenvalue_below`] of `self.s`.
+    /// The smallest eigenvalue of `self.s` if below `threshold`, as a lower bound within
+    /// the fraction [`crate::linalg::STEP_EIGENVALUE_TOLERANCE`] of itself (what a step
+    /// length needs; [`crate::linalg::tridiagonal_step_eigenvalue_below`]); blocks of order 1
+    /// and non-finite ones exactly, by [`crate::linalg::min_eigenvalue_below`].
     fn min_eigenvalue_below(&mut self, threshold: f64) -> Option<f64> {
         let n = self.s.nrows();
         if n < 2 || !self.s.norm_max().is_finite() {
@@ -547,7 +550,7 @@ impl<T: Real> StepScratch<T> {
         );
         let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
         let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
-        crate::linalg::tridiagonal_min_eigenvalue_below(&d, &e, threshold)
+        crate::linalg::tridiagonal_step_eigenvalue_below(&d, &e, threshold)
     }
 }
 
