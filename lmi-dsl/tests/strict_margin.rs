@@ -31,7 +31,12 @@ fn lyapunov(s: &Mat<f64>, eps: Option<f64>) -> (LmiSolution, Mat<f64>) {
     m.add("Lyapunov", lmi! { sm(&sat * p * s) < 0 }).unwrap();
     m.minimize(tr(p)).unwrap();
     let sol = m.solve().unwrap();
-    assert_eq!(sol.status, Status::Optimal, "{sol}");
+    assert_eq!(
+        sol.status,
+        Status::Optimal,
+        "{sol} {:?}",
+        sol.sdp.info.dimacs
+    );
     let pv = sol.value(p).unwrap().clone();
     (sol, pv)
 }

@@ -223,7 +223,7 @@ struct Context<'a> {
     user_c_inf: f64,
     user_f0_max: f64,
     n: f64,
-    /// The settings' gap and reduced-accuracy tolerances (for `finish`'s final check).
+    /// The settings' gap and reduced-accuracy tolerances (for `finish`'s final checks).
     tol_gap: f64,
     tol_reduced: f64,
 }
@@ -1442,12 +1442,19 @@ fn finish(
     start: Instant,
     mut phases: PhaseTimes,
 ) -> Solution {
-    let WarmStart {
-        x: xs,
-        primal_slack,
-        dual,
-    } = to_user(&ctx.sc, &x, &y, &z);
+    let sc = &ctx.sc;
+    let xs = user_x(sc, &y);
+    let dual = congruence(sc, &x, &|a, b| sc.gamma * a * b);
+    drop(z);
+    // The primal slack returned is the one the `x` returned makes, `Σ xᵢFᵢ − F₀` summed in
+    // twice the working precision and rounded (see `exact_slack`), not the iterate's: with
+    // `x` at 7e24 the two differed by 1.6e-6 of `1 + ‖F₀‖max` while the iterations' residual
+    // said 1.3e-18, and the answer was called `optimal` with an `X` that is not positive
+    // semidefinite. So the third measure is the rounding alone and the fourth judges the
+    // `X` of the `x` returned.
+    let (primal_slack, rounding) = crate::solution::exact_slack(ctx.problem, &xs);
     let mut dimacs = meas.dimacs;
+    dimacs[2] = rounding / (1.0 + ctx.user_f0_max);
     (dimacs[1], dimacs[3]) = cone_errors(ctx, &dual, &primal_slack);
     // `cᵀx` of the `x` returned, summed in twice the working precision: along a ray that
     // leaves `X` and the objective unchanged `x` can be huge (5.6e6 with cᵢ ≈ 2.6e6), and the

@@ -217,6 +217,95 @@ pub(crate) fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix 
     out
 }
 
+/// `X = Σ xᵢ Fᵢ − F₀` with every entry summed as if in twice the working precision (each
+/// product split exactly by an FMA, each sum carried with its rounding error) and then
+/// rounded, and `‖Σ xᵢ Fᵢ − F₀ − X‖_F` of that rounding (the third DIMACS measure's
+/// numerator for the `X` returned): the slack an answer's `x` makes, to the last bit.
+///
+/// Why: the iterate's own slack can differ from the one its rounded `x` makes by far more
+/// than the tolerance when `x` is huge, and plain sums cannot see it. On a problem whose `x`
+/// reached 7e24 (along a ray; `F₀` entries up to 3.5e14) the iterations' residual was
+/// 1.3e-18 of `1 + ‖F₀‖max` and the iterate's slack positive definite, while the exact
+/// `Σ xᵢFᵢ − F₀` of the returned `x` has an eigenvalue of −5.7e8, 1.6e-6 of
+/// `1 + ‖F₀‖max` (a probe with problems of known answer, 2026-12-20): the answer was called
+/// `optimal`.
+pub(crate) fn exact_slack(problem: &Problem, x: &[f64]) -> (BlockMatrix, f64) {
+    // Per block, the lower triangle (or the diagonal) as a sum `hi + lo`.
+    let mut acc: Vec<(usize, Vec<f64>, Vec<f64>)> = problem
+        .blocks()
+        .iter()
+        .map(|b| match *b {
+            Block::Psd(n) => (n, vec![0.0; n * n], vec![0.0; n * n]),
+            Block::Diag(n) => (0, vec![0.0; n], vec![0.0; n]),
+        })
+        .collect();
+    let mut add_matrix = |matrix: usize, scale: f64| {
+        for e in problem.entries(matrix) {
+            let (n, hi, lo) = &mut acc[e.block];
+            let (r, c) = if e.row >= e.col {
+                (e.row, e.col)
+            } else {
+                (e.col, e.row)
+            };
+            let k = if *n == 0 { r } else { c * *n + r };
+            // hi + lo += scale · value, exactly but for the last rounding of lo.
+            let p = scale * e.value;
+            let err = scale.mul_add(e.value, -p);
+            let t = hi[k] + p;
+            let z = t - hi[k];
+            lo[k] += (hi[k] - (t - z)) + (p - z) + err;
+            hi[k] = t;
+        }
+    };
+    add_matrix(0, -1.0);
+    for (i, &xi) in x.iter().take(problem.num_vars()).enumerate() {
+        if xi != 0.0 {
+            add_matrix(i + 1, xi);
+        }
+    }
+    // The rounded value of `hi + lo` and what the rounding left out.
+    let round = |hi: f64, lo: f64| {
+        let v = hi + lo;
+        let z = v - hi;
+        (v, (hi - (v - z)) + (lo - z))
+    };
+    let mut residual2 = 0.0f64;
+    let blocks = acc
+        .iter()
+        .zip(problem.blocks())
+        .map(|((n, hi, lo), b)| match *b {
+            Block::Psd(_) => {
+                let n = *n;
+                let mut m = Mat::<f64>::zeros(n, n);
+                for c in 0..n {
+                    for r in c..n {
+                        let (v, rest) = round(hi[c * n + r], lo[c * n + r]);
+                        m[(r, c)] = v;
+                        m[(c, r)] = v;
+                        residual2 += if r == c {
+                            rest * rest
+                        } else {
+                            2.0 * rest * rest
+                        };
+                    }
+                }
+                BlockValue::Dense(m)
+            }
+            Block::Diag(_) => BlockValue::Diag(
+                hi.iter()
+                    .zip(lo)
+                    .map(|(h, l)| {
+                        let (v, rest) = round(*h, *l);
+                        residual2 += rest * rest;
+                        v
+                    })
+                    .collect(),
+            ),
+        })
+        .collect();
+    (BlockMatrix { blocks }, residual2.sqrt())
+}
+
 /// A certificate of infeasibility, in SDPA's convention; check it with
 /// [`Certificate::violation`].
 #[derive(Clone, Debug, PartialEq)]
@@ -238,7 +327,16 @@ impl Certificate {
     /// have the problem's sizes): for a primal
     /// certificate `max(maxᵢ |⟨Fᵢ,Y⟩| / ‖Fᵢ‖, max(0, −λmin(Y)))` after normalising
     /// `⟨F₀,Y⟩ = 1`; for a dual one `max(0, −λmin(Σ xᵢFᵢ)) / Σ|xᵢ|‖Fᵢ‖` after normalising
-    /// `cᵀx = −1`. Infinite when the normalising value has the wrong sign.
+    /// `cᵀx = −1`.
+    ///
+    /// Infinite when the normalising value `⟨F₀,Y⟩` (or `−cᵀx`) is not positive, or not
+    /// positive beyond the rounding of its own sum: it must exceed [`SIGN_DETERMINED`] `· k · ε`
+    /// times the sum of the magnitudes of its `k` terms. A certificate rests on the sign of
+    /// that value, and a sum whose terms cancel to within their rounding has no sign the
+    /// arithmetic can vouch for. Found by a probe of random problems with known answers: a
+    /// feasible one with `F₀` entries up to 6.8e10, whose "certificate" had `⟨F₀,Y⟩ = 1.09` against
+    /// terms summing to 3.2e16 in magnitude (a ratio of 3e-17), was declared primal
+    /// infeasible; SDPLIB's infp1 has a ratio of 0.61.
     pub fn violation(&self, problem: &Problem) -> f64 {
         match self {
             Certificate::PrimalInfeasible { y } if !y.has_structure(problem.blocks()) => {
@@ -247,7 +345,16 @@ impl Certificate {
             Certificate::DualInfeasible { x } if x.len() != problem.num_vars() => f64::INFINITY,
             Certificate::PrimalInfeasible { y } => {
                 let t = y.inner_with(problem, 0);
-                if !(t > 0.0) {
+                let terms = problem.entries(0);
+                let magnitude: f64 = terms
+                    .iter()
+                    .map(|e| {
+                        let v = y.blocks[e.block].get(e.row, e.col);
+                        let w = if e.row == e.col { 1.0 } else { 2.0 };
+                        w * (e.value * v).abs()
+                    })
+                    .sum();
+                if !sign_determined(t, magnitude, terms.len()) {
                     return f64::INFINITY;
                 }
                 let mut worst = (-y.min_eigenvalue() / t).max(0.0);
@@ -259,7 +366,8 @@ impl Certificate {
             }
             Certificate::DualInfeasible { x } => {
                 let t: f64 = -x.iter().zip(problem.c()).map(|(a, b)| a * b).sum::<f64>();
-                if !(t > 0.0) {
+                let magnitude: f64 = x.iter().zip(problem.c()).map(|(a, b)| (a * b).abs()).sum();
+                if !sign_determined(t, magnitude, x.len()) {
                     return f64::INFINITY;
                 }
                 // Σ xᵢ Fᵢ itself, not X + F₀: with a large F₀ the difference would lose
@@ -275,6 +383,17 @@ impl Certificate {
             }
         }
     }
+}
+
+/// See [`Certificate::violation`]: a certificate's normalising value must exceed this many
+/// times `k · ε` times the magnitude of its `k` terms (the rounding of a sum of `k` terms is
+/// at most about `k · ε` of that magnitude).
+pub const SIGN_DETERMINED: f64 = 100.0;
+
+/// Whether the sum `value` of `terms` terms whose magnitudes sum to `magnitude` is positive
+/// beyond its rounding ([`SIGN_DETERMINED`]).
+fn sign_determined(value: f64, magnitude: f64, terms: usize) -> bool {
+    value > 0.0 && value > SIGN_DETERMINED * terms as f64 * f64::EPSILON * magnitude
 }
 
 /// Frobenius norm of the sparse `F_matrix`.

@@ -652,3 +652,250 @@ fn the_objective_of_a_huge_x_is_summed_without_cancellation() {
         assert!(cx.abs() <= 1e-7, "optimal with cᵀx = {cx}: {what}");
     }
 }
+
+/// A "certificate" whose `⟨F₀,Y⟩ > 0` is rounding: `F₀ = diag(1e16, −(1e16 + 2), 1)` and
+/// `Y = diag(1, 1 − 2⁻⁵³, ½)` (`Y ≻ 0`, and `⟨F₁,Y⟩ = 0` for `F₁` off the diagonal). The
+/// floating-point sum is `1e16 − 1e16 + ½ = ½`, but exactly `⟨F₀,Y⟩ = −0.39`: no
+/// certificate. It passed `violation` with 0 before the sign test; now its value, 3e-17 of
+/// the magnitude of its terms, is refused. The same `Y` with `F₀ = diag(1, −1, 1)` is a
+/// certificate (`⟨F₀,Y⟩ ≈ ½` of terms summing to 2.5).
+#[test]
+fn a_certificate_whose_sign_is_rounding_is_refused() {
+    let y2 = 1.0 - f64::EPSILON / 2.0;
+    let y = sdp_core::BlockMatrix {
+        blocks: vec![sdp_core::BlockValue::Dense(faer::Mat::from_fn(
+            3,
+            3,
+            |i, j| match (i, j) {
+                (0, 0) => 1.0,
+                (1, 1) => y2,
+                (2, 2) => 0.5,
+                _ => 0.0,
+            },
+        ))],
+    };
+    let with_f0 = |a: f64, b: f64| {
+        problem(
+            vec![Block::Psd(3)],
+            &[0.0],
+            &[
+                (0, 0, 0, 0, a),
+                (0, 0, 1, 1, b),
+                (0, 0, 2, 2, 1.0),
+                (1, 0, 0, 1, 1.0),
+            ],
+        )
+    };
+    // The rounded sum and the exact value (one rounding, by a fused multiply-add).
+    let b = -(1e16 + 2.0);
+    assert_eq!((1e16 + b * y2) + 0.5, 0.5);
+    assert!(b.mul_add(y2, 1e16) + 0.5 < -0.3);
+    let cert = Certificate::PrimalInfeasible { y };
+    assert_eq!(cert.violation(&with_f0(1e16, b)), f64::INFINITY);
+    assert!(cert.violation(&with_f0(1.0, -1.0)) <= 1e-15);
+}
+
+/// A feasible problem with one variable and no interior, with `F₀` entries up to 6.8e10
+/// (exact integers; a probe of random problems with known answers, 2026-12-20, seed 5424):
+/// its optimum is 0 (`X = x F₁ − F₀ ⪰ 0` holds with `x = 0`, `c = 0`), and it was declared
+/// `primal_infeasible` with a "certificate" passing `violation` at 2.8e-11, whose
+/// `⟨F₀,Y⟩ = 1.09` against terms of 3.2e16 in magnitude. Now refused (see
+/// `Certificate::violation`): the answer is `optimal` with the value 0.
+#[test]
+fn a_feasible_problem_with_a_huge_f0_is_not_declared_infeasible() {
+    let text = "1\n\
+        1\n\
+        15\n\
+        0.0\n\
+        0 1 1 1 -3045064704.0\n\
+        0 1 1 2 6090129408.0\n\
+        0 1 1 6 -3045064704.0\n\
+        0 1 1 8 3045064704.0\n\
+        0 1 2 2 -68102914048.0\n\
+        0 1 2 4 16156459008.0\n\
+        0 1 2 5 10770972672.0\n\
+        0 1 2 6 6090129408.0\n\
+        0 1 2 8 -41112567808.0\n\
+        0 1 2 9 -4194304.0\n\
+        0 1 2 11 -10770972672.0\n\
+        0 1 2 14 14122221568.0\n\
+        0 1 4 4 -12117344256.0\n\
+        0 1 4 5 -8078229504.0\n\
+        0 1 4 8 8078229504.0\n\
+        0 1 4 11 8078229504.0\n\
+        0 1 5 5 -5385486336.0\n\
+        0 1 5 8 5385486336.0\n\
+        0 1 5 11 5385486336.0\n\
+        0 1 6 6 -4076863488.0\n\
+        0 1 6 7 -20971520.0\n\
+        0 1 6 8 3045064704.0\n\
+        0 1 6 12 20971520.0\n\
+        0 1 7 7 -31562137600.0\n\
+        0 1 7 10 -7885291520.0\n\
+        0 1 7 12 31562137600.0\n\
+        0 1 7 13 31541166080.0\n\
+        0 1 8 8 -25929187328.0\n\
+        0 1 8 9 -4194304.0\n\
+        0 1 8 11 -5385486336.0\n\
+        0 1 8 14 10745806848.0\n\
+        0 1 9 9 -771751936.0\n\
+        0 1 9 14 4194304.0\n\
+        0 1 10 10 -1971322880.0\n\
+        0 1 10 12 7885291520.0\n\
+        0 1 10 13 7885291520.0\n\
+        0 1 11 11 -5385486336.0\n\
+        0 1 12 12 -31562137600.0\n\
+        0 1 12 13 -31541166080.0\n\
+        0 1 13 13 -31541166080.0\n\
+        0 1 14 14 -7369392128.0\n\
+        1 1 2 9 -8192.0\n\
+        1 1 8 9 -8192.0\n\
+        1 1 9 14 8192.0\n";
+    let p = sdp_core::sdpa::read_str(text).unwrap();
+    let sol = solve(&p, &Settings::default()).unwrap();
+    let what = describe(&sol);
+    assert!(
+        !matches!(
+            sol.status,
+            Status::PrimalInfeasible | Status::DualInfeasible
+        ),
+        "{what}"
+    );
+    if sol.status == Status::Optimal {
+        assert!(sol.primal_objective.abs() <= 1e-7, "{what}");
+    }
+    if let Some(c) = &sol.certificate {
+        assert_eq!(c.violation(&p), f64::INFINITY, "{what}");
+    }
+}
+
+/// A problem whose `x` runs to 7e24 along a ray (19 variables, one block of order 9, `F₀`
+/// entries up to 3.5e14; a probe with problems of known answer, 2026-12-20, seed 4617, its
+/// optimum attained). The iterations' own residual `‖Σ xᵢFᵢ − F₀ − S‖` was 1.3e-18 of
+/// `1 + ‖F₀‖max`, the iterate's slack `S` positive definite and the answer `optimal`, but for
+/// the `x` returned the exact `Σ xᵢFᵢ − F₀` has an eigenvalue of −5.7e8 (the probe's
+/// rational arithmetic: below `−1e-7 (1 + ‖F₀‖max)`). The slack returned is now the one the
+/// `x` returned makes, summed without cancellation: it must agree here with `Σ xᵢFᵢ − F₀`
+/// computed entry by entry from exact products (FMA), summed from the smallest term up with
+/// the rounding errors carried; the fourth DIMACS measure judges it, and the answer is not
+/// `optimal`.
+#[test]
+fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
+    let text = "19\n\
+        1\n\
+        9\n\
+        0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0\n\
+        0 1 1 2 -1048576.0\n\
+        0 1 1 3 12884901888.0\n\
+        0 1 1 5 -1342177280.0\n\
+        0 1 2 2 -0.0029296875\n\
+        0 1 2 4 10.0\n\
+        0 1 2 5 -5.0\n\
+        0 1 3 3 -4980736.0\n\
+        0 1 3 6 -5505024.0\n\
+        0 1 3 7 -2883584.0\n\
+        0 1 3 8 30064771072.0\n\
+        0 1 4 4 -43008.0\n\
+        0 1 4 5 -9216.0\n\
+        0 1 4 7 655360.0\n\
+        0 1 4 9 1342177280.0\n\
+        0 1 5 8 536870912.0\n\
+        0 1 6 6 -7340032.0\n\
+        0 1 6 7 7340032.0\n\
+        0 1 6 8 30064771072.0\n\
+        0 1 7 7 -84934656.0\n\
+        0 1 7 9 -42949672960.0\n\
+        0 1 8 8 -351843720888320.0\n\
+        0 1 9 9 -87960930222080.0\n\
+        1 1 3 7 -8192.0\n\
+        1 1 7 7 -65536.0\n\
+        2 1 5 8 67108864.0\n\
+        3 1 3 7 16384.0\n\
+        3 1 7 7 131072.0\n\
+        4 1 1 2 -8192.0\n\
+        4 1 2 2 3.0517578125e-05\n\
+        5 1 2 5 -0.25\n\
+        6 1 3 7 16384.0\n\
+        6 1 7 7 131072.0\n\
+        7 1 2 4 -2.0\n\
+        8 1 2 2 -0.00390625\n\
+        9 1 1 2 262144.0\n\
+        10 1 4 4 -8192.0\n\
+        11 1 2 5 -16.0\n\
+        12 1 3 3 -2097152.0\n\
+        12 1 3 6 -2097152.0\n\
+        12 1 6 6 -2097152.0\n\
+        13 1 3 3 -1048576.0\n\
+        13 1 3 6 -524288.0\n\
+        13 1 3 7 -2097152.0\n\
+        13 1 6 7 -2097152.0\n\
+        14 1 1 3 -137438953472.0\n\
+        14 1 1 6 -137438953472.0\n\
+        15 1 1 3 536870912.0\n\
+        15 1 1 7 2147483648.0\n\
+        16 1 1 5 16777216.0\n\
+        17 1 2 5 -0.5\n\
+        17 1 4 5 -1024.0\n\
+        18 1 3 8 -268435456.0\n\
+        18 1 6 8 -268435456.0\n\
+        19 1 1 7 268435456.0\n\
+        19 1 2 2 3.0517578125e-05\n";
+    let p = sdp_core::sdpa::read_str(text).unwrap();
+    let sol = solve(&p, &Settings::default()).unwrap();
+    let what = describe(&sol);
+    // Σ xᵢFᵢ − F₀ − S entry by entry (lower triangle), each from its exact parts.
+    let n = 9;
+    let mut parts = vec![Vec::<f64>::new(); n * n];
+    let mut push = |row: usize, col: usize, a: f64, b: f64| {
+        let (r, c) = if row >= col { (row, col) } else { (col, row) };
+        let prod = a * b;
+        parts[c * n + r].push(prod);
+        parts[c * n + r].push(a.mul_add(b, -prod));
+    };
+    for e in p.entries(0) {
+        push(e.row, e.col, -1.0, e.value);
+    }
+    for (i, xi) in sol.x.iter().enumerate() {
+        for e in p.entries(i + 1) {
+            push(e.row, e.col, *xi, e.value);
+        }
+    }
+    let s = match &sol.primal_slack.blocks[0] {
+        sdp_core::BlockValue::Dense(m) => m.clone(),
+        _ => unreachable!("one dense block"),
+    };
+    for c in 0..n {
+        for r in c..n {
+            let v = &mut parts[c * n + r];
+            v.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+            let (mut sum, mut comp) = (0.0f64, 0.0f64);
+            for &t in v.iter() {
+                let u = sum + t;
+                comp += if sum.abs() >= t.abs() {
+                    (sum - u) + t
+                } else {
+                    (t - u) + sum
+                };
+                sum = u;
+            }
+            let e = sum + comp;
+            assert!(
+                (s[(r, c)] - e).abs() <= f64::EPSILON * e.abs() && s[(r, c)] == s[(c, r)],
+                "slack ({r}, {c}) = {:e} against {e:e}: {what}",
+                s[(r, c)]
+            );
+        }
+    }
+    // The third measure is the rounding of that slack to `f64` alone: at most ε of it.
+    let f0_max = p
+        .entries(0)
+        .iter()
+        .fold(0.0f64, |a, e| a.max(e.value.abs()));
+    let norm = sol.primal_slack.norm_fro();
+    assert!(
+        sol.info.dimacs[2] <= f64::EPSILON * norm / (1.0 + f0_max),
+        "{what}"
+    );
+    assert!(sol.info.dimacs[3] >= 1e-7, "{what}");
+    assert_ne!(sol.status, Status::Optimal, "{what}");
+}
