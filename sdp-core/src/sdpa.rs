@@ -103,9 +103,20 @@ pub fn read_text_within(path: &Path, max_bytes: u64) -> Result<String, SdpaError
         message: e.to_string(),
     };
     let mut file = std::fs::File::open(path).map_err(io)?;
+    // A regular file's length sizes the buffer (at most one piece beyond the limit's reach):
+    // without it `read_to_end` starts with 32-byte probes and grows by doubling, 14 reads
+    // and as many copies for infp1's 181 kB. A device or a pipe reports 0 and grows as
+    // before.
+    let hint = file
+        .metadata()
+        .map_or(0, |m| m.len())
+        .min(max_bytes.saturating_add(1))
+        .min(usize::MAX as u64) as usize;
     let mut bytes: Vec<u8> = Vec::new();
-    // Bytes checked so far (valid UTF-8 without NUL), and their lines.
-    let (mut checked, mut lines) = (0usize, 1usize);
+    // One byte more, so that the read that finds the end needs no growth.
+    let _ = bytes.try_reserve_exact(hint.saturating_add(1));
+    // Bytes checked so far (valid UTF-8 without NUL).
+    let mut checked = 0usize;
     loop {
         let room = max_bytes.saturating_sub(bytes.len() as u64);
         // One byte beyond the limit tells a file of exactly `max_bytes` from a longer one.
@@ -137,11 +148,12 @@ pub fn read_text_within(path: &Path, max_bytes: u64) -> Result<String, SdpaError
             Some(k) => (k, Some("a NUL byte")),
             None => (valid, bad),
         };
-        lines += fresh[..valid].iter().filter(|&&b| b == b'\n').count();
         checked += valid;
         if let Some(what) = bad {
+            // (The lines are counted on this path only: a pass over the text.)
+            let line = 1 + bytes[..checked].iter().filter(|&&b| b == b'\n').count();
             return Err(SdpaError::NotText {
-                line: lines,
+                line,
                 offset: checked as u64,
                 what: what.to_string(),
             });
