@@ -564,9 +564,30 @@ pub(crate) fn run(
     let mut dz = zeros_like(&x);
     let mut rp_red = vec![0.0; red.m];
     let mut rp_after = vec![0.0; m];
-    // The first iteration touches every one of them at least once: what allocating them
-    // took is the time limit's estimate of that iteration (see the check in the loop).
-    let mut last_iteration = t_buffers.elapsed().as_secs_f64();
+    // The time limit's estimate of the first iteration (see the check in the loop): what
+    // allocating the buffers took (the iteration touches each of them at least once), or
+    // its Schur complement and block factorisations at FIRST_ITERATION_SECONDS_PER_FLOP,
+    // whichever is larger. (The buffers alone said 0.05 s where the first iteration of a
+    // problem with m = 1,500 and a block of order 300 took 1.2 s, and a 0.1 s limit ended
+    // after 1.28 s.)
+    let block_flops: f64 = x
+        .iter()
+        .map(|b| match b {
+            BlockValue::Dense(g) => (g.nrows() as f64).powi(3),
+            BlockValue::Diag(_) => 0.0,
+        })
+        .sum();
+    let first_iteration_flops =
+        assembly_flops + chol_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
+    let mut last_iteration = t_buffers
+        .elapsed()
+        .as_secs_f64()
+        .max(FIRST_ITERATION_SECONDS_PER_FLOP * first_iteration_flops);
+    if std::env::var_os("SDP_CORE_DEBUG").is_some() {
+        eprintln!(
+            "sdp-core: first iteration estimated at {last_iteration:.3e} s ({first_iteration_flops:.3e} flops)"
+        );
+    }
     phases.setup_seconds = start.elapsed().as_secs_f64();
     let mut previous_tick = phases.setup_seconds;
     loop {
@@ -1274,6 +1295,19 @@ fn end_game_budget(dd_cost: f64, double_schur_flops: f64, settings: &Settings) -
 /// (assembly and Cholesky), estimated high. Measured 2026-12-15: the Schur complement is
 /// 20–35 % of a solve at 7e9–1.6e10 flop/s on control5, qap6, theta2 and gpp100.
 const F64_SECONDS_PER_SCHUR_FLOP: f64 = 5e-10;
+
+/// The time limit's estimate of the first iteration's time per flop of its Schur
+/// complement (assembly and Cholesky) and block factorisations. Measured 2026-12-21 (AMD
+/// EPYC Zen 5, one thread, the machine shared with another job) on six random problems with
+/// m = 400–1,500 and dense blocks of order 80–400: an iteration took 2.7e-11 to 7.7e-11 s
+/// per flop so counted; SDPLIB's control5 and arch0 about 1.1e-10 (5.5e7 flops, 6 ms). The
+/// rate errs on the slow side for large problems, where one iteration can pass a limit by
+/// itself; after the first iteration the last one's measured time is the estimate.
+const FIRST_ITERATION_SECONDS_PER_FLOP: f64 = 8e-11;
+
+/// The block work of an iteration in flops per `n³` of each dense block (factorisations of
+/// `X` and `Z`, `Z⁻¹`, the products of the directions and the step lengths).
+const BLOCK_FLOPS_PER_ITERATION: f64 = 10.0;
 
 /// See [`end_game_budget`].
 const EXTENDED_FREE_SECONDS: f64 = 0.25;

@@ -161,3 +161,79 @@ fn limits_beyond_the_clock_are_no_limit() {
         assert_eq!(sol.x, free.x, "limit {t:e}");
     }
 }
+
+/// A strictly feasible problem with `m` constraints on one dense block of order `n` (each
+/// `Fᵢ` with about 40 pseudo-random entries, `Y = I` and `x = 0.1·1` feasible) and a diagonal
+/// block of order 50: with `m` = 1,500 and `n` = 300 an iteration takes about a second on the
+/// 2-core CI machine.
+fn long_iterations(m: usize, n: usize) -> Problem {
+    let mut b =
+        sdp_core::ProblemBuilder::new(vec![sdp_core::Block::Psd(n), sdp_core::Block::Diag(50)], m);
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    // F₀ = Σ 0.1 Fᵢ − I, c_i = ⟨Fᵢ, I⟩: X = I at x = 0.1·1 and Y = I are interior.
+    let mut f0 = std::collections::HashMap::new();
+    for i in 1..=m {
+        let mut trace = 0.0;
+        for _ in 0..40 {
+            let (r, c) = ((next() % n as u64) as usize, (next() % n as u64) as usize);
+            let v = (next() % 2001) as f64 / 1000.0 - 1.0;
+            b.add_entry(i, 0, r.min(c), r.max(c), v).unwrap();
+            if r == c {
+                trace += v;
+            }
+            *f0.entry((r.min(c), r.max(c))).or_insert(0.0) += 0.1 * v;
+        }
+        let d = (next() % 50) as usize;
+        b.add_entry(i, 1, d, d, 1.0).unwrap();
+        *f0.entry((n + d, n + d)).or_insert(0.0) += 0.1;
+        b.set_objective(i - 1, trace + 1.0).unwrap();
+    }
+    for k in 0..n + 50 {
+        *f0.entry((k, k)).or_insert(0.0) -= 1.0;
+    }
+    let mut entries: Vec<_> = f0.into_iter().collect();
+    entries.sort_by(|a, b| a.0.cmp(&b.0));
+    for ((r, c), v) in entries {
+        if v != 0.0 {
+            if r < n {
+                b.add_entry(0, 0, r, c, v).unwrap();
+            } else {
+                b.add_entry(0, 1, r - n, c - n, v).unwrap();
+            }
+        }
+    }
+    b.build().unwrap()
+}
+
+/// A limit shorter than one iteration: before 2026-12-21 the first iteration's estimate was
+/// what allocating the buffers took (0.05 s where the iteration took 1.2 s), and a 0.1 s
+/// limit ended after 1.28 s (a helper's probe: 181 of 1,284 limited runs over `1.1 × limit
+/// + 5 ms`, the worst from this). The first iteration is now estimated from its flops
+/// (`FIRST_ITERATION_SECONDS_PER_FLOP`), so the solve stops with its starting point.
+#[test]
+fn a_limit_shorter_than_one_iteration_is_honoured() {
+    let p = long_iterations(1500, 300);
+    // What an iteration takes here (the second, on two threads), for the record and to
+    // know that the limits below are shorter.
+    let upto = |k: usize| {
+        let s = Settings::builder().max_iterations(k).build().unwrap();
+        solve(&p, &s).unwrap().info.solve_seconds
+    };
+    let iteration = upto(2) - upto(1);
+    eprintln!("one iteration: {iteration:.3} s");
+    let mut late = Vec::new();
+    let mut worst = f64::NEG_INFINITY;
+    for limit in [0.3, 0.6] {
+        for threads in [1, 2] {
+            worst = worst.max(check("m = 1,500, n = 300", &p, limit, threads, &mut late));
+        }
+    }
+    eprintln!("worst overshoot: {:+.1} ms", 1e3 * worst);
+    assert!(late.is_empty(), "{late:#?}");
+}

@@ -19,7 +19,8 @@ pub struct SolveArgs {
     /// Iteration limit (default 100).
     #[arg(long, value_name = "N")]
     pub max_iter: Option<usize>,
-    /// Wall-clock limit in seconds (default: none).
+    /// Wall-clock limit in seconds for the command, reading the file included (default:
+    /// none); the answer is then the last iterate, with status time_limit.
     #[arg(long, value_name = "S")]
     pub time_limit: Option<f64>,
     /// Worker threads; 0 means all cores (the default).
@@ -70,6 +71,7 @@ pub fn settings(args: &SolveArgs) -> Result<Settings, sdp_core::SettingsError> {
 
 /// Runs `lmi solve`; returns the process exit code.
 pub fn run(args: &SolveArgs) -> i32 {
+    let start = std::time::Instant::now();
     let settings = match settings(args) {
         Ok(s) => s,
         Err(e) => {
@@ -95,6 +97,16 @@ pub fn run(args: &SolveArgs) -> i32 {
             eprintln!("lmi solve: {}: {e}", args.file.display());
             return 2;
         }
+    };
+    // `--time-limit` bounds the whole command: what reading the file took comes off the
+    // solver's limit (a 3 MB file takes about 40 ms to read and parse). The solver stops
+    // with its starting point when what is left is shorter than the set-up.
+    let settings = match settings.time_limit {
+        Some(t) => sdp_core::Settings {
+            time_limit: Some((t - start.elapsed().as_secs_f64()).max(f64::MIN_POSITIVE)),
+            ..settings
+        },
+        None => settings,
     };
     let name = args.file.display().to_string();
     report::solve_and_report(&name, &problem, &settings, args.json)
