@@ -1074,8 +1074,17 @@ fn phase_body<T: Real>(
                     restart,
                 }
             }
-            Verdict::Stop => break End::Stopped,
-            Verdict::Stall => break End::Stall,
+            // (A stop at the first iterate, with a time limit that has just run out, still
+            // returns it: it panicked at `best.expect` before, found by a probe of the time
+            // limits, hinf3 with a 0.78 ms limit.)
+            Verdict::Stop => {
+                best.get_or_insert((f64::INFINITY, (xr, yr, zr)));
+                break End::Stopped;
+            }
+            Verdict::Stall => {
+                best.get_or_insert((f64::INFINITY, (xr, yr, zr)));
+                break End::Stall;
+            }
             Verdict::Continue(worst) => worst,
         };
         if keep_restart && restart.is_none() {
@@ -2250,6 +2259,49 @@ mod tests {
             }
         }
         assert!(worst < 1e-28, "‖L Lᵀ − A‖ = {worst:e}");
+    }
+
+    /// A judge that stops (or calls a stall) at the first iterate gets that iterate back:
+    /// `run` panicked at `best.expect("judged at least once")` when a time limit ran out
+    /// between the decision to start the end game and its first iterate (a probe of the
+    /// time limits: hinf3 with a 0.78 ms limit, exit code 101).
+    #[test]
+    fn a_stop_at_the_first_iterate_returns_it() {
+        let (sf, x, z) = fixture();
+        let c: Vec<BlockValue> = sf
+            .blocks
+            .iter()
+            .map(|bd| match bd.block {
+                crate::problem::Block::Psd(n) => BlockValue::Dense(Mat::zeros(n, n)),
+                crate::problem::Block::Diag(n) => BlockValue::Diag(vec![0.0; n]),
+            })
+            .collect();
+        let keep: Vec<usize> = (0..sf.m).collect();
+        let eg = EndGame {
+            sf: &sf,
+            red: &sf,
+            keep: &keep,
+            c: &c,
+            n: 15.0,
+            deadline: None,
+            parallel: false,
+        };
+        let y = vec![0.5; sf.m];
+        for stop in [true, false] {
+            let mut calls = 0;
+            let (xr, yr, zr, iterations) = run(&eg, &x, &y, &z, 10, 0.0, |_, _, _, _| {
+                calls += 1;
+                if stop {
+                    Verdict::Stop
+                } else {
+                    Verdict::Stall
+                }
+            });
+            assert_eq!((calls, iterations), (1, 0));
+            assert_eq!(yr, y);
+            assert_eq!(xr.len(), x.len());
+            assert_eq!(zr.len(), z.len());
+        }
     }
 
     /// A deadline that has passed stops the Schur complement (the end game's iteration is

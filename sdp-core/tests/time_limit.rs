@@ -6,7 +6,8 @@
 //! a thread can wait a scheduler time slice or two (tens of ms under load) before it runs
 //! again, and `solve` also frees the iterates after the check. The limit is checked once per
 //! interior-point iteration (ipm.rs), stopping before an iteration as long as the last one
-//! (the first: as long as allocating the buffers) would end past it, and once in the set-up,
+//! (the first: estimated from its flops, or as long as allocating the buffers if longer)
+//! would end past it (see `a_limit_shorter_than_one_iteration_is_honoured`), and once in the set-up,
 //! before the iterations' buffers are allocated (see `time_limit_is_honoured_when_the_set_up_is_long`).
 //! The SDPLIB problems here take a few ms to ~30 ms an iteration (measured, see the
 //! robustness report), and the measured overshoot is printed. `TIME_LIMIT_RUNS=20` repeats
