@@ -101,6 +101,11 @@ pub struct LmiOptions {
     pub strict_margin: Option<f64>,
     /// Settings of the SDP solver (`None`: the defaults of `sdp-core`).
     pub settings: Option<sdp_core::Settings>,
+    /// When the whole design must end (`None`: no deadline). Each SDP solve gets the time left
+    /// as its limit (or its own `settings` limit if shorter), and one that would start with
+    /// none left ends with [`DesignError::NotSolved`] and status `time_limit`. The lowering of
+    /// the LMIs is not interrupted.
+    pub deadline: Option<Instant>,
 }
 
 impl Default for LmiOptions {
@@ -108,7 +113,37 @@ impl Default for LmiOptions {
         Self {
             strict_margin: Some(0.0),
             settings: None,
+            deadline: None,
         }
+    }
+}
+
+impl LmiOptions {
+    /// The solver settings for a solve that starts now: `settings` with its time limit
+    /// shortened to what is left before `deadline`.
+    ///
+    /// # Errors
+    /// [`DesignError::NotSolved`] for `problem`, status `time_limit`, when the deadline has
+    /// passed.
+    pub fn settings_now(&self, problem: &str) -> Result<Option<sdp_core::Settings>, DesignError> {
+        let Some(deadline) = self.deadline else {
+            return Ok(self.settings.clone());
+        };
+        let left = deadline
+            .checked_duration_since(Instant::now())
+            .map_or(0.0, |d| d.as_secs_f64());
+        if left <= 0.0 {
+            return Err(DesignError::NotSolved {
+                problem: problem.into(),
+                status: sdp_core::Status::TimeLimit.to_string(),
+            });
+        }
+        let base = self.settings.clone().unwrap_or_default();
+        let limit = base.time_limit.map_or(left, |t| t.min(left));
+        Ok(Some(sdp_core::Settings {
+            time_limit: Some(limit),
+            ..base
+        }))
     }
 }
 
@@ -137,6 +172,8 @@ pub struct Theorem1Solution {
 #[derive(Debug, Clone)]
 pub struct Theorem1 {
     model: Model,
+    /// The design's deadline ([`LmiOptions::deadline`]), applied at each solve.
+    options: LmiOptions,
     p: Var,
     y: Var,
     gamma: Var,
@@ -293,6 +330,7 @@ impl Theorem1 {
         model.minimize(tr(gamma))?;
         Ok(Self {
             model,
+            options: options.clone(),
             p: pv,
             y,
             gamma,
@@ -324,6 +362,11 @@ impl Theorem1 {
     /// [`DesignError::NotSolved`] if the SDP status is neither optimal nor reduced accuracy,
     /// [`DesignError::Singular`] if `P` is singular, or a model error.
     pub fn solve(&mut self) -> Result<Theorem1Solution, DesignError> {
+        if self.options.deadline.is_some() {
+            if let Some(s) = self.options.settings_now("Theorem 1")? {
+                self.model.set_settings(s);
+            }
+        }
         let t0 = Instant::now();
         let sol = self.model.solve()?;
         let solve_time = t0.elapsed();

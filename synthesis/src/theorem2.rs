@@ -177,6 +177,11 @@ pub fn theorem2(
     model.minimize(tr(gamma))?;
 
     let t0 = Instant::now();
+    if options.deadline.is_some() {
+        if let Some(s) = options.settings_now("Theorem 2")? {
+            model.set_settings(s);
+        }
+    }
     let sol = model.solve()?;
     let solve_time = t0.elapsed();
     if !matches!(

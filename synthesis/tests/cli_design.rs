@@ -122,7 +122,7 @@ fn a_design_too_large_for_the_memory_is_refused() {
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
-/// `--time-limit S` bounds each SDP solve of the design: the article's design within 60 s,
+/// `--time-limit S` bounds the design: the article's design within 60 s,
 /// a limit of 1e-9 s ends it with exit code 3 and a message that names the limit, and 0 is
 /// refused as an invalid option.
 #[test]
@@ -152,4 +152,105 @@ fn the_time_limit_bounds_each_solve() {
     );
     let bad = run("0");
     assert_eq!(bad.status.code(), Some(2));
+}
+
+/// A 12-degree-of-freedom plant (24 states, 12 inputs, 4 vertices), the shape of a design a
+/// helper's probe of the time limits used (2026-12-21): about 7 s without a limit.
+fn twelve_dof_design() -> String {
+    let n = 12;
+    let mat = |rows: usize, cols: usize, f: &dyn Fn(usize, usize) -> String| {
+        let rows: Vec<String> = (0..rows)
+            .map(|i| {
+                let r: Vec<String> = (0..cols).map(|j| f(i, j)).collect();
+                format!("[{}]", r.join(", "))
+            })
+            .collect();
+        format!("[{}]", rows.join(", "))
+    };
+    let num = |v: f64| format!("{v:?}");
+    let eye = |k: usize| mat(k, k, &|i, j| num(if i == j { 1.0 } else { 0.0 }));
+    let mut t = String::new();
+    t += &format!(
+        "M = {}\n",
+        mat(n, n, &|i, j| if i == j {
+            "\"k0*k1\"".into()
+        } else {
+            num(0.0)
+        })
+    );
+    t += &format!(
+        "D = {}\n",
+        mat(n, n, &|i, j| num(if i == j {
+            0.1 + 0.0125 * i as f64
+        } else if i.abs_diff(j) == 1 {
+            0.004 * (((i + j) % 5) as f64 - 2.0)
+        } else {
+            0.0
+        }))
+    );
+    t += &format!(
+        "S = {}\n",
+        mat(n, n, &|i, j| num(if i == j {
+            -(i as f64 + 1.0)
+        } else {
+            0.0
+        }))
+    );
+    t += &format!("B = {}\n", eye(n));
+    t += &format!(
+        "F = {}\n",
+        mat(n, 4, &|i, j| num(
+            1e-3 * (((3 * i + 7 * j) % 11) as f64 / 5.0 - 1.0)
+        ))
+    );
+    t += &format!("Q = {}\nR = {}\n", eye(2 * n), eye(n));
+    t += &format!(
+        "C = {}\n",
+        mat(n, 2 * n, &|i, j| num(if j == n + i { 1.0 } else { 0.0 }))
+    );
+    t += &format!(
+        "V = {}\n",
+        mat(n, n, &|i, j| num(if i == j { 0.01 } else { 0.0 }))
+    );
+    t += "W_F = \"nominal_input\"\n";
+    for p in ["k0", "k1"] {
+        t += &format!("[parameters.{p}]\nnominal = 1.0\nrelative = 0.3\n");
+    }
+    t
+}
+
+/// `--time-limit S` bounds the whole design, not each SDP solve: Theorem 2 gets what
+/// Theorem 1 left. Before 2026-12-21 each solve had the whole limit, and on this design a
+/// 1 s limit ended after 2.38 s (2 s: 3.35 s; the probe's figures). The lowering of the LMIs
+/// is not interrupted, so the bound allows for one lowering past the limit.
+#[test]
+fn the_time_limit_bounds_the_whole_design() {
+    let p = std::env::temp_dir().join(format!("lmi-design-12dof-{}.toml", std::process::id()));
+    std::fs::write(&p, twelve_dof_design()).unwrap();
+    let run = |limit: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_lmi"));
+        c.arg("design").arg(&p);
+        if let Some(l) = limit {
+            c.args(["--time-limit", l]);
+        }
+        let t0 = std::time::Instant::now();
+        let out = c.output().expect("run lmi");
+        (out, t0.elapsed().as_secs_f64())
+    };
+    let (_, free) = run(None);
+    let limit = 1.0;
+    let (out, elapsed) = run(Some("1"));
+    let _ = std::fs::remove_file(&p);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprintln!("unlimited {free:.2} s; limit {limit} s: {elapsed:.2} s, {stderr}");
+    assert!(
+        free > 2.0 * limit,
+        "the design must outlast the limit: {free} s"
+    );
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("time_limit"), "{stderr}");
+    assert!(
+        elapsed <= 1.1 * limit + 0.5,
+        "{elapsed} s for a {limit} s limit"
+    );
 }

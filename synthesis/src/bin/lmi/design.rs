@@ -20,8 +20,9 @@ pub struct DesignArgs {
     /// Print the result as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
-    /// Wall-clock limit in seconds for each SDP solve of Theorems 1 and 2 (default: none);
-    /// a solve that reaches it ends the design with exit code 3.
+    /// Wall-clock limit in seconds for the design (default: none): each SDP solve of
+    /// Theorems 1 and 2 gets the time left, and one that reaches it ends the design with
+    /// exit code 3. The lowering of the LMIs is not interrupted.
     #[arg(long, value_name = "S")]
     pub time_limit: Option<f64>,
 }
@@ -32,6 +33,7 @@ pub const MAX_DESIGN_BYTES: u64 = 1 << 20;
 
 /// Runs the design; returns the exit code.
 pub fn run(args: &DesignArgs) -> i32 {
+    let start = std::time::Instant::now();
     let shown = args.file.display();
     let src = match sdp_core::sdpa::read_text_within(&args.file, MAX_DESIGN_BYTES) {
         Ok(s) => s,
@@ -54,13 +56,17 @@ pub fn run(args: &DesignArgs) -> i32 {
     };
     let mut options = LmiOptions::default();
     if let Some(t) = args.time_limit {
-        match sdp_core::Settings::builder().time_limit(t).build() {
-            Ok(settings) => options.settings = Some(settings),
-            Err(e) => {
-                eprintln!("lmi design: {e}");
-                return 2;
-            }
+        // (Validated as a solver limit: positive, not NaN; `inf` is no limit.)
+        if let Err(e) = sdp_core::Settings::builder().time_limit(t).build() {
+            eprintln!("lmi design: {e}");
+            return 2;
         }
+        // The whole design, reading included: Theorem 2 gets what Theorem 1 left. (Before
+        // 2026-12-21 each solve had the whole limit, and a design with a 100-column `F`
+        // ended 3.8–7.4 s after any limit.)
+        options.deadline = std::time::Duration::try_from_secs_f64(t)
+            .ok()
+            .and_then(|d| start.checked_add(d));
     }
     match file.design(&options) {
         Ok(res) => {
