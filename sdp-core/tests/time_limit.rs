@@ -21,6 +21,18 @@ use std::time::Instant;
 
 const SLACK: f64 = 0.05;
 
+/// The tests of this file take turns: each measures wall time, and the test harness runs
+/// tests on parallel threads. On the 2-core CI machine `a_limit_shorter_than_one_iteration_is_honoured`
+/// (seconds of two-thread solves) beside `time_limit_is_honoured_when_the_set_up_is_long`
+/// doubled the latter's set-up (0.76–0.94 s for a 0.6 s limit, against 0.36–0.54 s alone).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Takes this file's turn (see [`SERIAL`]); a test that panicked while holding it does not
+/// stop the others.
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn runs() -> usize {
     std::env::var("TIME_LIMIT_RUNS")
         .ok()
@@ -93,6 +105,7 @@ fn limit(default: f64) -> f64 {
 /// that are checked cut the solves.
 #[test]
 fn time_limit_is_honoured_within_ten_percent() {
+    let _turn = turn();
     let mut worst = f64::NEG_INFINITY;
     let mut late = Vec::new();
     for (name, default, threads) in [
@@ -133,6 +146,7 @@ fn many_small_blocks(k: usize) -> Problem {
 /// test, the answer in the user's units: about 0.2 s here) ends at that time.
 #[test]
 fn time_limit_is_honoured_when_the_set_up_is_long() {
+    let _turn = turn();
     let p = many_small_blocks(60_000);
     let mut late = Vec::new();
     let mut worst = f64::NEG_INFINITY;
@@ -153,6 +167,7 @@ fn time_limit_is_honoured_when_the_set_up_is_long() {
 /// end game's deadline panicked in `Duration::from_secs_f64` before 2026-12-19).
 #[test]
 fn limits_beyond_the_clock_are_no_limit() {
+    let _turn = turn();
     let p = sdplib("hinf5.dat-s");
     let free = solve(&p, &Settings::default()).unwrap();
     for t in [1e300, f64::INFINITY, f64::MAX] {
@@ -219,6 +234,7 @@ fn long_iterations(m: usize, n: usize) -> Problem {
 /// (`FIRST_ITERATION_SECONDS_PER_FLOP`), so the solve stops with its starting point.
 #[test]
 fn a_limit_shorter_than_one_iteration_is_honoured() {
+    let _turn = turn();
     let p = long_iterations(1500, 300);
     // What an iteration takes here (the second, on two threads), for the record and to
     // know that the limits below are shorter.
