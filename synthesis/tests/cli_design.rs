@@ -249,8 +249,10 @@ fn the_time_limit_bounds_the_whole_design() {
     );
     assert_eq!(out.status.code(), Some(3), "{stderr}");
     assert!(stderr.contains("time_limit"), "{stderr}");
+    // (0.7 s for one lowering of Theorem 2's LMIs, 0.3 s alone, and the process on a
+    // shared machine; the per-solve limit of before ended after 2.19 s.)
     assert!(
-        elapsed <= 1.1 * limit + 0.5,
+        elapsed <= 1.1 * limit + 0.7,
         "{elapsed} s for a {limit} s limit"
     );
 }
