@@ -150,24 +150,17 @@ fn open_closed_standard_streams() {
 ///
 /// Why: `Cli::parse` builds the parser of all four subcommands (about 40 arguments) before
 /// it reads the first word, 8 % of the process time of `lmi solve` on truss4 (about 0.1 ms,
-/// perf, AMD EPYC 2-core KVM, 2026-12-20). When the first word is `solve`, the parser of
-/// `solve` alone is built and its matches read into the same `Cli`. Anything it does not
-/// accept (`--help`, `--version`, an error) goes to `Cli::parse`, so that help and messages
-/// are those of the whole command; the test `the_short_way_parses_as_the_whole_command`
-/// compares the two.
+/// perf, AMD EPYC 2-core KVM, 2026-12-20), and the parser of `solve` alone still took 5.6 %
+/// (2026-12-21). When the first word is `solve`, a plain line is read without clap
+/// ([`solve::SolveArgs::parse_plain`]). Anything that reader does not accept (`--help`,
+/// `--version`, an error) goes to `Cli::parse`, so that help and messages are those of the
+/// whole command; the test `the_short_way_parses_as_the_whole_command` compares the two.
 fn parse(args: Vec<std::ffi::OsString>) -> Cli {
-    use clap::{Args, FromArgMatches};
     if args.get(1).is_some_and(|a| a == "solve") {
-        let solve = solve::SolveArgs::augment_args(clap::Command::new("solve"));
-        let command = clap::Command::new("lmi")
-            .disable_help_subcommand(true)
-            .subcommand(solve);
-        if let Ok(cli) = command
-            .try_get_matches_from(&args)
-            .map_err(drop)
-            .and_then(|m| Cli::from_arg_matches(&m).map_err(drop))
-        {
-            return cli;
+        if let Some(a) = solve::SolveArgs::parse_plain(&args[2..]) {
+            return Cli {
+                command: Some(Command::Solve(a)),
+            };
         }
     }
     match Cli::try_parse_from(&args) {
@@ -205,7 +198,7 @@ mod tests {
 
     #[test]
     fn the_short_way_parses_as_the_whole_command() {
-        let lines: [&[&str]; 6] = [
+        let lines: [&[&str]; 11] = [
             &["lmi", "solve", "a.dat-s"],
             &[
                 "lmi", "solve", "a.dat-s", "--json", "--quiet", "--tol", "1e-7",
@@ -229,12 +222,54 @@ mod tests {
             ],
             &["lmi", "solve", "--", "--json"],
             &["lmi", "solve", "a.dat-s", "--tol=1e-6", "--threads=0"],
+            &["lmi", "solve", "--quiet", "x y.dat-s", "--json"],
+            &["lmi", "solve", "-"],
+            &[
+                "lmi",
+                "solve",
+                "f",
+                "--time-limit=1e300",
+                "--memory-limit=0.5",
+            ],
+            &["lmi", "solve", "f", "--tol", "NaN", "--max-iter", "007"],
+            &[
+                "lmi",
+                "solve",
+                "/dev/stdin",
+                "--threads",
+                "18446744073709551615",
+            ],
         ];
         for line in lines {
             let args: Vec<std::ffi::OsString> = line.iter().map(Into::into).collect();
+            let plain = solve::SolveArgs::parse_plain(&args[2..]);
+            assert!(plain.is_some(), "the plain reader refuses {line:?}");
             let whole = Cli::try_parse_from(&args).map(|c| format!("{c:?}"));
             let short = format!("{:?}", parse(args));
             assert_eq!(short, whole.expect("accepted by both"), "{line:?}");
+        }
+        // What the plain reader leaves to clap (which accepts some, with its own answer,
+        // and refuses the others with its own message).
+        let refused: [&[&str]; 12] = [
+            &["--help"],
+            &["-h"],
+            &["a", "b"],
+            &[],
+            &["a", "--json", "--json"],
+            &["a", "--tol", "1", "--tol", "2"],
+            &["a", "--tol"],
+            &["a", "--tol", "-1"],
+            &["a", "--unknown"],
+            &["a", "--json=true"],
+            &["a", "--threads", "two"],
+            &["a", "--tol="],
+        ];
+        for words in refused {
+            let args: Vec<std::ffi::OsString> = words.iter().map(Into::into).collect();
+            assert!(
+                solve::SolveArgs::parse_plain(&args).is_none(),
+                "{words:?} read without clap"
+            );
         }
     }
 

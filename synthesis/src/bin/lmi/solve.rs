@@ -37,6 +37,89 @@ pub struct SolveArgs {
     pub quiet: bool,
 }
 
+impl SolveArgs {
+    /// `lmi solve`'s options read without clap, for the plain lines that are most of its
+    /// uses (`args`: what follows `solve`): one file, the two flags, and the options with
+    /// their values as the next word or after `=`, each at most once; a value is what
+    /// `str::parse` reads (as clap's parsers do). `None` for anything else — `--help`, an
+    /// unknown or repeated option, a missing value, a value beginning with `-`, words that
+    /// are not UTF-8 — which then goes to clap, for its own answer or message.
+    ///
+    /// Why: clap took 5.6 % of a `lmi solve truss4.dat-s --json --quiet` process (about
+    /// 90 µs of 1.6 ms with the parser of `solve` alone, perf, 2026-12-21): building the
+    /// parser, much of it first-touch page faults of its code. The test
+    /// `the_short_way_parses_as_the_whole_command` compares the two on many lines.
+    pub fn parse_plain(args: &[std::ffi::OsString]) -> Option<SolveArgs> {
+        let mut out = SolveArgs {
+            file: PathBuf::new(),
+            json: false,
+            tol: None,
+            max_iter: None,
+            time_limit: None,
+            threads: None,
+            memory_limit: None,
+            quiet: false,
+        };
+        let mut file = None;
+        let mut words = args.iter().map(|a| a.to_str());
+        let mut positional_only = false;
+        // Sets `slot` once from `text`.
+        fn set<T: std::str::FromStr>(slot: &mut Option<T>, text: Option<&str>) -> Option<()> {
+            let text = text?;
+            if slot.is_some() || text.starts_with('-') || text.is_empty() {
+                return None;
+            }
+            *slot = Some(text.parse().ok()?);
+            Some(())
+        }
+        while let Some(word) = words.next() {
+            let word = word?;
+            if positional_only || !word.starts_with('-') || word == "-" {
+                if file.is_some() || word.is_empty() {
+                    return None;
+                }
+                file = Some(PathBuf::from(word));
+                continue;
+            }
+            if word == "--" {
+                positional_only = true;
+                continue;
+            }
+            let (name, inline) = match word.split_once('=') {
+                Some((n, v)) => (n, Some(v)),
+                None => (word, None),
+            };
+            let flag = |b: &mut bool| -> Option<()> {
+                if *b || inline.is_some() {
+                    return None;
+                }
+                *b = true;
+                Some(())
+            };
+            match name {
+                "--json" => flag(&mut out.json)?,
+                "--quiet" => flag(&mut out.quiet)?,
+                _ => {
+                    let value = match inline {
+                        Some(v) => Some(v),
+                        None => words.next()?,
+                    };
+                    match name {
+                        "--tol" => set(&mut out.tol, value)?,
+                        "--max-iter" => set(&mut out.max_iter, value)?,
+                        "--time-limit" => set(&mut out.time_limit, value)?,
+                        "--threads" => set(&mut out.threads, value)?,
+                        "--memory-limit" => set(&mut out.memory_limit, value)?,
+                        _ => return None,
+                    }
+                }
+            }
+        }
+        out.file = file?;
+        Some(out)
+    }
+}
+
 /// Builds the solver settings from the options.
 pub fn settings(args: &SolveArgs) -> Result<Settings, sdp_core::SettingsError> {
     let mut b = Settings::builder().verbosity(if args.quiet {
