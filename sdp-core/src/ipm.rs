@@ -1479,6 +1479,7 @@ fn finish(
     let sc = &ctx.sc;
     let xs = user_x(sc, &y);
     let dual = congruence(sc, &x, &|a, b| sc.gamma * a * b);
+    // The iterate's slack is not returned (see below): freed before the exact one is built.
     drop(z);
     // The primal slack returned is the one the `x` returned makes, `Σ xᵢFᵢ − F₀` summed in
     // twice the working precision and rounded (see `exact_slack`), not the iterate's: with
@@ -1494,7 +1495,7 @@ fn finish(
     // leaves `X` and the objective unchanged `x` can be huge (5.6e6 with cᵢ ≈ 2.6e6), and the
     // plain sum lost 4.9e-4 of it to cancellation, reported as an `optimal` 0 (a probe with
     // problems of known answer, 2026-12-20). The gap is measured with it.
-    let primal_objective = compensated_dot(ctx.problem.c(), &xs);
+    let primal_objective = crate::solution::compensated_dot(ctx.problem.c(), &xs);
     if primal_objective.is_finite() {
         let old_denom = 1.0 + meas.user_pobj.abs() + meas.user_dobj.abs();
         let denom = 1.0 + primal_objective.abs() + meas.user_dobj.abs();
@@ -1561,22 +1562,6 @@ fn to_user(sc: &Scaling, x: &[BlockValue], y: &[f64], z: &[BlockValue]) -> WarmS
         primal_slack,
         dual,
     }
-}
-
-/// `Σ aᵢ bᵢ` as accurately as if computed in twice the working precision and then rounded
-/// (Ogita, Rump and Oishi's `Dot2`: each product split exactly by an FMA, the sum carried
-/// with its rounding errors).
-pub(crate) fn compensated_dot(a: &[f64], b: &[f64]) -> f64 {
-    let (mut s, mut err) = (0.0f64, 0.0f64);
-    for (x, y) in a.iter().zip(b) {
-        let p = x * y;
-        let e = x.mul_add(*y, -p);
-        let t = s + p;
-        let z = t - s;
-        err += (s - (t - z)) + (p - z) + e;
-        s = t;
-    }
-    s + err
 }
 
 /// The user's `x = β s ∘ x̃` (`x̃ = −y`) of the standard form's `y`.

@@ -183,10 +183,52 @@ impl BlockMatrix {
     }
 }
 
-/// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form). `x` should have
-/// length m; missing entries count as 0 and extra ones are ignored.
+/// `Σᵢ xᵢ Fᵢ − F₀` as a block matrix (the primal slack `X` of SDPA form), each entry summed
+/// as if in twice the working precision (each product split exactly by an FMA, the sum
+/// carried with its rounding errors) and then rounded: the slack a [`Solution`] returns, to
+/// the last bit. `x` should have length m; missing entries count as 0 and extra ones are
+/// ignored.
 pub fn primal_slack(problem: &Problem, x: &[f64]) -> BlockMatrix {
-    combination(problem, x, -1.0)
+    exact_slack(problem, x).0
+}
+
+/// A sum of products `Σ aᵢ bᵢ` carried as if in twice the working precision (Ogita, Rump and
+/// Oishi's `Dot2`: each product split exactly by an FMA, the sum carried with its rounding
+/// errors), for the objective and the slack of an answer.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Dot2 {
+    sum: f64,
+    err: f64,
+}
+
+impl Dot2 {
+    /// Adds `a · b`.
+    #[inline]
+    pub(crate) fn add_product(&mut self, a: f64, b: f64) {
+        let p = a * b;
+        let e = a.mul_add(b, -p);
+        let t = self.sum + p;
+        let z = t - self.sum;
+        self.err += (self.sum - (t - z)) + (p - z) + e;
+        self.sum = t;
+    }
+
+    /// The sum rounded to `f64`, and what the rounding left out.
+    pub(crate) fn rounded(self) -> (f64, f64) {
+        let v = self.sum + self.err;
+        let z = v - self.sum;
+        (v, (self.sum - (v - z)) + (self.err - z))
+    }
+}
+
+/// `Σ aᵢ bᵢ` as accurately as if computed in twice the working precision and then rounded
+/// ([`Dot2`]).
+pub(crate) fn compensated_dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut d = Dot2::default();
+    for (x, y) in a.iter().zip(b) {
+        d.add_product(*x, *y);
+    }
+    d.rounded().0
 }
 
 /// `Σ xᵢ Fᵢ + f₀ F₀` (entries added in the order of the data).
@@ -230,31 +272,21 @@ pub(crate) fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix 
 /// `1 + ‖F₀‖max` (a probe with problems of known answer, 2026-12-20): the answer was called
 /// `optimal`.
 pub(crate) fn exact_slack(problem: &Problem, x: &[f64]) -> (BlockMatrix, f64) {
-    // Per block, the lower triangle (or the diagonal) as a sum `hi + lo`.
-    let mut acc: Vec<(usize, Vec<f64>, Vec<f64>)> = problem
+    // Per block, the lower triangle (or the diagonal) as compensated sums.
+    let mut acc: Vec<(usize, Vec<Dot2>)> = problem
         .blocks()
         .iter()
         .map(|b| match *b {
-            Block::Psd(n) => (n, vec![0.0; n * n], vec![0.0; n * n]),
-            Block::Diag(n) => (0, vec![0.0; n], vec![0.0; n]),
+            Block::Psd(n) => (n, vec![Dot2::default(); n * n]),
+            Block::Diag(n) => (0, vec![Dot2::default(); n]),
         })
         .collect();
     let mut add_matrix = |matrix: usize, scale: f64| {
         for e in problem.entries(matrix) {
-            let (n, hi, lo) = &mut acc[e.block];
-            let (r, c) = if e.row >= e.col {
-                (e.row, e.col)
-            } else {
-                (e.col, e.row)
-            };
+            let (n, sums) = &mut acc[e.block];
+            let (r, c) = (e.row.max(e.col), e.row.min(e.col));
             let k = if *n == 0 { r } else { c * *n + r };
-            // hi + lo += scale · value, exactly but for the last rounding of lo.
-            let p = scale * e.value;
-            let err = scale.mul_add(e.value, -p);
-            let t = hi[k] + p;
-            let z = t - hi[k];
-            lo[k] += (hi[k] - (t - z)) + (p - z) + err;
-            hi[k] = t;
+            sums[k].add_product(scale, e.value);
         }
     };
     add_matrix(0, -1.0);
@@ -263,23 +295,17 @@ pub(crate) fn exact_slack(problem: &Problem, x: &[f64]) -> (BlockMatrix, f64) {
             add_matrix(i + 1, xi);
         }
     }
-    // The rounded value of `hi + lo` and what the rounding left out.
-    let round = |hi: f64, lo: f64| {
-        let v = hi + lo;
-        let z = v - hi;
-        (v, (hi - (v - z)) + (lo - z))
-    };
     let mut residual2 = 0.0f64;
     let blocks = acc
         .iter()
         .zip(problem.blocks())
-        .map(|((n, hi, lo), b)| match *b {
+        .map(|((n, sums), b)| match *b {
             Block::Psd(_) => {
                 let n = *n;
                 let mut m = Mat::<f64>::zeros(n, n);
                 for c in 0..n {
                     for r in c..n {
-                        let (v, rest) = round(hi[c * n + r], lo[c * n + r]);
+                        let (v, rest) = sums[c * n + r].rounded();
                         m[(r, c)] = v;
                         m[(c, r)] = v;
                         residual2 += if r == c {
@@ -292,10 +318,9 @@ pub(crate) fn exact_slack(problem: &Problem, x: &[f64]) -> (BlockMatrix, f64) {
                 BlockValue::Dense(m)
             }
             Block::Diag(_) => BlockValue::Diag(
-                hi.iter()
-                    .zip(lo)
-                    .map(|(h, l)| {
-                        let (v, rest) = round(*h, *l);
+                sums.iter()
+                    .map(|d| {
+                        let (v, rest) = d.rounded();
                         residual2 += rest * rest;
                         v
                     })
@@ -344,16 +369,12 @@ impl Certificate {
             }
             Certificate::DualInfeasible { x } if x.len() != problem.num_vars() => f64::INFINITY,
             Certificate::PrimalInfeasible { y } => {
-                let t = y.inner_with(problem, 0);
                 let terms = problem.entries(0);
-                let magnitude: f64 = terms
-                    .iter()
-                    .map(|e| {
-                        let v = y.blocks[e.block].get(e.row, e.col);
-                        let w = if e.row == e.col { 1.0 } else { 2.0 };
-                        w * (e.value * v).abs()
-                    })
-                    .sum();
+                let (t, magnitude) = terms.iter().fold((0.0, 0.0), |(t, mag), e| {
+                    let w = if e.row == e.col { 1.0 } else { 2.0 };
+                    let p = w * e.value * y.blocks[e.block].get(e.row, e.col);
+                    (t + p, mag + p.abs())
+                });
                 if !sign_determined(t, magnitude, terms.len()) {
                     return f64::INFINITY;
                 }
@@ -365,8 +386,12 @@ impl Certificate {
                 worst
             }
             Certificate::DualInfeasible { x } => {
-                let t: f64 = -x.iter().zip(problem.c()).map(|(a, b)| a * b).sum::<f64>();
-                let magnitude: f64 = x.iter().zip(problem.c()).map(|(a, b)| (a * b).abs()).sum();
+                let (t, magnitude) = x
+                    .iter()
+                    .zip(problem.c())
+                    .fold((0.0, 0.0), |(t, mag), (a, b)| {
+                        (t - a * b, mag + (a * b).abs())
+                    });
                 if !sign_determined(t, magnitude, x.len()) {
                     return f64::INFINITY;
                 }
