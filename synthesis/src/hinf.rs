@@ -165,6 +165,11 @@ pub fn hinf_state_feedback(
         }
     })?;
     model.minimize(gamma)?;
+    if options.deadline.is_some() {
+        if let Some(s) = options.settings_now("H∞ state feedback")? {
+            model.set_settings(s);
+        }
+    }
     let sol = model.solve()?;
     let solve_time = t0.elapsed();
     if !matches!(

@@ -198,3 +198,38 @@ fn typed_errors() {
         .unwrap_err();
     assert!(matches!(e, DesignError::Weight { .. }), "{e}");
 }
+
+/// `LmiOptions::deadline` holds for every solve that takes the options: a deadline that has
+/// passed ends the H∞ design and Theorem 1 with `NotSolved` and status `time_limit` before
+/// their SDP is solved, and one an hour away gives the answer of no deadline.
+#[test]
+fn a_passed_deadline_stops_each_design() {
+    let d = plant(mat![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let (cz, dz) = performance_output(
+        mat![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].as_ref(),
+        mat![[1.0]].as_ref(),
+    )
+    .unwrap();
+    let vertices = std::slice::from_ref(&d);
+    let past = LmiOptions {
+        deadline: Some(std::time::Instant::now()),
+        ..LmiOptions::default()
+    };
+    std::thread::sleep(std::time::Duration::from_millis(2));
+    let timed_out = |r: Result<(), DesignError>| match r {
+        Err(DesignError::NotSolved { status, .. }) => assert_eq!(status, "time_limit"),
+        other => panic!("{other:?}"),
+    };
+    timed_out(hinf_state_feedback(vertices, cz.as_ref(), dz.as_ref(), &past).map(drop));
+    let q = Mat::<f64>::identity(3, 3);
+    let r = mat![[1.0]];
+    timed_out(synthesis::theorem1::theorem1(vertices, q.as_ref(), r.as_ref(), &past).map(drop));
+    let later = LmiOptions {
+        deadline: Some(std::time::Instant::now() + std::time::Duration::from_secs(3600)),
+        ..LmiOptions::default()
+    };
+    let free =
+        hinf_state_feedback(vertices, cz.as_ref(), dz.as_ref(), &LmiOptions::default()).unwrap();
+    let bounded = hinf_state_feedback(vertices, cz.as_ref(), dz.as_ref(), &later).unwrap();
+    assert_eq!(free.gamma, bounded.gamma);
+}
