@@ -1124,6 +1124,17 @@ fn parse_affine_entry(s: &str) -> Result<Vec<(f64, Option<String>)>, String> {
     Ok(out)
 }
 
+/// `Err(TooLarge)` when `e` holds an operation that passed [`MAX_EXPR_DEPTH`](crate::MAX_EXPR_DEPTH)
+/// (reported before any size inference, which would otherwise fail first on it).
+fn too_deep(e: &Expr) -> Result<(), LmiError> {
+    let mut found = false;
+    crate::expr::visit(e, &mut |n| found |= matches!(n, crate::expr::Node::TooDeep));
+    if found {
+        return Err(crate::expr::too_deep_error());
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::parse_affine_entry;
@@ -1147,15 +1158,4 @@ mod tests {
         assert!(parse_affine_entry("a b").is_err());
         assert!(parse_affine_entry("").is_err());
     }
-}
-
-/// `Err(TooLarge)` when `e` holds an operation that passed [`MAX_EXPR_DEPTH`](crate::MAX_EXPR_DEPTH)
-/// (reported before any size inference, which would otherwise fail first on it).
-fn too_deep(e: &Expr) -> Result<(), LmiError> {
-    let mut found = false;
-    crate::expr::visit(e, &mut |n| found |= matches!(n, crate::expr::Node::TooDeep));
-    if found {
-        return Err(crate::expr::too_deep_error());
-    }
-    Ok(())
 }

@@ -408,23 +408,37 @@ pub(crate) fn run(
     // (`schur_work` first: asking rayon for its thread count starts its global pool.)
     let parallel = settings.threads != 1 && schur_work > 1e7 && rayon::current_num_threads() > 1;
 
-    // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block.
-    let mut a_norm_per_block = vec![vec![0.0f64; m]; sf.blocks.len()];
-    for (blk, bd) in sf.blocks.iter().enumerate() {
-        for cb in &bd.cons {
-            a_norm_per_block[blk][cb.var] = cb.full.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt();
-        }
-    }
-    let mut xi = Vec::new();
-    let mut eta = Vec::new();
+    // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block, with
+    // ξ = max(10, √n, maxₖ √n (1 + |bₖ|) / (1 + ‖Aₖ‖)) and η = max(10, √n, maxₖ ‖Aₖ‖, ‖C‖)
+    // over all m constraints, ‖Aₖ‖ being the norm of constraint k's part in the block (zero
+    // when it has none). In time linear in the nonzeros: the constraints absent from a block
+    // contribute √n (1 + |bₖ|), and the largest such |bₖ| is the first absent one in the
+    // order of decreasing |bₖ| (a table of m norms per block took m × blocks memory: 1 GB for
+    // m = 4,000 and 20,000 blocks of order 2).
+    let by_size = {
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_by(|&i, &j| sf.b[j].abs().total_cmp(&sf.b[i].abs()).then(i.cmp(&j)));
+        order
+    };
+    let mut present = vec![false; m];
+    let mut xi = Vec::with_capacity(sf.blocks.len());
+    let mut eta = Vec::with_capacity(sf.blocks.len());
     for (blk, bd) in sf.blocks.iter().enumerate() {
         let n = bd.block.dim() as f64;
         let sn = n.sqrt();
         let mut xb = 10.0f64.max(sn);
         let mut zb = 10.0f64.max(sn);
-        for (k, &an) in a_norm_per_block[blk].iter().enumerate() {
-            xb = xb.max(sn * (1.0 + sf.b[k].abs()) / (1.0 + an));
+        for cb in &bd.cons {
+            let an = cb.full.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt();
+            xb = xb.max(sn * (1.0 + sf.b[cb.var].abs()) / (1.0 + an));
             zb = zb.max(an);
+            present[cb.var] = true;
+        }
+        if let Some(&k) = by_size.iter().find(|&&k| !present[k]) {
+            xb = xb.max(sn * (1.0 + sf.b[k].abs()));
+        }
+        for cb in &bd.cons {
+            present[cb.var] = false;
         }
         let cn = match &ctx.c_blocks[blk] {
             BlockValue::Dense(g) => g.norm_l2(),

@@ -333,7 +333,8 @@ fn enormous_and_tiny_data() {
             _ => panic!("a wrong status for a feasible bounded problem: {what}"),
         }
     }
-    for k in [1e-300] {
+    {
+        let k = 1e-300;
         let p = problem(
             vec![Block::Psd(2)],
             &[k],

@@ -141,6 +141,13 @@ fn the_estimate_bounds_the_heap_of_a_solve() {
         ("1000 blocks of order 3".into(), many_blocks(1000, 3, 4)),
         ("400 blocks of order 6".into(), many_blocks(400, 6, 10)),
         ("100 blocks of order 12".into(), many_blocks(100, 12, 20)),
+        // Many constraints and many blocks, each constraint in a few blocks: the starting
+        // point once kept a norm per constraint and block (m × blocks: 80 MB here, 1 GB
+        // for m = 4,000 and 20,000 blocks) beyond the estimate.
+        (
+            "5000 blocks of order 2, m = 2000".into(),
+            many_blocks(5000, 2, 2000),
+        ),
         ("one block of order 300".into(), many_blocks(1, 300, 1)),
         (
             "a diagonal block of order 20000, m = 300".into(),

@@ -214,7 +214,7 @@ fn long_iterations(m: usize, n: usize) -> Problem {
         *f0.entry((k, k)).or_insert(0.0) -= 1.0;
     }
     let mut entries: Vec<_> = f0.into_iter().collect();
-    entries.sort_by(|a, b| a.0.cmp(&b.0));
+    entries.sort_by_key(|a| a.0);
     for ((r, c), v) in entries {
         if v != 0.0 {
             if r < n {
