@@ -779,7 +779,7 @@ pub(crate) fn run(
         for (r, &i) in rp_red.iter_mut().zip(keep.iter()) {
             *r = meas.rp[i];
         }
-        if !schur.m.as_ref().norm_max().is_finite() {
+        if !crate::linalg::lower_is_finite(schur.m.as_ref()) {
             status = Status::NumericalError;
             break;
         }
@@ -1630,18 +1630,27 @@ fn congruence(sc: &Scaling, blocks: &[BlockValue], f: &dyn Fn(f64, f64) -> f64) 
     }
 }
 
-/// `max(0, −λmin)` over the blocks, taken as 0 for a block whose Cholesky factorisation
-/// succeeds (which, unlike an eigenvalue computation, is exact under the power-of-two
-/// diagonal scalings used here, so badly scaled blocks are judged fairly).
+/// `max(0, −λmin)` over the blocks, taken as 0 for a block of order 3 or more whose
+/// Cholesky factorisation succeeds (which, unlike an eigenvalue computation, is exact under
+/// the power-of-two diagonal scalings used here, so badly scaled blocks are judged fairly);
+/// blocks of order 2 get their closed-form `λmin`, accurate to its own last places
+/// ([`crate::linalg::min_eigenvalue`]), which is as fair to a badly scaled block.
 fn psd_violation(a: &BlockMatrix) -> f64 {
     a.blocks
         .iter()
         .map(|b| match b {
+            // Order 1 and 2 in closed form (no factorisation, no allocation); a NaN
+            // eigenvalue is an infinite violation, not none (`f64::max` drops NaN).
             BlockValue::Dense(g) => {
-                if crate::linalg::is_positive_definite(g.as_ref()) {
+                if g.nrows() > 2 && crate::linalg::is_positive_definite(g.as_ref()) {
                     0.0
                 } else {
-                    (-crate::linalg::min_eigenvalue(g.as_ref())).max(0.0)
+                    let lmin = crate::linalg::min_eigenvalue(g.as_ref());
+                    if lmin.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        (-lmin).max(0.0)
+                    }
                 }
             }
             BlockValue::Diag(d) => d.iter().fold(0.0f64, |acc, v| acc.max(-v)),

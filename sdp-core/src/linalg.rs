@@ -58,8 +58,12 @@ pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option
         let v = a[(0, 0)];
         return (v.is_nan() || v < threshold).then_some(v);
     }
-    if !a.norm_max().is_finite() {
+    if !lower_is_finite(a) {
         return Some(f64::NAN);
+    }
+    if n == 2 {
+        let v = min_eigenvalue_2x2(a[(0, 0)], a[(1, 0)], a[(1, 1)]);
+        return (v < threshold).then_some(v);
     }
     let mut t = Mat::<f64>::zeros(n, n);
     t.copy_from_triangular_lower(a);
@@ -80,6 +84,57 @@ pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option
     let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
     let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
     tridiagonal_min_eigenvalue_below(&d, &e, threshold)
+}
+
+/// Whether every entry of `a`'s lower triangle is finite. Not `norm_max().is_finite()`:
+/// faer's maximum (like `f64::max` and the processor's `max` instruction) drops a NaN
+/// unless it comes last, and a block `[NaN 1; 1 NaN]` passed as positive semidefinite
+/// before 2026-12-21. Eight lanes of `v · 0` summed (NaN for a NaN or an infinity, else 0),
+/// which vectorises, per contiguous column.
+pub(crate) fn lower_is_finite(a: MatRef<'_, f64>) -> bool {
+    let n = a.nrows().min(a.ncols());
+    let mut lanes = [0.0f64; 8];
+    for j in 0..n {
+        let col = a.col(j);
+        match col.try_as_col_major() {
+            Some(c) => {
+                let c = &c.as_slice()[j..];
+                let mut chunks = c.chunks_exact(8);
+                for ch in &mut chunks {
+                    for (l, v) in lanes.iter_mut().zip(ch) {
+                        *l += v * 0.0;
+                    }
+                }
+                for v in chunks.remainder() {
+                    lanes[0] += v * 0.0;
+                }
+            }
+            None => {
+                for i in j..a.nrows() {
+                    lanes[0] += a[(i, j)] * 0.0;
+                }
+            }
+        }
+    }
+    lanes.iter().sum::<f64>() == 0.0
+}
+
+/// The smallest eigenvalue of the symmetric `[a b; b c]` (finite entries), in closed form
+/// and without cancellation: with `s = a + c` and `r = hypot((a − c)/2, b)`, `λmin = s/2 − r`
+/// when `s ≤ 0`, else `det / λmax` with `λmax = s/2 + r` and the determinant `ac − b²` taken
+/// with its rounding error (one fused multiply-add recovers the error of `b²`), so a nearly
+/// singular block gets its tiny eigenvalue to a few units in its own last place, not in
+/// `‖A‖`'s. A solve with many blocks of order 2 (200,000 in the time-limit tests) called the
+/// Householder reduction and its two allocations for each.
+pub(crate) fn min_eigenvalue_2x2(a: f64, b: f64, c: f64) -> f64 {
+    let s = a + c;
+    let r = (0.5 * (a - c)).hypot(b);
+    if !(s > 0.0) {
+        return 0.5 * s - r;
+    }
+    let bb = b * b;
+    let det = a.mul_add(c, -bb) + (-b).mul_add(b, bb);
+    det / (0.5 * s + r)
 }
 
 /// The smallest eigenvalue of the symmetric tridiagonal matrix with diagonal `d` and
@@ -268,6 +323,85 @@ mod tests {
         );
         let diag = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { i as f64 - 2.5 } else { 0.0 });
         assert!((min_eigenvalue(diag.as_ref()) + 2.5).abs() < 1e-14);
+    }
+
+    /// The closed form of order 2 against the full decomposition (random blocks, absolute
+    /// error within a few ε‖A‖), against the exact eigenvalue of nearly singular blocks
+    /// `[1 t; t t²(1 + δ)]` (λmin = t²δ/(1 + t²) to first order, far below ε‖A‖), and on
+    /// exact cases.
+    #[test]
+    fn the_order_two_closed_form_is_accurate() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..2000 {
+            let scale = 10f64.powf(6.0 * next());
+            let (a, b, c) = (scale * next(), scale * next(), scale * next());
+            let m = Mat::<f64>::from_fn(2, 2, |i, j| match (i, j) {
+                (0, 0) => a,
+                (1, 1) => c,
+                _ => b,
+            });
+            let full = m.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0];
+            let ours = min_eigenvalue(m.as_ref());
+            let norm = a.abs().max(b.abs()).max(c.abs());
+            assert!(
+                (ours - full).abs() <= 8.0 * f64::EPSILON * norm,
+                "[{a} {b}; {b} {c}]: {ours} against {full}"
+            );
+        }
+        for t in [1e-3, 0.5, 3.0, 1e3] {
+            for delta in [1e-9, -1e-9, 1e-13] {
+                let (a, b, c) = (1.0f64, t, t * t * (1.0 + delta));
+                // det = t²δ exactly in real arithmetic up to c's rounding; λmin = det/λmax.
+                let det = a * c - b * b;
+                let exact_det = (c - t * t) + t.mul_add(t, -(t * t)) * -1.0;
+                let lmax = 0.5 * (a + c) + (0.5 * (a - c)).hypot(b);
+                let want = exact_det / lmax;
+                let got = min_eigenvalue_2x2(a, b, c);
+                assert!(
+                    (got - want).abs() <= 1e-6 * want.abs(),
+                    "t = {t}, δ = {delta}: {got} against {want} (plain determinant {det})"
+                );
+            }
+        }
+        assert_eq!(min_eigenvalue_2x2(1.0, 1.0, 1.0), 0.0);
+        assert_eq!(min_eigenvalue_2x2(-3.0, 0.0, 2.0), -3.0);
+        assert_eq!(min_eigenvalue_2x2(2.0, 0.0, 5.0), 2.0);
+        assert_eq!(min_eigenvalue_2x2(0.0, 0.0, 0.0), 0.0);
+        let nan = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { f64::NAN } else { 1.0 });
+        assert!(min_eigenvalue(nan.as_ref()).is_nan());
+    }
+
+    /// A NaN or an infinity anywhere in the lower triangle is seen, wherever it is (faer's
+    /// `norm_max` drops a NaN that is not last), and the upper triangle is not read.
+    #[test]
+    fn a_non_finite_entry_is_seen_anywhere_in_the_lower_triangle() {
+        for n in [1usize, 2, 3, 9, 17] {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for (r, c) in (0..n).flat_map(|c| (c..n).map(move |r| (r, c))) {
+                    let mut a = Mat::<f64>::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.1 });
+                    a[(r, c)] = bad;
+                    assert!(!lower_is_finite(a.as_ref()), "n = {n}, ({r}, {c}) = {bad}");
+                    // (Order 1 is its entry: ±∞ stays ±∞.)
+                    let lmin = min_eigenvalue(a.as_ref());
+                    assert!(
+                        lmin.is_nan() || (n == 1 && lmin == bad),
+                        "n = {n}, ({r}, {c})"
+                    );
+                    if r != c {
+                        let mut upper =
+                            Mat::<f64>::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.1 });
+                        upper[(c, r)] = bad;
+                        assert!(lower_is_finite(upper.as_ref()));
+                    }
+                }
+            }
+        }
     }
 
     /// Plain bisection on the Sturm count, one step per pass (the reference).

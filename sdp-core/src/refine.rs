@@ -534,7 +534,7 @@ impl<T: Real> StepScratch<T> {
     /// and non-finite ones exactly, by [`crate::linalg::min_eigenvalue_below`].
     fn min_eigenvalue_below(&mut self, threshold: f64) -> Option<f64> {
         let n = self.s.nrows();
-        if n < 2 || !self.s.norm_max().is_finite() {
+        if n < 2 || !crate::linalg::lower_is_finite(self.s.as_ref()) {
             return crate::linalg::min_eigenvalue_below(self.s.as_ref(), threshold);
         }
         let t = &mut self.l;
