@@ -359,7 +359,7 @@ mod tests {
                 let (a, b, c) = (1.0f64, t, t * t * (1.0 + delta));
                 // det = t²δ exactly in real arithmetic up to c's rounding; λmin = det/λmax.
                 let det = a * c - b * b;
-                let exact_det = (c - t * t) + t.mul_add(t, -(t * t)) * -1.0;
+                let exact_det = (c - t * t) - t.mul_add(t, -(t * t));
                 let lmax = 0.5 * (a + c) + (0.5 * (a - c)).hypot(b);
                 let want = exact_det / lmax;
                 let got = min_eigenvalue_2x2(a, b, c);
