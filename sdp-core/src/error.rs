@@ -198,6 +198,13 @@ pub enum SdpaError {
         /// The limit in bytes.
         limit: u64,
     },
+    /// The deadline of [`crate::sdpa::read_file_until`] passed before the file was read.
+    #[error("the time limit passed while {stage}")]
+    TimeLimit {
+        /// What was being done and how far it had come: reading the file (the bytes read)
+        /// or parsing its entries (the line reached).
+        stage: String,
+    },
     /// The file ended before the data were complete.
     #[error("line {line}: unexpected end of file: expected {expected}")]
     Truncated {

@@ -89,15 +89,61 @@ pub fn read_file(path: &Path) -> Result<Problem, SdpaError> {
 /// std::fs::remove_file(&path).unwrap();
 /// ```
 pub fn read_file_within(path: &Path, max_bytes: u64) -> Result<Problem, SdpaError> {
-    read_str(&read_text_within(path, max_bytes)?)
+    read_file_until(path, max_bytes, None)
 }
+
+/// [`read_file_within`], stopped with [`SdpaError::TimeLimit`] once `deadline` has passed
+/// (`None`: no deadline). The clock is read after each piece of [`READ_PIECE`] bytes and
+/// every [`DEADLINE_LINES`] entry lines or header numbers, so a stop comes within about a millisecond of the
+/// deadline (a 17 MB file takes about 0.12 s to read and parse). `lmi solve --time-limit`
+/// reads with its limit's deadline: the limit bounds the whole command.
+///
+/// ```
+/// let path = std::env::temp_dir().join(format!("read-until-{}.dat-s", std::process::id()));
+/// std::fs::write(&path, "1\n1\n1\n1.0\n1 1 1 1 1.0\n").unwrap();
+/// let soon = std::time::Instant::now() + std::time::Duration::from_secs(3600);
+/// assert!(sdp_core::sdpa::read_file_until(&path, 1 << 20, Some(soon)).is_ok());
+/// let passed = std::time::Instant::now();
+/// let e = sdp_core::sdpa::read_file_until(&path, 1 << 20, Some(passed)).unwrap_err();
+/// assert!(matches!(e, sdp_core::sdpa::SdpaError::TimeLimit { .. }), "{e}");
+/// std::fs::remove_file(&path).unwrap();
+/// ```
+pub fn read_file_until(
+    path: &Path,
+    max_bytes: u64,
+    deadline: Option<std::time::Instant>,
+) -> Result<Problem, SdpaError> {
+    let text = read_text(path, max_bytes, deadline)?;
+    let mut reader = Reader::new(&text);
+    reader.deadline = deadline;
+    reader.read()
+}
+
+/// Entry lines (or header numbers) read between two looks at the clock in
+/// [`read_file_until`] (a few milliseconds of parsing).
+pub const DEADLINE_LINES: usize = 1 << 16;
 
 /// The text of a file of at most `max_bytes` bytes, read as [`read_file_within`] reads an
 /// SDPA file: in pieces, refused at the first byte that is not text
 /// ([`SdpaError::NotText`]) or past the limit ([`SdpaError::TooLong`]). For other text
 /// inputs too (`lmi design` reads its TOML files with it).
 pub fn read_text_within(path: &Path, max_bytes: u64) -> Result<String, SdpaError> {
+    read_text(path, max_bytes, None)
+}
+
+/// [`read_text_within`], stopped with [`SdpaError::TimeLimit`] once `deadline` has passed
+/// (looked at after each piece).
+fn read_text(
+    path: &Path,
+    max_bytes: u64,
+    deadline: Option<std::time::Instant>,
+) -> Result<String, SdpaError> {
     use std::io::Read;
+    if deadline.is_some_and(|t| std::time::Instant::now() >= t) {
+        return Err(SdpaError::TimeLimit {
+            stage: "reading the file, before its first byte".into(),
+        });
+    }
     let io = |e: std::io::Error| SdpaError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -160,6 +206,12 @@ pub fn read_text_within(path: &Path, max_bytes: u64) -> Result<String, SdpaError
         }
         if at_end {
             break;
+        }
+        if deadline.is_some_and(|t| std::time::Instant::now() >= t) {
+            // (The bytes, not the lines: counting 100 MB of lines took 30 ms.)
+            return Err(SdpaError::TimeLimit {
+                stage: format!("reading the file, after {} bytes", bytes.len()),
+            });
         }
     }
     // Every byte was checked to be UTF-8 above.
@@ -313,6 +365,8 @@ struct Reader<'a> {
     /// The unread rest of the current line (its comment, if any, included: [`next_token`]
     /// stops there).
     rest: &'a str,
+    /// When to stop with [`SdpaError::TimeLimit`] (see [`read_file_until`]).
+    deadline: Option<std::time::Instant>,
 }
 
 impl<'a> Reader<'a> {
@@ -322,6 +376,7 @@ impl<'a> Reader<'a> {
             lines: text.split('\n'),
             line: 0,
             rest: "",
+            deadline: None,
         }
     }
 
@@ -343,6 +398,21 @@ impl<'a> Reader<'a> {
         self.line += 1;
         self.rest = "";
         Some((self.line, l))
+    }
+
+    /// [`SdpaError::TimeLimit`] when the deadline has passed; the clock is read at the
+    /// `k`-th item of each part (`what`) only every [`DEADLINE_LINES`] items.
+    fn clock(&self, k: usize, line: usize, what: &str) -> Result<(), SdpaError> {
+        if k % DEADLINE_LINES == DEADLINE_LINES - 1
+            && self
+                .deadline
+                .is_some_and(|t| std::time::Instant::now() >= t)
+        {
+            return Err(SdpaError::TimeLimit {
+                stage: format!("parsing {what}, at line {line}"),
+            });
+        }
+        Ok(())
     }
 
     fn eof_line(&self) -> usize {
@@ -376,6 +446,7 @@ impl<'a> Reader<'a> {
             let Some((line, tok)) = self.token() else {
                 return Err(self.truncated(format!("{nblocks} block sizes, found {k}")));
             };
+            self.clock(k, line, "the block sizes")?;
             let size = parse_int(tok, line, "block size")?;
             if size == 0 {
                 return Err(SdpaError::ZeroBlockSize { line, block: k + 1 });
@@ -405,6 +476,7 @@ impl<'a> Reader<'a> {
             let Some((line, tok)) = self.token() else {
                 return Err(self.truncated(format!("the c vector of m = {m} numbers, found {k}")));
             };
+            self.clock(k, line, "the c vector")?;
             c.push(parse_f64(tok, line, &format!("c{}", k + 1))?);
             c_end_line = line;
         }
@@ -430,7 +502,10 @@ impl<'a> Reader<'a> {
         }
         drop(c);
 
+        let mut k = 0usize;
         while let Some((line, mut rest)) = self.next_line() {
+            self.clock(k, line, "the entries")?;
+            k += 1;
             let mut fields = [""; 5];
             let mut count = 0usize;
             while let Some(t) = next_token(&mut rest) {

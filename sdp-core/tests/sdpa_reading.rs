@@ -1,9 +1,10 @@
 //! `sdpa::read_file_within`: what is not text is refused at the first bad byte, naming its
 //! line (devices such as `/dev/zero` after one piece, not when memory runs out), a file
 //! longer than the limit is refused, and text split anywhere between the reader's pieces
-//! (a multi-byte character across a piece boundary included) reads as the whole would.
+//! (a multi-byte character across a piece boundary included) reads as the whole would; and
+//! `read_file_until` stops at its deadline.
 
-use sdp_core::sdpa::{read_file_within, read_str, SdpaError, READ_PIECE};
+use sdp_core::sdpa::{read_file_until, read_file_within, read_str, SdpaError, READ_PIECE};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -110,4 +111,71 @@ fn text_across_piece_boundaries_reads_as_a_whole() {
         let p = read_file_within(&f.0, u64::MAX).unwrap();
         assert_eq!(p, read_str(&text).unwrap(), "shift {shift}");
     }
+}
+
+/// An SDPA file of `k` variables on a diagonal block of order `k` (two entry lines each):
+/// about 65 MB for a million, a fifth of a second to read and parse.
+fn long_file(k: usize) -> String {
+    use std::fmt::Write;
+    let mut t = format!("{k}\n1\n-{k}\n");
+    for i in 0..k {
+        let _ = write!(t, "{} ", 1 + i % 3);
+    }
+    t.push('\n');
+    for i in 1..=k {
+        let _ = writeln!(
+            t,
+            "{i} 1 {i} {i} 1.0\n0 1 {i} {i} {}",
+            (i % 97) as f64 / 97.0
+        );
+    }
+    t
+}
+
+/// `read_file_until` stops with `TimeLimit` once its deadline has passed, while reading the
+/// text or while parsing the entries, within a few milliseconds (the clock is read after each
+/// 1 MiB piece and every 65,536 entry lines); a passed deadline stops even a small file; a
+/// deadline far away reads exactly what `read_file_within` reads.
+#[test]
+fn a_deadline_stops_reading_and_parsing() {
+    let small = Temp::new("deadline-small", SMALL.as_bytes());
+    let e = read_file_until(&small.0, 1 << 20, Some(Instant::now())).unwrap_err();
+    assert!(matches!(e, SdpaError::TimeLimit { .. }), "{e}");
+    assert!(e.to_string().contains("before its first byte"), "{e}");
+    let text = long_file(1_000_000);
+    let long = Temp::new("deadline-long", text.as_bytes());
+    drop(text);
+    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    assert_eq!(
+        read_file_until(&long.0, 1 << 30, Some(far)).unwrap(),
+        read_file_within(&long.0, 1 << 30).unwrap()
+    );
+    let mut stages = Vec::new();
+    for ms in [1u64, 5, 20, 40, 60, 80, 120] {
+        let t0 = Instant::now();
+        let r = read_file_until(
+            &long.0,
+            1 << 30,
+            Some(t0 + std::time::Duration::from_millis(ms)),
+        );
+        let elapsed = t0.elapsed().as_secs_f64();
+        match r {
+            Err(SdpaError::TimeLimit { stage }) => {
+                eprintln!("{ms} ms: {stage}, after {:.1} ms", 1e3 * elapsed);
+                // 1.1 × the limit and 50 ms for a busy machine (a piece or 65,536 lines
+                // take about a millisecond or four here).
+                assert!(
+                    elapsed <= 1.1e-3 * ms as f64 + 0.05,
+                    "{ms} ms: stopped after {elapsed} s ({stage})"
+                );
+                stages.push(stage.split(',').next().unwrap_or_default().to_string());
+            }
+            Ok(_) => eprintln!("{ms} ms: read in {:.1} ms", 1e3 * elapsed),
+            Err(e) => panic!("{ms} ms: {e}"),
+        }
+    }
+    // Short deadlines stop the reading itself, longer ones the parsing (unless the machine
+    // is so fast that every one of them read the file whole).
+    assert!(!stages.is_empty(), "no deadline stopped the reader");
+    eprintln!("stages: {stages:?}");
 }

@@ -137,6 +137,49 @@ fn an_endless_stream_stops_at_the_memory_limit() {
     assert!(written < 1 << 30, "lmi read {written} bytes");
 }
 
+/// `--time-limit` bounds the whole command, the file's reading included: a 65 MB file that
+/// takes about 0.2 s to read and parse stops with the exit code of `time_limit` and a
+/// message saying where, within 1.1 × the limit and 50 ms. Before 2026-12-21 reading was not
+/// interrupted: this file ended after 0.41 s with a 0.04 s limit (refused then by the memory
+/// check, its million variables asking for a Schur complement of 8 TB), and a 122 MB file
+/// with m = 1 after 1.55 s with a 0.02 s limit.
+#[test]
+fn a_time_limit_stops_the_reading_of_a_long_file() {
+    use std::fmt::Write as _;
+    let k = 1_000_000;
+    let mut t = format!("{k}\n1\n-{k}\n");
+    for i in 0..k {
+        let _ = write!(t, "{} ", 1 + i % 3);
+    }
+    t.push('\n');
+    for i in 1..=k {
+        let _ = writeln!(
+            t,
+            "{i} 1 {i} {i} 1.0\n0 1 {i} {i} {}",
+            (i % 97) as f64 / 97.0
+        );
+    }
+    let path = std::env::temp_dir().join(format!("lmi-cli-long-{}.dat-s", std::process::id()));
+    std::fs::write(&path, t).unwrap();
+    for limit in [0.01, 0.04] {
+        let t0 = std::time::Instant::now();
+        let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .args(["solve", "--quiet", "--time-limit", &limit.to_string()])
+            .arg(&path)
+            .output()
+            .expect("run lmi");
+        let elapsed = t0.elapsed().as_secs_f64();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
+        assert!(stderr.contains("the time limit passed while"), "{stderr}");
+        assert!(
+            elapsed <= 1.1 * limit + 0.05,
+            "limit {limit} s: ended after {elapsed} s: {stderr}"
+        );
+    }
+    let _ = std::fs::remove_file(&path);
+}
+
 #[test]
 fn malformed_file_exits_2_naming_the_line() {
     let path = std::env::temp_dir().join(format!("lmi-cli-bad-{}.dat-s", std::process::id()));

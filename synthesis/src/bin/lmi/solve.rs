@@ -20,7 +20,8 @@ pub struct SolveArgs {
     #[arg(long, value_name = "N")]
     pub max_iter: Option<usize>,
     /// Wall-clock limit in seconds for the command, reading the file included (default:
-    /// none); the answer is then the last iterate, with status time_limit.
+    /// none); the answer is then the last iterate, with status time_limit (a file not yet
+    /// read by then gives no answer, with the same exit code).
     #[arg(long, value_name = "S")]
     pub time_limit: Option<f64>,
     /// Worker threads; 0 means all cores (the default).
@@ -169,8 +170,22 @@ pub fn run(args: &SolveArgs) -> i32 {
         .map(|gb| (gb * 1e9) as u64)
         .or_else(|| sdp_core::memory::available_memory().map(|b| b / 2))
         .unwrap_or(8 << 30);
-    let problem = match sdpa::read_file_within(&args.file, text_limit) {
+    // The limit bounds the whole command, reading included: a file that takes longer to
+    // read than the limit stops there (exit code of `time_limit`).
+    let deadline = args
+        .time_limit
+        .and_then(|t| std::time::Duration::try_from_secs_f64(t).ok())
+        .and_then(|d| start.checked_add(d));
+    let problem = match sdpa::read_file_until(&args.file, text_limit, deadline) {
         Ok(p) => p,
+        Err(e @ sdpa::SdpaError::TimeLimit { .. }) => {
+            eprintln!(
+                "lmi solve: {}: {e} (--time-limit {} s); no answer",
+                args.file.display(),
+                args.time_limit.unwrap_or(0.0)
+            );
+            return sdp_core::Status::TimeLimit.exit_code();
+        }
         // An I/O error names the path itself.
         Err(e @ (sdpa::SdpaError::Io { .. } | sdpa::SdpaError::TooLong { .. })) => {
             eprintln!("lmi solve: {e}");
