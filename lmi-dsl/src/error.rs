@@ -38,6 +38,13 @@ pub enum ErrorKind {
     /// A variable, `eye(n)`, `zeros(r, c)` or an intermediate expression would need more
     /// than [`MAX_DENSE_ENTRIES`] stored numbers (sizes near `usize::MAX` included).
     TooLarge,
+    /// The model's deadline ([`Model::set_deadline`](crate::Model::set_deadline)) passed
+    /// before the work was done: while a constraint or the objective was evaluated and
+    /// checked, while the model was lowered, or before the SDP solve could start. The
+    /// message names the stage (e.g. "constraint 'cost\[3\]': the time limit passed while
+    /// lowering it to SDP entries"). A solve that reaches the deadline is not an error but
+    /// the status `time_limit` of its [`LmiSolution`](crate::LmiSolution).
+    TimeLimit,
 }
 
 /// The largest magnitude a datum (or a coefficient after evaluation) may have. The SDP

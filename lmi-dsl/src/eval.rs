@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)] // block grids read best with (i, j) indices
 
 use crate::affine::{max_abs, Affine};
+use crate::deadline::Deadline;
 use crate::error::{check_dense, sz, ErrorKind, LmiError};
 use crate::expr::{Cell, Expr, Node};
 use crate::model::{params_of, Constraint, Model, Sense};
@@ -79,11 +80,14 @@ fn offsets(sizes: &[usize]) -> Vec<usize> {
 
 /// The largest absolute entry over the constant and every coefficient: the scale of the
 /// symmetry check.
-fn symmetry_scale(value: &Affine) -> f64 {
-    std::iter::once(&value.constant)
-        .chain(value.terms.iter().map(|t| &t.1))
-        .map(|m| max_abs(m.as_ref()))
-        .fold(0.0, f64::max)
+fn symmetry_scale(value: &Affine, dl: Deadline) -> Result<f64, LmiError> {
+    let every = dl.every(value.nrows() * value.ncols());
+    let mut scale = max_abs(value.constant.as_ref());
+    for (n, (_, m)) in value.terms.iter().enumerate() {
+        dl.check_every(n, every, || "checking the symmetry".to_string())?;
+        scale = scale.max(max_abs(m.as_ref()));
+    }
+    Ok(scale)
 }
 
 /// A rectangle `(row, col, height, width)` of a matrix.
@@ -289,9 +293,16 @@ fn block_sizes_src(rows: &[Vec<Cell>]) -> (Vec<Sized>, Vec<Sized>) {
 /// `max |a − b|` over the constant and every coefficient, relative to the larger entry
 /// of `a` and `b`; returns the worst place `(relative difference, scalar)` if above the
 /// tolerance.
-fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
+fn compare(
+    a: &Affine,
+    b: &Affine,
+    scale: f64,
+    dl: Deadline,
+) -> Result<Option<(f64, Option<usize>)>, LmiError> {
     let mut worst: Option<(f64, Option<usize>)> = None;
     let (r, c) = (a.nrows(), a.ncols());
+    let every = dl.every(r * c);
+    let mut n = 0usize;
     let mut check = |x: Option<&Mat<f64>>, y: Option<&Mat<f64>>, k: Option<usize>| {
         // A missing coefficient is zero.
         let at = |m: Option<&Mat<f64>>, i: usize, j: usize| m.map_or(0.0, |m| m[(i, j)]);
@@ -304,6 +315,8 @@ fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
     check(Some(&a.constant), Some(&b.constant), None);
     let (mut i, mut j) = (0, 0);
     while i < a.terms.len() || j < b.terms.len() {
+        dl.check_every(n, every, || "comparing mirrored blocks".to_string())?;
+        n += 1;
         let ki = a.terms.get(i).map(|t| t.0).unwrap_or(usize::MAX);
         let kj = b.terms.get(j).map(|t| t.0).unwrap_or(usize::MAX);
         if ki < kj {
@@ -318,7 +331,7 @@ fn compare(a: &Affine, b: &Affine, scale: f64) -> Option<(f64, Option<usize>)> {
             j += 1;
         }
     }
-    worst
+    Ok(worst)
 }
 
 /// `(max |x − y|, max |x|, max |y|)` over the `r×c` pairs `(x, y) = f(i, j)`, without
@@ -342,7 +355,8 @@ fn compare_mirrored(
     a: &Affine,
     (r0, c0, h, w): (usize, usize, usize, usize),
     scale: f64,
-) -> Option<(f64, Option<usize>)> {
+    dl: Deadline,
+) -> Result<Option<(f64, Option<usize>)>, LmiError> {
     let mut worst: Option<(f64, Option<usize>)> = None;
     let mut check = |m: &Mat<f64>, k: Option<usize>| {
         let (d, mx, my) = max_difference(h, w, |i, j| (m[(r0 + i, c0 + j)], m[(c0 + j, r0 + i)]));
@@ -352,10 +366,12 @@ fn compare_mirrored(
         }
     };
     check(&a.constant, None);
-    for (k, m) in &a.terms {
+    let every = dl.every(h * w);
+    for (n, (k, m)) in a.terms.iter().enumerate() {
+        dl.check_every(n, every, || "checking the symmetry".to_string())?;
         check(m, Some(*k));
     }
-    worst
+    Ok(worst)
 }
 
 /// The evaluated, normalised form of a constraint: `value ⪰ 0` (or `≻`, or `= 0`).
@@ -458,6 +474,7 @@ impl Model {
     /// Evaluates `e` with a size hint from the context.
     pub(crate) fn eval(&self, e: &Expr, hint: Hint) -> Result<Affine, LmiError> {
         use ErrorKind::*;
+        let dl = self.deadline;
         let out = match &*e.0 {
             Node::Var(v) => {
                 let info = self.vars.get(v.index).filter(|_| v.model == self.id);
@@ -470,7 +487,7 @@ impl Model {
                         ),
                     ));
                 };
-                info.affine()
+                info.affine(dl)?
             }
             Node::Param(p) => {
                 let info = self.params.get(p.index).filter(|_| p.model == self.id);
@@ -487,7 +504,7 @@ impl Model {
             }
             Node::Const(m) => {
                 let a = Affine::constant(m.clone());
-                if let Some((_, i, j)) = a.first_non_finite() {
+                if let Some((_, i, j)) = a.first_non_finite(dl)? {
                     return Err(LmiError::new(
                         NonFinite,
                         format!(
@@ -559,9 +576,9 @@ impl Model {
                     x.ncols(),
                     x.terms.len() + y.terms.len(),
                 )?;
-                x.add_scaled(&y, if sub { -1.0 } else { 1.0 })
+                x.add_scaled(&y, if sub { -1.0 } else { 1.0 }, dl)?
             }
-            Node::Neg(a) => self.eval(a, hint)?.scale(-1.0),
+            Node::Neg(a) => self.eval(a, hint)?.scale(-1.0, dl)?,
             Node::Scale(k, a) => {
                 if !k.is_finite() {
                     return Err(LmiError::new(
@@ -572,9 +589,9 @@ impl Model {
                         ),
                     ));
                 }
-                self.eval(a, hint)?.scale(*k)
+                self.eval(a, hint)?.scale(*k, dl)?
             }
-            Node::Transpose(a) => self.eval(a, (hint.1, hint.0))?.transpose(),
+            Node::Transpose(a) => self.eval(a, (hint.1, hint.0))?.transpose(dl)?,
             Node::Trace(a) => {
                 let x = self.eval(a, (None, None))?;
                 if x.nrows() != x.ncols() {
@@ -587,7 +604,7 @@ impl Model {
                         ),
                     ));
                 }
-                x.trace()
+                x.trace(dl)?
             }
             Node::Mul(a, b) => self.eval_mul(e, a, b, hint)?,
             Node::Block(rows) => self.eval_block(rows, false)?.affine,
@@ -621,19 +638,20 @@ impl Model {
             ));
         }
         let unknowns = x.terms.len() + y.terms.len();
+        let dl = self.deadline;
         if x.ncols() == y.nrows() {
             check_dense("the product", x.nrows(), y.ncols(), unknowns)?;
-            Ok(if x.is_constant() {
-                Affine::lmul(&x.constant, &y)
+            if x.is_constant() {
+                Affine::lmul(&x.constant, &y, dl)
             } else {
-                Affine::rmul(&x, &y.constant)
-            })
+                Affine::rmul(&x, &y.constant, dl)
+            }
         } else if x.nrows() == 1 && x.ncols() == 1 {
             check_dense("the product", y.nrows(), y.ncols(), unknowns)?;
-            Ok(Affine::scalar_mul(&x, &y))
+            Affine::scalar_mul(&x, &y, dl)
         } else if y.nrows() == 1 && y.ncols() == 1 {
             check_dense("the product", x.nrows(), x.ncols(), unknowns)?;
-            Ok(Affine::scalar_mul(&y, &x))
+            Affine::scalar_mul(&y, &x, dl)
         } else {
             Err(LmiError::new(
                 ErrorKind::Dimension,
@@ -748,10 +766,13 @@ impl Model {
         // saturate instead of wrapping).
         let total = |v: &[usize]| v.iter().fold(0usize, |a, &b| a.saturating_add(b));
         check_dense("the block matrix", total(&h), total(&w), 0)?;
+        let dl = self.deadline;
         let mut grid: Vec<Vec<Option<Affine>>> = vec![vec![None; nc]; nr];
         for i in 0..nr {
             for j in 0..nc {
                 let at = |e: LmiError| e.at_block(i + 1, j + 1);
+                dl.check(|| "evaluating a block matrix".to_string())
+                    .map_err(at)?;
                 match &rows[i][j] {
                     Cell::Expr(e) => {
                         let v = self.eval(e, (Some(h[i]), Some(w[j]))).map_err(at)?;
@@ -804,7 +825,11 @@ impl Model {
                         )))
                     }
                     _ => {
-                        let t = grid[j][i].as_ref().expect("evaluated above").transpose();
+                        let t = grid[j][i]
+                            .as_ref()
+                            .expect("evaluated above")
+                            .transpose(dl)
+                            .map_err(at)?;
                         if (t.nrows(), t.ncols()) != (h[i], w[j]) {
                             return Err(at(LmiError::new(
                                 Dimension,
@@ -824,7 +849,7 @@ impl Model {
                 for j in 0..i {
                     if let (Cell::Expr(_), Cell::Expr(_)) = (&rows[i][j], &rows[j][i]) {
                         let lower = grid[i][j].as_ref().unwrap();
-                        let upper_t = grid[j][i].as_ref().unwrap().transpose();
+                        let upper_t = grid[j][i].as_ref().unwrap().transpose(dl)?;
                         if (lower.nrows(), lower.ncols()) != (upper_t.nrows(), upper_t.ncols()) {
                             return Err(LmiError::new(
                                 MirrorMismatch,
@@ -836,7 +861,9 @@ impl Model {
                             )
                             .at_block(i + 1, j + 1));
                         }
-                        if let Some((d, k)) = compare(lower, &upper_t, 0.0) {
+                        if let Some((d, k)) = compare(lower, &upper_t, 0.0, dl)
+                            .map_err(|e| e.at_block(i + 1, j + 1))?
+                        {
                             return Err(LmiError::new(
                                 MirrorMismatch,
                                 format!(
@@ -876,7 +903,7 @@ impl Model {
             })
             .collect();
         Ok(EvaluatedBlock {
-            affine: Affine::assemble(&grid, &h, &w),
+            affine: Affine::assemble(grid, &h, &w, dl)?,
             heights: h,
             widths: w,
             cell_keys,
@@ -962,11 +989,19 @@ impl Model {
             )
             .at_block(1, 1));
         }
-        let value = match c.sense {
-            Sense::Ge | Sense::Gt | Sense::Eq => l.add_scaled(&r, -1.0),
-            Sense::Le | Sense::Lt => r.add_scaled(&l, -1.0),
+        let dl = self.deadline;
+        // The sides are kept for a re-evaluation only when a parameter is used; otherwise
+        // the value is formed in the matrices of one of them.
+        let keep = !params[0].is_empty() || !params[1].is_empty();
+        let (value, sides) = match (c.sense, keep) {
+            (Sense::Ge | Sense::Gt | Sense::Eq, true) => {
+                (l.add_scaled(&r, -1.0, dl)?, Some([l, r]))
+            }
+            (Sense::Le | Sense::Lt, true) => (r.add_scaled(&l, -1.0, dl)?, Some([l, r])),
+            (Sense::Ge | Sense::Gt | Sense::Eq, false) => (l.add_scaled_into(&r, -1.0, dl)?, None),
+            (Sense::Le | Sense::Lt, false) => (r.add_scaled_into(&l, -1.0, dl)?, None),
         };
-        if let Some((k, i, j)) = value.first_non_finite() {
+        if let Some((k, i, j)) = value.first_non_finite(dl)? {
             return Err(LmiError::new(
                 NonFinite,
                 format!(
@@ -1000,25 +1035,30 @@ impl Model {
             }
             self.check_symmetric(&value, partition.as_deref())?;
         }
-        let cache = (!params[0].is_empty() || !params[1].is_empty()).then(|| EvalCache {
-            scale: symmetry_scale(&value),
-            sides: [l, r],
-            layouts: [ll, lr],
-            params,
-        });
+        let cache = match sides {
+            Some(sides) => Some(EvalCache {
+                scale: symmetry_scale(&value, dl)?,
+                sides,
+                layouts: [ll, lr],
+                params,
+            }),
+            None => None,
+        };
         Ok((Evaluated { value, partition }, cache))
     }
 
-    /// `value − valueᵀ` must vanish in every coefficient, block by block.
+    /// `value − valueᵀ` must vanish in every coefficient, block by block (checking the
+    /// model's deadline per pair of blocks and inside each).
     fn check_symmetric(&self, value: &Affine, partition: Option<&[usize]>) -> Result<(), LmiError> {
         let n = value.nrows();
         let whole = [n];
         let part = partition.unwrap_or(&whole);
-        let scale = symmetry_scale(value);
+        let dl = self.deadline;
+        let scale = symmetry_scale(value, dl)?;
         let offs = offsets(part);
         for (bi, (&oi, &hi)) in offs.iter().zip(part).enumerate() {
             for (bj, (&oj, &hj)) in offs.iter().zip(part).enumerate().take(bi + 1) {
-                if let Some((d, k)) = compare_mirrored(value, (oi, oj, hi, hj), scale) {
+                if let Some((d, k)) = compare_mirrored(value, (oi, oj, hi, hj), scale, dl)? {
                     let err = if bi == bj {
                         LmiError::new(
                             ErrorKind::NotSymmetric,
@@ -1119,7 +1159,10 @@ impl Model {
                 },
             };
             let (lower, upper) = if i > j { (v, &other) } else { (&other, v) };
-            if compare(lower, &upper.transpose(), 0.0).is_some() {
+            let Ok(upper_t) = upper.transpose(Deadline::NONE) else {
+                return false;
+            };
+            if !matches!(compare(lower, &upper_t, 0.0, Deadline::NONE), Ok(None)) {
                 return false;
             }
         }
@@ -1154,7 +1197,9 @@ impl Model {
         if c.sense != Sense::Eq {
             // Block pairs that do not touch a changed rectangle passed with the old scale, so
             // they pass with any larger one; otherwise everything is checked again.
-            let scale = symmetry_scale(&ev.value);
+            let Ok(scale) = symmetry_scale(&ev.value, Deadline::NONE) else {
+                return false;
+            };
             let n = ev.value.nrows();
             let whole = [n];
             let part = ev.partition.as_deref().unwrap_or(&whole);
@@ -1164,7 +1209,12 @@ impl Model {
                     let (q, qt) = ((oi, oj, hi, hj), (oj, oi, hj, hi));
                     let touched = scale < cache.scale
                         || rects.iter().any(|&x| overlaps(x, q) || overlaps(x, qt));
-                    if touched && compare_mirrored(&ev.value, q, scale).is_some() {
+                    if touched
+                        && !matches!(
+                            compare_mirrored(&ev.value, q, scale, Deadline::NONE),
+                            Ok(None)
+                        )
+                    {
                         return false;
                     }
                 }

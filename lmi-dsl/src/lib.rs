@@ -30,6 +30,9 @@
 //!   are re-evaluated — in a block matrix, only the cells using it, patched into the kept
 //!   value (bit for bit what a full evaluation gives) — and the SDP is rebuilt from the
 //!   kept entry lists.
+//! * **Deadlines**: with [`Model::set_deadline`] the evaluation, the lowering and the SDP
+//!   solve stop when it passes (an [`ErrorKind::TimeLimit`] error naming the stage, or the
+//!   solve's status `time_limit`), checked about every 65,000 numbers processed.
 //! * **Export**: [`Model::problem`] returns the [`sdp_core::Problem`].
 //!
 //! ```
@@ -54,6 +57,7 @@
 #![deny(missing_docs)]
 
 mod affine;
+mod deadline;
 pub mod error;
 mod eval;
 pub mod expr;

@@ -26,6 +26,7 @@
 //! set of SDP variables falls back to a full lowering.
 
 use crate::affine::{max_abs, Affine};
+use crate::deadline::Deadline;
 use crate::error::{ErrorKind, LmiError};
 use crate::eval::Evaluated;
 use crate::model::{Model, ObjectiveSense};
@@ -74,6 +75,21 @@ pub(crate) struct RawEntry {
 /// nonzero: the lowering has to be redone.
 #[derive(Debug)]
 pub(crate) struct Stale;
+
+/// Why [`emit`] stopped.
+#[derive(Debug)]
+enum Halt {
+    /// See [`Stale`].
+    Stale,
+    /// The deadline passed ([`ErrorKind::TimeLimit`]).
+    Late(LmiError),
+}
+
+impl From<LmiError> for Halt {
+    fn from(e: LmiError) -> Self {
+        Halt::Late(e)
+    }
+}
 
 /// The lowered model and everything needed to update it.
 #[derive(Clone, Debug)]
@@ -128,7 +144,8 @@ pub(crate) fn strict_weights(value: &Affine) -> Vec<f64> {
 }
 
 /// Writes one constraint's entries (`capacity`: how many are expected, e.g. the previous
-/// emission's count, to allocate once).
+/// emission's count, to allocate once), checking the deadline about every
+/// [`CHECK_ENTRIES`](crate::deadline::CHECK_ENTRIES) numbers read.
 fn emit(
     ev: &Evaluated,
     strict: Option<f64>,
@@ -136,7 +153,8 @@ fn emit(
     placement: Placement,
     map: &[ScalarMap],
     capacity: usize,
-) -> Result<Vec<RawEntry>, Stale> {
+    dl: Deadline,
+) -> Result<Vec<RawEntry>, Halt> {
     let (block, off, n) = match placement {
         Placement::Psd { block } => (block, 0, ev.value.nrows()),
         Placement::Diag { block, offset } => (block, offset, 1),
@@ -171,7 +189,9 @@ fn emit(
             }
         }
     }
-    for (s, m) in &v.terms {
+    let every = dl.every(n * (n + 1) / 2);
+    for (t, (s, m)) in v.terms.iter().enumerate() {
+        dl.check_every(t, every, || "lowering it to SDP entries".to_string())?;
         for j in 0..n {
             for i in 0..=j {
                 let c = m[(i, j)];
@@ -186,7 +206,7 @@ fn emit(
                             push(k + 1, i, j, w * c);
                         }
                     }
-                    ScalarMap::Zero => return Err(Stale),
+                    ScalarMap::Zero => return Err(Halt::Stale),
                 }
             }
         }
@@ -233,14 +253,20 @@ impl Model {
     /// Pass 1: the scalar unknowns with a nonzero coefficient; unused variables are errors.
     fn used_scalars(&self) -> Result<BTreeSet<usize>, LmiError> {
         let mut used = BTreeSet::new();
-        let objective = self.objective.iter().map(|o| &o.value);
-        for a in self
+        let dl = self.deadline;
+        let objective = self.objective.iter().map(|o| ("objective", &o.value));
+        for (name, a) in self
             .constraints
             .iter()
-            .map(|c| &c.evaluated.value)
+            .map(|c| (c.name.as_str(), &c.evaluated.value))
             .chain(objective)
         {
-            for (s, m) in &a.terms {
+            let every = dl.every(a.nrows() * a.ncols());
+            for (t, (s, m)) in a.terms.iter().enumerate() {
+                dl.check_every(t, every, || {
+                    "lowering it (finding the unknowns it uses)".to_string()
+                })
+                .map_err(|e| e.in_constraint(name))?;
                 if nonzero(m) {
                     used.insert(*s);
                 }
@@ -279,7 +305,10 @@ impl Model {
         let mut a: Vec<Vec<f64>> = Vec::new();
         let mut b: Vec<f64> = Vec::new();
         let mut origin: Vec<(usize, usize, usize)> = Vec::new();
+        let dl = self.deadline;
+        let stage = || "eliminating the equalities".to_string();
         for &k in &eqs {
+            dl.check(stage)?;
             let v = &self.constraints[k].evaluated.value;
             for j in 0..v.ncols() {
                 for i in 0..v.nrows() {
@@ -320,6 +349,7 @@ impl Model {
         let mut is_pivot = vec![false; cols.len()];
         let nrows = a.len();
         for r in 0..nrows.min(cols.len()) {
+            dl.check(stage)?;
             let mut best = (0.0, 0, 0);
             for (p, row) in a.iter().enumerate().skip(r) {
                 for (q, &x) in row.iter().enumerate() {
@@ -464,11 +494,14 @@ impl Model {
         .in_constraint(&c.name)
     }
 
-    /// Lowers the whole model (all passes).
+    /// Lowers the whole model (all passes), checking the deadline before each pass and
+    /// inside the long ones.
     pub(crate) fn lower(&self, mode: Mode) -> Result<Lowered, LmiError> {
         if let Some(e) = self.decl_errors.first() {
             return Err(e.clone());
         }
+        self.deadline
+            .check(|| "lowering the model (before it started)".to_string())?;
         let used = self.used_scalars()?;
         let (mut map, nprov) = self.eliminate(&used)?;
         // Pass 3: layout.
@@ -506,15 +539,20 @@ impl Model {
         // Pass 4: emission (provisional indices).
         let mut entries = Vec::with_capacity(self.constraints.len());
         for (k, c) in self.constraints.iter().enumerate() {
-            let e = emit(
+            let e = match emit(
                 &c.evaluated,
                 self.strict_of(k, mode),
                 t_prov,
                 placements[k],
                 &map,
                 0,
-            )
-            .expect("every unknown with a nonzero coefficient is mapped");
+                self.deadline,
+            ) {
+                Err(Halt::Late(e)) => return Err(e.in_constraint(&c.name)),
+                e => e
+                    .map_err(|_| Stale)
+                    .expect("every unknown with a nonzero coefficient is mapped"),
+            };
             entries.push(e);
         }
         let (mut c, obj_const, obj_sign) = match (&self.objective, mode) {
@@ -537,6 +575,9 @@ impl Model {
             }
         };
         // Pass 5: compaction of SDP variables that nothing touches.
+        let stage =
+            || "lowering the model (finding the SDP variables no entry touches)".to_string();
+        self.deadline.check(stage)?;
         let mut touched = vec![false; ntot];
         {
             let mut all: Vec<RawEntry> = entries
@@ -546,6 +587,7 @@ impl Model {
                 .filter(|e| e.matrix > 0)
                 .collect();
             all.sort_by_key(|e| (e.matrix, e.block, e.row, e.col));
+            self.deadline.check(stage)?;
             let mut i = 0;
             while i < all.len() {
                 let mut j = i;
@@ -648,6 +690,8 @@ impl Model {
                 "the model has no inequality constraint (an SDP needs at least one block)",
             ));
         }
+        self.deadline
+            .check(|| "building the SDP from the lowered entries".to_string())?;
         let mut low = Lowered {
             mode,
             blocks,
@@ -667,13 +711,18 @@ impl Model {
     }
 
     /// Brings the cached lowering up to date for `mode`: re-lowers when the structure
-    /// changed, otherwise re-emits only the constraints whose parameters changed.
+    /// changed, otherwise re-emits only the constraints whose parameters changed. Stops
+    /// with an [`ErrorKind::TimeLimit`] error when the model's deadline has passed before
+    /// work that is needed, or passes during a full lowering.
     pub(crate) fn prepare(&mut self, mode: Mode) -> Result<(), LmiError> {
         let fresh = !matches!(&self.lowered, Some(l) if l.mode == mode);
         if fresh {
             self.lowered = Some(self.lower(mode)?);
             self.lower_count += 1;
         } else if !self.dirty_constraints.is_empty() || self.dirty_objective {
+            self.deadline.check(|| {
+                "updating the lowered SDP after a parameter change (before it started)".to_string()
+            })?;
             match self.update() {
                 Ok(()) => {}
                 Err(Stale) => {
@@ -696,6 +745,8 @@ impl Model {
                     return Err(Stale);
                 }
                 let ev = &self.constraints[k].evaluated;
+                // (Without the deadline: `prepare` checks it before this re-emission, and
+                // an error here can only mean re-lowering.)
                 low.entries[k] = emit(
                     ev,
                     self.strict_of(k, low.mode),
@@ -703,7 +754,9 @@ impl Model {
                     low.placements[k],
                     &low.map,
                     low.entries[k].len(),
-                )?;
+                    Deadline::NONE,
+                )
+                .map_err(|_| Stale)?;
             }
             if self.dirty_objective && low.mode == Mode::Optimize {
                 let o = self.objective.as_ref().ok_or(Stale)?;

@@ -1,6 +1,7 @@
 //! The model: named variables and parameters, named constraints and an objective.
 
 use crate::affine::Affine;
+use crate::deadline::Deadline;
 use crate::error::{sz, ErrorKind, LmiError};
 use crate::eval::{EvalCache, Evaluated};
 use crate::expr::{visit, Expr, IntoExpr, Node, Param, Var};
@@ -99,25 +100,29 @@ pub(crate) struct VarInfo {
 }
 
 impl VarInfo {
-    pub fn affine(&self) -> Affine {
-        Affine {
+    /// The variable as an affine expression: one dense coefficient matrix per scalar
+    /// unknown (the deadline is checked about every
+    /// [`CHECK_ENTRIES`](crate::deadline::CHECK_ENTRIES) numbers written).
+    pub fn affine(&self, dl: Deadline) -> Result<Affine, LmiError> {
+        let every = dl.every(self.rows * self.cols);
+        let mut terms = Vec::with_capacity(self.basis.len());
+        for (k, b) in self.basis.iter().enumerate() {
+            dl.check_every(k, every, || {
+                format!("forming the coefficients of variable '{}'", self.name)
+            })?;
+            let mut m = Mat::zeros(self.rows, self.cols);
+            for &(i, j, v) in b {
+                m[(i, j)] += v;
+            }
+            terms.push((self.first + k, m));
+        }
+        Ok(Affine {
             constant: self
                 .offset
                 .clone()
                 .unwrap_or_else(|| Mat::zeros(self.rows, self.cols)),
-            terms: self
-                .basis
-                .iter()
-                .enumerate()
-                .map(|(k, b)| {
-                    let mut m = Mat::zeros(self.rows, self.cols);
-                    for &(i, j, v) in b {
-                        m[(i, j)] += v;
-                    }
-                    (self.first + k, m)
-                })
-                .collect(),
-        }
+            terms,
+        })
     }
 
     /// The value at the model scalars `x`.
@@ -278,6 +283,8 @@ pub struct Model {
     /// Bytes taken by the constraints' evaluated values (`unknowns + 1` padded matrices
     /// each), checked against [`Model::stored_budget`] as constraints are added.
     pub(crate) stored: u128,
+    /// When the evaluation, lowering and solve must end ([`Model::set_deadline`]).
+    pub(crate) deadline: Deadline,
 }
 
 impl Default for Model {
@@ -310,6 +317,7 @@ impl Model {
             warm: None,
             setup: sdp_core::SetupCache::new(),
             stored: 0,
+            deadline: Deadline::NONE,
         }
     }
 
@@ -585,6 +593,10 @@ impl Model {
     /// Changes the value of a parameter (same size, finite). The constraints that use it
     /// are re-evaluated now (so a new value that breaks symmetry is reported here) and the
     /// next solve updates the lowered SDP in place of lowering again.
+    ///
+    /// A [deadline](Model::set_deadline) that has passed is an
+    /// [`ErrorKind::TimeLimit`] error before anything changes; once the re-evaluation has
+    /// begun it is not interrupted (an error restores the model by evaluating again).
     pub fn set_param(&mut self, p: Param, value: Mat<f64>) -> Result<(), LmiError> {
         let info = self
             .params
@@ -613,9 +625,16 @@ impl Model {
                 format!("the new value of parameter '{name}' has {e}"),
             ));
         }
+        // The deadline stops nothing once the re-evaluation has begun: an error restores
+        // the constraints re-evaluated so far by evaluating them again, which must succeed.
+        self.deadline.check(|| {
+            format!("changing parameter '{name}' (before re-evaluating its constraints)")
+        })?;
+        let deadline = std::mem::take(&mut self.deadline);
         let old = std::mem::replace(&mut self.params[p.index].value, value);
         let mut done = Vec::new();
         let res = self.reevaluate(p.index, &mut done);
+        self.deadline = deadline;
         match res {
             Ok(obj) => {
                 self.dirty_constraints.extend(done);
@@ -711,7 +730,9 @@ impl Model {
 
     /// Adds a named constraint (written with [`lmi!`](crate::lmi)). It is evaluated and
     /// checked now: sizes, symmetry, mirrored blocks, affinity, finiteness, declared
-    /// variables; every error names this constraint and the block.
+    /// variables; every error names this constraint and the block. The evaluation stops
+    /// with an [`ErrorKind::TimeLimit`] error when the model's
+    /// [deadline](Model::set_deadline) passes (the constraint is then not added).
     pub fn add(&mut self, name: impl Into<String>, c: Constraint) -> Result<(), LmiError> {
         let name = name.into();
         if let Some(e) = self.decl_errors.first() {
@@ -742,6 +763,9 @@ impl Model {
         for side in [&c.lhs, &c.rhs] {
             too_deep(side).map_err(|e| e.in_constraint(&name))?;
         }
+        self.deadline
+            .check(|| "evaluating it (before it started)".to_string())
+            .map_err(|e| e.in_constraint(&name))?;
         let (evaluated, cache) = self
             .eval_constraint(&c)
             .map_err(|e| e.in_constraint(&name))?;
@@ -827,7 +851,7 @@ impl Model {
             )
             .in_constraint("objective"));
         }
-        if v.first_non_finite().is_some() {
+        if v.first_non_finite(self.deadline)?.is_some() {
             return Err(LmiError::new(
                 ErrorKind::NonFinite,
                 "the objective has a coefficient that is NaN, infinite or beyond ±MAX_MAGNITUDE = 1e150",
@@ -913,6 +937,48 @@ impl Model {
     /// Sets the settings of the SDP solver.
     pub fn set_settings(&mut self, settings: Settings) {
         self.settings = settings;
+    }
+
+    /// Sets when the model's work must end (`None`, the default: never). From then on
+    /// [`Model::add`], the objective ([`Model::minimize`], [`Model::maximize`]), the
+    /// lowering ([`Model::problem`], [`Model::solve`]) and each SDP solve honour it:
+    ///
+    /// * the evaluation and checks of a constraint and the passes of the lowering look at
+    ///   the clock between constraints and inside their long loops (about every 65,000
+    ///   numbers processed: the checks cost nothing measurable), and stop with an
+    ///   [`ErrorKind::TimeLimit`] error naming the stage, e.g. "constraint 'cost\[3\]': the
+    ///   time limit passed while assembling a block matrix";
+    /// * each SDP solve gets the time left as its `time_limit` (or the
+    ///   [settings'](Model::set_settings) own limit when that is shorter), so a solve that
+    ///   reaches the deadline ends with the status `time_limit`, as sdp-core reports it.
+    ///   With no time left when the solve would start, [`Model::solve`] is a `TimeLimit`
+    ///   error.
+    ///
+    /// A deadline far beyond the end of the work gives the answer of none to the last bit
+    /// (the checks only read the clock). [`Model::set_param`] checks it before it starts,
+    /// not during.
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use std::time::{Duration, Instant};
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// m.set_deadline(Some(Instant::now()));
+    /// std::thread::sleep(Duration::from_millis(1));
+    /// let err = m.add("P > 0", lmi!{ p > 0 }).unwrap_err();
+    /// assert_eq!(err.kind(), ErrorKind::TimeLimit);
+    /// m.set_deadline(Some(Instant::now() + Duration::from_secs(3600)));
+    /// m.add("P > 0", lmi!{ p > 0 })?;
+    /// assert!(m.solve()?.is_feasible());
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
+    pub fn set_deadline(&mut self, deadline: Option<std::time::Instant>) {
+        self.deadline = Deadline(deadline);
+    }
+
+    /// The deadline of [`Model::set_deadline`].
+    pub fn deadline(&self) -> Option<std::time::Instant> {
+        self.deadline.0
     }
 
     /// Warm starts for parameter sweeps (default off): each solve keeps an interior iterate
@@ -1029,8 +1095,7 @@ impl Model {
 }
 
 fn non_finite(m: &Mat<f64>) -> Option<String> {
-    let a = Affine::constant(m.clone());
-    a.first_non_finite().map(|(_, i, j)| {
+    crate::affine::first_non_finite_entry(m).map(|(i, j)| {
         format!(
             "{:e} at entry ({}, {}) (NaN, infinite or beyond ±MAX_MAGNITUDE = 1e150)",
             m[(i, j)],

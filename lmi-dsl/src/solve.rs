@@ -292,13 +292,29 @@ impl Model {
         self.solve_mode(Mode::Feasibility)
     }
 
+    /// The solver settings for a solve that starts now: the model's, with the time limit
+    /// shortened to what is left before the deadline ([`Model::set_deadline`]).
+    fn settings_now(&self) -> Result<sdp_core::Settings, LmiError> {
+        let mut settings = self.settings.clone();
+        self.deadline
+            .check(|| "the model was lowered: no time was left for the SDP solve".to_string())?;
+        if let Some(left) = self.deadline.seconds_left() {
+            // (Positive even when the deadline passed since the check: the solve then stops
+            // at once with the status `time_limit`.)
+            let left = left.max(1e-9);
+            settings.time_limit = Some(settings.time_limit.map_or(left, |t| t.min(left)));
+        }
+        Ok(settings)
+    }
+
     fn solve_mode(&mut self, mode: Mode) -> Result<LmiSolution, LmiError> {
         self.prepare(mode)?;
+        let settings = self.settings_now()?;
         let low = self.lowered.as_ref().expect("prepared");
         let mut sol = if self.warm_start {
             let settings = sdp_core::Settings {
                 keep_warm_start: true,
-                ..self.settings.clone()
+                ..settings
             };
             let start = match &self.warm {
                 Some((m, lowering, w)) if *m == mode && *lowering == self.lower_count => Some(w),
@@ -309,7 +325,7 @@ impl Model {
                 None => self.setup.solve(&low.problem, &settings)?,
             }
         } else {
-            self.setup.solve(&low.problem, &self.settings)?
+            self.setup.solve(&low.problem, &settings)?
         };
         // An infeasible or failed solve's iterate is no start for the next one.
         self.warm = match (sol.status, sol.warm_start.take()) {
