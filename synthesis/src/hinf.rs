@@ -150,27 +150,31 @@ pub fn hinf_state_feedback(
     if let Some(s) = &options.settings {
         model.set_settings(s.clone());
     }
+    model.set_deadline(options.deadline);
+    let lmi_err = |e| DesignError::from_lmi("H∞ state feedback", e);
     let pv = model.sym("P", n);
     let y = model.full("Y", m, n);
     let gamma = model.scalar("γ");
-    model.add("P ≻ 0", lmi! { pv > 0 })?;
+    model.add("P ≻ 0", lmi! { pv > 0 }).map_err(lmi_err)?;
     let (czt, dzt) = (&czt, &dzt);
-    model.add_for_each("bounded real", vertices, |v| {
-        let (e, a) = (v.e().to_owned(), v.a().to_owned());
-        let (bu, bw) = (v.bu().to_owned(), v.bw().to_owned());
-        lmi! {
-            [ sm(&a * pv * e.t() + &bu * y * e.t()), &bw,        &e * pv * czt + &e * y.t() * dzt ;
-              *,                                     -gamma * I, 0 ;
-              *,                                     *,          -gamma * I ] < 0
-        }
-    })?;
-    model.minimize(gamma)?;
+    model
+        .add_for_each("bounded real", vertices, |v| {
+            let (e, a) = (v.e().to_owned(), v.a().to_owned());
+            let (bu, bw) = (v.bu().to_owned(), v.bw().to_owned());
+            lmi! {
+                [ sm(&a * pv * e.t() + &bu * y * e.t()), &bw,        &e * pv * czt + &e * y.t() * dzt ;
+                  *,                                     -gamma * I, 0 ;
+                  *,                                     *,          -gamma * I ] < 0
+            }
+        })
+        .map_err(lmi_err)?;
+    model.minimize(gamma).map_err(lmi_err)?;
     if options.deadline.is_some() {
         if let Some(s) = options.settings_now("H∞ state feedback")? {
             model.set_settings(s);
         }
     }
-    let sol = model.solve()?;
+    let sol = model.solve().map_err(lmi_err)?;
     let solve_time = t0.elapsed();
     if !matches!(
         sol.status,
@@ -179,6 +183,7 @@ pub fn hinf_state_feedback(
         return Err(DesignError::NotSolved {
             problem: "H∞ state feedback".into(),
             status: sol.status.to_string(),
+            stage: None,
         });
     }
     let p = sol.value(pv)?.clone();

@@ -65,14 +65,23 @@ pub enum DesignError {
     },
     /// The LMI model could not be built or solved.
     #[error("LMI model: {0}")]
-    Lmi(#[from] LmiError),
-    /// The SDP solver did not find a solution (status not optimal / reduced accuracy).
-    #[error("the SDP solve of {problem} ended with status {status}")]
+    Lmi(#[source] LmiError),
+    /// The SDP solver did not find a solution (status not optimal / reduced accuracy), or
+    /// the design's deadline ([`LmiOptions::deadline`]) passed before the solve could end:
+    /// status `time_limit` whether the solve reached it or the building and lowering of the
+    /// LMIs did (then `stage` says where).
+    #[error("{}", not_solved_message(.problem, .status, .stage.as_deref()))]
     NotSolved {
-        /// `"Theorem 1"` or `"Theorem 2"`.
+        /// `"Theorem 1"`, `"Theorem 2"` or `"H∞ state feedback"`.
         problem: String,
         /// The solver status.
         status: String,
+        /// Where the design stopped when it did not reach the end of the SDP solve: the
+        /// message of lmi-dsl's [`ErrorKind::TimeLimit`] error, which names the stage and
+        /// the constraint (e.g. "constraint 'cost bound\[2\]', block (1, 1): the time
+        /// limit passed while assembling a block matrix …"); `None` when the solve ran and
+        /// ended with `status`.
+        stage: Option<String>,
     },
     /// A model error (state-space form, polytope evaluation).
     #[error(transparent)]
@@ -88,6 +97,44 @@ pub enum DesignError {
     Analysis(#[from] crate::analysis::AnalysisError),
 }
 
+/// The message of [`DesignError::NotSolved`].
+fn not_solved_message(problem: &str, status: &str, stage: Option<&str>) -> String {
+    match stage {
+        None => format!("the SDP solve of {problem} ended with status {status}"),
+        Some(stage) => {
+            format!("{problem} ended with status {status} before its SDP solve: {stage}")
+        }
+    }
+}
+
+impl From<LmiError> for DesignError {
+    /// [`DesignError::Lmi`], except that a deadline that passed while an LMI model was
+    /// built or lowered ([`ErrorKind::TimeLimit`]) is [`DesignError::NotSolved`] with status
+    /// `time_limit`, the outcome of a solve that reached it (the designs name their problem
+    /// with [`DesignError::from_lmi`]).
+    fn from(e: LmiError) -> Self {
+        DesignError::from_lmi("the LMI model", e)
+    }
+}
+
+impl DesignError {
+    /// An error of the LMI model of `problem` (`"Theorem 1"`): [`DesignError::NotSolved`]
+    /// with status `time_limit` and the stage for a deadline that passed while the model
+    /// was built or lowered ([`ErrorKind::TimeLimit`]), so that it ends a design as a solve
+    /// that reached the deadline does; [`DesignError::Lmi`] otherwise.
+    pub fn from_lmi(problem: &str, e: LmiError) -> Self {
+        if e.kind() == ErrorKind::TimeLimit {
+            DesignError::NotSolved {
+                problem: problem.into(),
+                status: sdp_core::Status::TimeLimit.to_string(),
+                stage: Some(e.to_string()),
+            }
+        } else {
+            DesignError::Lmi(e)
+        }
+    }
+}
+
 /// Options of the Theorem 1 and Theorem 2 solves.
 #[derive(Debug, Clone)]
 pub struct LmiOptions {
@@ -101,10 +148,11 @@ pub struct LmiOptions {
     pub strict_margin: Option<f64>,
     /// Settings of the SDP solver (`None`: the defaults of `sdp-core`).
     pub settings: Option<sdp_core::Settings>,
-    /// When the whole design must end (`None`: no deadline). Each SDP solve gets the time left
-    /// as its limit (or its own `settings` limit if shorter), and one that would start with
-    /// none left ends with [`DesignError::NotSolved`] and status `time_limit`. The lowering of
-    /// the LMIs is not interrupted.
+    /// When the whole design must end (`None`: no deadline). It is each LMI model's deadline
+    /// ([`Model::set_deadline`]): the evaluation and lowering of the LMIs stop when it passes,
+    /// and each SDP solve gets the time left as its limit (or its own `settings` limit if
+    /// shorter). A design that reaches it, in a solve or before, ends with
+    /// [`DesignError::NotSolved`] and status `time_limit`.
     pub deadline: Option<Instant>,
 }
 
@@ -136,6 +184,7 @@ impl LmiOptions {
             return Err(DesignError::NotSolved {
                 problem: problem.into(),
                 status: sdp_core::Status::TimeLimit.to_string(),
+                stage: None,
             });
         }
         let base = self.settings.clone().unwrap_or_default();
@@ -309,25 +358,31 @@ impl Theorem1 {
         if let Some(s) = &options.settings {
             model.set_settings(s.clone());
         }
+        model.set_deadline(options.deadline);
+        let lmi_err = |e| DesignError::from_lmi("Theorem 1", e);
         let pv = model.sym("P", n);
         let y = model.full("Y", m, n);
         let gamma = model.sym("Γ", p);
         let r_f = model.param("R_F", r_f_val);
         let q_f = &q_f;
-        model.add("P ≻ 0", lmi! { pv >= 0 })?;
-        model.add_for_each("cost bound", vertices, |v| {
-            let (e, bw) = (v.e().to_owned(), v.bw().to_owned());
-            lmi! { [ gamma, bw.t() ; &bw, &e * pv * e.t() ] >= 0 }
-        })?;
-        model.add_for_each("guaranteed cost", vertices, |v| {
-            let (e, a, bu) = (v.e().to_owned(), v.a().to_owned(), v.bu().to_owned());
-            lmi! {
-                [ sm(&a * pv * e.t() + &bu * y * e.t()), &e * pv * q_f, &e * y.t() * r_f ;
-                  *,                                       -I,             0 ;
-                  *,                                       *,              -I ] < 0
-            }
-        })?;
-        model.minimize(tr(gamma))?;
+        model.add("P ≻ 0", lmi! { pv >= 0 }).map_err(lmi_err)?;
+        model
+            .add_for_each("cost bound", vertices, |v| {
+                let (e, bw) = (v.e().to_owned(), v.bw().to_owned());
+                lmi! { [ gamma, bw.t() ; &bw, &e * pv * e.t() ] >= 0 }
+            })
+            .map_err(lmi_err)?;
+        model
+            .add_for_each("guaranteed cost", vertices, |v| {
+                let (e, a, bu) = (v.e().to_owned(), v.a().to_owned(), v.bu().to_owned());
+                lmi! {
+                    [ sm(&a * pv * e.t() + &bu * y * e.t()), &e * pv * q_f, &e * y.t() * r_f ;
+                      *,                                       -I,             0 ;
+                      *,                                       *,              -I ] < 0
+                }
+            })
+            .map_err(lmi_err)?;
+        model.minimize(tr(gamma)).map_err(lmi_err)?;
         Ok(Self {
             model,
             options: options.clone(),
@@ -347,7 +402,9 @@ impl Theorem1 {
     pub fn set_r(&mut self, r: MatRef<'_, f64>) -> Result<(), DesignError> {
         expect_square("R", r, self.m)?;
         let r_f = weight_factor("R", r)?;
-        self.model.set_param(self.r_f, r_f)?;
+        self.model
+            .set_param(self.r_f, r_f)
+            .map_err(|e| DesignError::from_lmi("Theorem 1", e))?;
         Ok(())
     }
 
@@ -368,7 +425,10 @@ impl Theorem1 {
             }
         }
         let t0 = Instant::now();
-        let sol = self.model.solve()?;
+        let sol = self
+            .model
+            .solve()
+            .map_err(|e| DesignError::from_lmi("Theorem 1", e))?;
         let solve_time = t0.elapsed();
         if !matches!(
             sol.status,
@@ -377,6 +437,7 @@ impl Theorem1 {
             return Err(DesignError::NotSolved {
                 problem: "Theorem 1".into(),
                 status: sol.status.to_string(),
+                stage: None,
             });
         }
         let p = sol.value(self.p)?.clone();

@@ -157,24 +157,30 @@ pub fn theorem2(
     if let Some(s) = &options.settings {
         model.set_settings(s.clone());
     }
+    model.set_deadline(options.deadline);
+    let lmi_err = |e| DesignError::from_lmi("Theorem 2", e);
     let pv = model.block_diag("P", &[n, n]);
     let y = model.full("Y", q, n);
     let gamma = model.sym("Γ", p);
-    model.add("P ≻ 0", lmi! { pv >= 0 })?;
-    model.add_for_each("cost bound", vertices, |vx| {
-        let ej = vx.e() * &j; // E_i J, so E_i P1 E_iᵀ = (E_i J) P (E_i J)ᵀ
-        let bw = vx.bw().to_owned();
-        lmi! { [ gamma, bw.t() ; &bw, &ej * pv * ej.t() ] >= 0 }
-    })?;
+    model.add("P ≻ 0", lmi! { pv >= 0 }).map_err(lmi_err)?;
+    model
+        .add_for_each("cost bound", vertices, |vx| {
+            let ej = vx.e() * &j; // E_i J, so E_i P1 E_iᵀ = (E_i J) P (E_i J)ᵀ
+            let bw = vx.bw().to_owned();
+            lmi! { [ gamma, bw.t() ; &bw, &ej * pv * ej.t() ] >= 0 }
+        })
+        .map_err(lmi_err)?;
     let (jr, ctr, wfr, vfr) = (&j, &ct, &w_f, &v_f);
-    model.add_for_each("guaranteed cost", &gs, |g| {
-        lmi! {
-            [ sm(g * pv + ctr * y * jr), pv * wfr, jr.t() * y.t() * vfr ;
-              *,                         -I,       0 ;
-              *,                         *,        -I ] < 0
-        }
-    })?;
-    model.minimize(tr(gamma))?;
+    model
+        .add_for_each("guaranteed cost", &gs, |g| {
+            lmi! {
+                [ sm(g * pv + ctr * y * jr), pv * wfr, jr.t() * y.t() * vfr ;
+                  *,                         -I,       0 ;
+                  *,                         *,        -I ] < 0
+            }
+        })
+        .map_err(lmi_err)?;
+    model.minimize(tr(gamma)).map_err(lmi_err)?;
 
     let t0 = Instant::now();
     if options.deadline.is_some() {
@@ -182,7 +188,7 @@ pub fn theorem2(
             model.set_settings(s);
         }
     }
-    let sol = model.solve()?;
+    let sol = model.solve().map_err(lmi_err)?;
     let solve_time = t0.elapsed();
     if !matches!(
         sol.status,
@@ -191,6 +197,7 @@ pub fn theorem2(
         return Err(DesignError::NotSolved {
             problem: "Theorem 2".into(),
             status: sol.status.to_string(),
+            stage: None,
         });
     }
     let pm = sol.value(pv)?;

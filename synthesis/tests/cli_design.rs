@@ -157,6 +157,13 @@ fn the_time_limit_bounds_each_solve() {
 /// A 12-degree-of-freedom plant (24 states, 12 inputs, 4 vertices), the shape of a design a
 /// helper's probe of the time limits used (2026-12-21): about 7 s without a limit.
 fn twelve_dof_design() -> String {
+    twelve_dof_design_with(4)
+}
+
+/// [`twelve_dof_design`] with `f_cols` disturbance inputs (columns of `F`): Theorem 1's
+/// `Γ` is `f_cols × f_cols`, and with 100 its cost-bound LMIs alone take 0.7–0.9 s each to
+/// evaluate (5,350 unknowns, each a dense 124×124 coefficient).
+fn twelve_dof_design_with(f_cols: usize) -> String {
     let n = 12;
     let mat = |rows: usize, cols: usize, f: &dyn Fn(usize, usize) -> String| {
         let rows: Vec<String> = (0..rows)
@@ -199,7 +206,7 @@ fn twelve_dof_design() -> String {
     t += &format!("B = {}\n", eye(n));
     t += &format!(
         "F = {}\n",
-        mat(n, 4, &|i, j| num(
+        mat(n, f_cols, &|i, j| num(
             1e-3 * (((3 * i + 7 * j) % 11) as f64 / 5.0 - 1.0)
         ))
     );
@@ -222,7 +229,7 @@ fn twelve_dof_design() -> String {
 /// `--time-limit S` bounds the whole design, not each SDP solve: Theorem 2 gets what
 /// Theorem 1 left. Before 2026-12-21 each solve had the whole limit, and on this design a
 /// 1 s limit ended after 2.38 s (2 s: 3.35 s; the probe's figures). The lowering of the LMIs
-/// is not interrupted, so the bound allows for one lowering past the limit.
+/// stops at the deadline too (see `the_time_limit_stops_the_lowering`).
 #[test]
 fn the_time_limit_bounds_the_whole_design() {
     let p = std::env::temp_dir().join(format!("lmi-design-12dof-{}.toml", std::process::id()));
@@ -249,10 +256,52 @@ fn the_time_limit_bounds_the_whole_design() {
     );
     assert_eq!(out.status.code(), Some(3), "{stderr}");
     assert!(stderr.contains("time_limit"), "{stderr}");
-    // (0.7 s for one lowering of Theorem 2's LMIs, 0.3 s alone, and the process on a
-    // shared machine; the per-solve limit of before ended after 2.19 s.)
+    // (0.3 s for the process on a shared 2-core machine; 1.02–1.04 s measured. With the
+    // per-solve limit of before it ended after 2.19 s, with the lowering not interrupted
+    // after 1.08–1.17 s.)
     assert!(
-        elapsed <= 1.1 * limit + 0.7,
+        elapsed <= 1.1 * limit + 0.3,
+        "{elapsed} s for a {limit} s limit"
+    );
+}
+
+/// A design whose lowering alone outlasts the limit: with 100 disturbance inputs the
+/// evaluation of Theorem 1's first cost-bound LMI takes longer than the 0.5 s limit (the
+/// whole design runs for minutes). The lowering stops at the deadline, and the design ends
+/// as one whose solve reached it: exit code 3, status `time_limit`, and the message names
+/// the constraint and the stage. Before the lowering looked at the deadline, a 0.5 s limit
+/// ended after 3.6–4.1 s (measured 2026-12-21), when all of Theorem 1's LMIs were lowered;
+/// now after 0.56–0.58 s, of which about 50 ms are the kernel freeing the 0.67 GB the
+/// process holds as it exits (75–95 ms per GB on the 2-core KVM machine).
+#[test]
+fn the_time_limit_stops_the_lowering() {
+    let p = std::env::temp_dir().join(format!("lmi-design-f100-{}.toml", std::process::id()));
+    std::fs::write(&p, twelve_dof_design_with(100)).unwrap();
+    let limit = 0.5;
+    let t0 = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .arg("design")
+        .arg(&p)
+        .args(["--time-limit", &limit.to_string()])
+        .output()
+        .expect("run lmi");
+    let elapsed = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(&p);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    eprintln!("limit {limit} s: {elapsed:.3} s, {stderr}");
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("Theorem 1 ended with status time_limit before its SDP solve")
+            && stderr.contains("constraint 'cost bound[1]'")
+            && stderr.contains("the time limit passed while")
+            && stderr.contains("raise --time-limit"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // 1.1 × the limit + 50 ms, and 0.2 s for the exit (the kernel frees about 1 GB) and
+    // other tests on the 2-core machine.
+    assert!(
+        elapsed <= 1.1 * limit + 0.25,
         "{elapsed} s for a {limit} s limit"
     );
 }

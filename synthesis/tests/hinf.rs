@@ -216,9 +216,14 @@ fn a_passed_deadline_stops_each_design() {
         ..LmiOptions::default()
     };
     std::thread::sleep(std::time::Duration::from_millis(2));
-    let timed_out = |r: Result<(), DesignError>| match r {
-        Err(DesignError::NotSolved { status, .. }) => assert_eq!(status, "time_limit"),
-        other => panic!("{other:?}"),
+    // Stopped before the LMIs were evaluated, and the message says so.
+    let timed_out = |r: Result<(), DesignError>| {
+        let e = r.expect_err("the deadline has passed");
+        assert!(
+            matches!(&e, DesignError::NotSolved { status, stage: Some(_), .. } if status == "time_limit"),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("before its SDP solve"), "{e}");
     };
     timed_out(hinf_state_feedback(vertices, cz.as_ref(), dz.as_ref(), &past).map(drop));
     let q = Mat::<f64>::identity(3, 3);

@@ -20,9 +20,9 @@ pub struct DesignArgs {
     /// Print the result as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
-    /// Wall-clock limit in seconds for the design (default: none): each SDP solve of
-    /// Theorems 1 and 2 gets the time left, and one that reaches it ends the design with
-    /// exit code 3. The lowering of the LMIs is not interrupted.
+    /// Wall-clock limit in seconds for the design (default: none): the building and
+    /// lowering of the LMIs stop at it, each SDP solve of Theorems 1 and 2 gets the time
+    /// left, and a design that reaches it ends with exit code 3 (status time_limit).
     #[arg(long, value_name = "S")]
     pub time_limit: Option<f64>,
 }
