@@ -184,6 +184,7 @@ pub fn hinf_state_feedback(
             problem: "H∞ state feedback".into(),
             status: sol.status.to_string(),
             stage: None,
+            diagnosis: None,
         });
     }
     let p = sol.value(pv)?.clone();

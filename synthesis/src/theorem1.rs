@@ -70,7 +70,7 @@ pub enum DesignError {
     /// the design's deadline ([`LmiOptions::deadline`]) passed before the solve could end:
     /// status `time_limit` whether the solve reached it or the building and lowering of the
     /// LMIs did (then `stage` says where).
-    #[error("{}", not_solved_message(.problem, .status, .stage.as_deref()))]
+    #[error("{}", not_solved_message(.problem, .status, .stage.as_deref(), .diagnosis.as_deref()))]
     NotSolved {
         /// `"Theorem 1"`, `"Theorem 2"` or `"H∞ state feedback"`.
         problem: String,
@@ -82,6 +82,9 @@ pub enum DesignError {
         /// limit passed while assembling a block matrix …"); `None` when the solve ran and
         /// ended with `status`.
         stage: Option<String>,
+        /// Why the solve failed, when the model can tell: for Theorem 2, that its strict LMIs
+        /// have no strictly feasible point ([`no_interior_diagnosis`]); `None` otherwise.
+        diagnosis: Option<String>,
     },
     /// A model error (state-space form, polytope evaluation).
     #[error(transparent)]
@@ -98,13 +101,61 @@ pub enum DesignError {
 }
 
 /// The message of [`DesignError::NotSolved`].
-fn not_solved_message(problem: &str, status: &str, stage: Option<&str>) -> String {
-    match stage {
+fn not_solved_message(
+    problem: &str,
+    status: &str,
+    stage: Option<&str>,
+    diagnosis: Option<&str>,
+) -> String {
+    let head = match stage {
         None => format!("the SDP solve of {problem} ended with status {status}"),
         Some(stage) => {
             format!("{problem} ended with status {status} before its SDP solve: {stage}")
         }
+    };
+    match diagnosis {
+        None => head,
+        Some(d) => format!("{head}; {d}"),
     }
+}
+
+/// The largest relative margin of a failed design's strict LMIs below which
+/// [`no_interior_diagnosis`] says they have no strictly feasible point: a hundred times the
+/// solver's default tolerance (1e-8), far below any margin a design could use.
+pub const NO_INTERIOR_MARGIN: f64 = 1e-6;
+
+/// Why a solve of `model` that ended with `status` (not `optimal` or `reduced_accuracy`)
+/// failed, when its LMIs say so: the feasibility problem of the same LMIs (lmi-dsl's
+/// [`Model::solve_feasibility`]: the largest relative margin `t` with `D F D ⪰ tI` for each
+/// strict LMI `F ≻ 0`, every scalar unknown within its box) is solved, and a margin of at
+/// most [`NO_INTERIOR_MARGIN`] means that the LMIs hold only on the boundary of their
+/// feasible set, if at all. Such a problem has no interior: the dual's optimal set is
+/// unbounded and interior-point methods stall on it (measured 2026-12-21 on Theorem 2 of a
+/// 3-dof plant measured in its velocities: ours `numerical_error`, CSDP "Partial Success",
+/// SDPA `pdOPT` with a primal residual stuck at 5.5e-10; the largest margin is 2.3e-9).
+/// `None` when the status is `time_limit` (no time is left), when the feasibility problem is
+/// not solved, or when the margin is larger (the failure is then the solver's, or the
+/// objective's).
+pub fn no_interior_diagnosis(model: &mut Model, status: sdp_core::Status) -> Option<String> {
+    if status == sdp_core::Status::TimeLimit {
+        return None;
+    }
+    let sol = model.solve_feasibility().ok()?;
+    if !matches!(
+        sol.status,
+        sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy
+    ) {
+        return None;
+    }
+    let t = sol.feasibility_margin?;
+    (t <= NO_INTERIOR_MARGIN).then(|| {
+        format!(
+            "its strict LMIs have no strictly feasible point: the largest relative margin \
+             they hold with is {t:.1e} (`D F D ⪰ tI`, every unknown within the feasibility \
+             box; up to {NO_INTERIOR_MARGIN:e} counts as none), so the theorem gives no \
+             design for these data"
+        )
+    })
 }
 
 impl From<LmiError> for DesignError {
@@ -128,6 +179,7 @@ impl DesignError {
                 problem: problem.into(),
                 status: sdp_core::Status::TimeLimit.to_string(),
                 stage: Some(e.to_string()),
+                diagnosis: None,
             }
         } else {
             DesignError::Lmi(e)
@@ -185,6 +237,7 @@ impl LmiOptions {
                 problem: problem.into(),
                 status: sdp_core::Status::TimeLimit.to_string(),
                 stage: None,
+                diagnosis: None,
             });
         }
         let base = self.settings.clone().unwrap_or_default();
@@ -438,6 +491,7 @@ impl Theorem1 {
                 problem: "Theorem 1".into(),
                 status: sol.status.to_string(),
                 stage: None,
+                diagnosis: None,
             });
         }
         let p = sol.value(self.p)?.clone();

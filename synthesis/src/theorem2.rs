@@ -194,10 +194,12 @@ pub fn theorem2(
         sol.status,
         sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy
     ) {
+        let diagnosis = crate::theorem1::no_interior_diagnosis(&mut model, sol.status);
         return Err(DesignError::NotSolved {
             problem: "Theorem 2".into(),
             status: sol.status.to_string(),
             stage: None,
+            diagnosis,
         });
     }
     let pm = sol.value(pv)?;
