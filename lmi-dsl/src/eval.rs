@@ -3,7 +3,9 @@
 
 #![allow(clippy::needless_range_loop)] // block grids read best with (i, j) indices
 
-use crate::affine::{max_abs, Affine};
+use crate::affine::{
+    max_abs, overlaps, patch_sum_coef, read_rect, replace_in_rect, Affine, Coef, Rect,
+};
 use crate::deadline::Deadline;
 use crate::error::{check_dense, sz, ErrorKind, LmiError};
 use crate::expr::{Cell, Expr, Node};
@@ -85,41 +87,42 @@ fn symmetry_scale(value: &Affine, dl: Deadline) -> Result<f64, LmiError> {
     let mut scale = max_abs(value.constant.as_ref());
     for (n, (_, m)) in value.terms.iter().enumerate() {
         dl.check_every(n, every, || "checking the symmetry".to_string())?;
-        scale = scale.max(max_abs(m.as_ref()));
+        scale = scale.max(m.max_abs());
     }
     Ok(scale)
 }
 
-/// A rectangle `(row, col, height, width)` of a matrix.
-type Rect = (usize, usize, usize, usize);
-
-fn overlaps(a: Rect, b: Rect) -> bool {
-    a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
-}
-
 /// Writes `cell` (or its transpose) into the rectangle at `(r0, c0)` of `side`, whose
-/// terms include every key of `cell` — exactly what [`Affine::assemble`] writes there.
+/// terms include every key of `cell` — exactly what [`Affine::assemble`] writes there;
+/// `false` when the tiles of a coefficient there do not have the rectangles they had.
 fn write_cell(side: &mut Affine, r0: usize, c0: usize, cell: &Affine, transpose: bool) -> bool {
-    let put = |dst: &mut Mat<f64>, src: &Mat<f64>| {
-        let mut d = dst.as_mut();
-        if transpose {
-            for j in 0..src.nrows() {
-                for i in 0..src.ncols() {
-                    d[(r0 + i, c0 + j)] = src[(j, i)];
-                }
-            }
-        } else {
-            for j in 0..src.ncols() {
-                for i in 0..src.nrows() {
-                    d[(r0 + i, c0 + j)] = src[(i, j)];
-                }
+    let (h, w) = if transpose {
+        (cell.ncols(), cell.nrows())
+    } else {
+        (cell.nrows(), cell.ncols())
+    };
+    let src = &cell.constant;
+    let mut d = side.constant.as_mut();
+    if transpose {
+        for j in 0..src.nrows() {
+            for i in 0..src.ncols() {
+                d[(r0 + i, c0 + j)] = src[(j, i)];
             }
         }
-    };
-    put(&mut side.constant, &cell.constant);
+    } else {
+        for j in 0..src.ncols() {
+            for i in 0..src.nrows() {
+                d[(r0 + i, c0 + j)] = src[(i, j)];
+            }
+        }
+    }
     for (k, m) in &cell.terms {
         match side.terms.binary_search_by_key(k, |t| t.0) {
-            Ok(pos) => put(&mut side.terms[pos].1, m),
+            Ok(pos) => {
+                if !replace_in_rect(&mut side.terms[pos].1, (r0, c0, h, w), m, transpose) {
+                    return false;
+                }
+            }
             Err(_) => return false,
         }
     }
@@ -131,8 +134,7 @@ fn read_cell(side: &Affine, (r0, c0, h, w): Rect, keys: &[usize]) -> Option<Affi
     let sub = |m: &Mat<f64>| Mat::from_fn(h, w, |i, j| m[(r0 + i, c0 + j)]);
     let mut terms = Vec::with_capacity(keys.len());
     for k in keys {
-        let pos = side.terms.binary_search_by_key(k, |t| t.0).ok()?;
-        terms.push((*k, sub(&side.terms[pos].1)));
+        terms.push((*k, read_rect(side.coef(*k)?, (r0, c0, h, w))?));
     }
     Some(Affine {
         constant: sub(&side.constant),
@@ -140,23 +142,16 @@ fn read_cell(side: &Affine, (r0, c0, h, w): Rect, keys: &[usize]) -> Option<Affi
     })
 }
 
-/// Recomputes `value = a + s·b` (as [`Affine::add_scaled`] does, entry by entry) in `rect`;
-/// `value`'s keys are the union of `a`'s and `b`'s.
+/// Recomputes `value = a + s·b` (as [`Affine::add_scaled`] does, entry by entry) in `rect`
+/// (for a coefficient: in each of its tiles that meets `rect`); `value`'s keys are the
+/// union of `a`'s and `b`'s.
 fn patch_sum(value: &mut Affine, a: &Affine, b: &Affine, s: f64, rect: Rect) -> bool {
     let (r0, c0, h, w) = rect;
-    let put = |dst: &mut Mat<f64>, x: Option<&Mat<f64>>, y: Option<&Mat<f64>>| {
-        for j in c0..c0 + w {
-            for i in r0..r0 + h {
-                dst[(i, j)] = match (x, y) {
-                    (Some(x), Some(y)) => x[(i, j)] + y[(i, j)] * s,
-                    (Some(x), None) => x[(i, j)],
-                    (None, Some(y)) => y[(i, j)] * s,
-                    (None, None) => unreachable!("a key of value is in a or b"),
-                };
-            }
+    for j in c0..c0 + w {
+        for i in r0..r0 + h {
+            value.constant[(i, j)] = a.constant[(i, j)] + b.constant[(i, j)] * s;
         }
-    };
-    put(&mut value.constant, Some(&a.constant), Some(&b.constant));
+    }
     let (mut i, mut j) = (0, 0);
     for (k, m) in value.terms.iter_mut() {
         let x = match a.terms.get(i) {
@@ -176,7 +171,22 @@ fn patch_sum(value: &mut Affine, a: &Affine, b: &Affine, s: f64, rect: Rect) -> 
         if x.is_none() && y.is_none() {
             return false;
         }
-        put(m, x, y);
+        if y.is_none() {
+            // `value`'s coefficient is a copy of `a`'s.
+            match x {
+                Some(x) => {
+                    if x.tiles()
+                        .iter()
+                        .any(|t| overlaps((t.row0, t.col0, t.m.nrows(), t.m.ncols()), rect))
+                    {
+                        *m = x.clone();
+                    }
+                }
+                None => return false,
+            }
+        } else if !patch_sum_coef(m, x, y, s, rect) {
+            return false;
+        }
     }
     i == a.terms.len() && j == b.terms.len()
 }
@@ -184,16 +194,12 @@ fn patch_sum(value: &mut Affine, a: &Affine, b: &Affine, s: f64, rect: Rect) -> 
 /// Whether an entry in `rect` of the constant or a coefficient is NaN, infinite or beyond
 /// ±[`MAX_MAGNITUDE`](crate::MAX_MAGNITUDE) (the test of [`Affine::first_non_finite`]).
 fn non_finite_in(value: &Affine, (r0, c0, h, w): Rect) -> bool {
-    std::iter::once(&value.constant)
-        .chain(value.terms.iter().map(|t| &t.1))
-        .any(|m| {
-            (c0..c0 + w).any(|j| {
-                (r0..r0 + h).any(|i| {
-                    let v = m[(i, j)];
-                    !v.is_finite() || v.abs() > crate::error::MAX_MAGNITUDE
-                })
-            })
-        })
+    let bad = |v: f64| !v.is_finite() || v.abs() > crate::error::MAX_MAGNITUDE;
+    (c0..c0 + w).any(|j| (r0..r0 + h).any(|i| bad(value.constant[(i, j)])))
+        || value
+            .terms
+            .iter()
+            .any(|t| t.1.entries_in((r0, c0, h, w)).any(|e| bad(e.2)))
 }
 
 /// Context-free inference of the block heights and widths of a block matrix.
@@ -303,16 +309,16 @@ fn compare(
     let (r, c) = (a.nrows(), a.ncols());
     let every = dl.every(r * c);
     let mut n = 0usize;
-    let mut check = |x: Option<&Mat<f64>>, y: Option<&Mat<f64>>, k: Option<usize>| {
-        // A missing coefficient is zero.
-        let at = |m: Option<&Mat<f64>>, i: usize, j: usize| m.map_or(0.0, |m| m[(i, j)]);
-        let (d, mx, my) = max_difference(r, c, |i, j| (at(x, i, j), at(y, i, j)));
+    let mut check = |(d, mx, my): (f64, f64, f64), k: Option<usize>| {
         let s = scale.max(mx).max(my);
         if d > SYMMETRY_RTOL * s && worst.is_none_or(|w| d / s > w.0) {
             worst = Some((d / s, k));
         }
     };
-    check(Some(&a.constant), Some(&b.constant), None);
+    check(
+        max_difference(r, c, |i, j| (a.constant[(i, j)], b.constant[(i, j)])),
+        None,
+    );
     let (mut i, mut j) = (0, 0);
     while i < a.terms.len() || j < b.terms.len() {
         dl.check_every(n, every, || "comparing mirrored blocks".to_string())?;
@@ -320,13 +326,16 @@ fn compare(
         let ki = a.terms.get(i).map(|t| t.0).unwrap_or(usize::MAX);
         let kj = b.terms.get(j).map(|t| t.0).unwrap_or(usize::MAX);
         if ki < kj {
-            check(Some(&a.terms[i].1), None, Some(ki));
+            check(coef_difference(Some(&a.terms[i].1), None), Some(ki));
             i += 1;
         } else if kj < ki {
-            check(None, Some(&b.terms[j].1), Some(kj));
+            check(coef_difference(None, Some(&b.terms[j].1)), Some(kj));
             j += 1;
         } else {
-            check(Some(&a.terms[i].1), Some(&b.terms[j].1), Some(ki));
+            check(
+                coef_difference(Some(&a.terms[i].1), Some(&b.terms[j].1)),
+                Some(ki),
+            );
             i += 1;
             j += 1;
         }
@@ -349,6 +358,21 @@ fn max_difference(r: usize, c: usize, f: impl Fn(usize, usize) -> (f64, f64)) ->
     (d, mx, my)
 }
 
+/// [`max_difference`] of two coefficients (a missing one is zero), over their tiles.
+fn coef_difference(x: Option<&Coef>, y: Option<&Coef>) -> (f64, f64, f64) {
+    let at = |m: Option<&Coef>, i: usize, j: usize| m.map_or(0.0, |m| m.get(i, j));
+    let (mut d, mut mx, mut my) = (0.0f64, 0.0f64, 0.0f64);
+    for (i, j, v) in x.into_iter().flat_map(Coef::entries) {
+        d = d.max((v - at(y, i, j)).abs());
+        mx = mx.max(v.abs());
+    }
+    for (i, j, v) in y.into_iter().flat_map(Coef::entries) {
+        d = d.max((at(x, i, j) - v).abs());
+        my = my.max(v.abs());
+    }
+    (d, mx, my)
+}
+
 /// [`compare`] of the `h×w` block of `a` at `(r0, c0)` with the transpose of the block at
 /// `(c0, r0)`, read in place.
 fn compare_mirrored(
@@ -358,18 +382,32 @@ fn compare_mirrored(
     dl: Deadline,
 ) -> Result<Option<(f64, Option<usize>)>, LmiError> {
     let mut worst: Option<(f64, Option<usize>)> = None;
-    let mut check = |m: &Mat<f64>, k: Option<usize>| {
-        let (d, mx, my) = max_difference(h, w, |i, j| (m[(r0 + i, c0 + j)], m[(c0 + j, r0 + i)]));
+    let mut check = |(d, mx, my): (f64, f64, f64), k: Option<usize>| {
         let s = scale.max(mx).max(my);
         if d > SYMMETRY_RTOL * s && worst.is_none_or(|w| d / s > w.0) {
             worst = Some((d / s, k));
         }
     };
-    check(&a.constant, None);
+    let m = &a.constant;
+    check(
+        max_difference(h, w, |i, j| (m[(r0 + i, c0 + j)], m[(c0 + j, r0 + i)])),
+        None,
+    );
     let every = dl.every(h * w);
+    let (q, qt) = ((r0, c0, h, w), (c0, r0, w, h));
     for (n, (k, m)) in a.terms.iter().enumerate() {
         dl.check_every(n, every, || "checking the symmetry".to_string())?;
-        check(m, Some(*k));
+        // Over the stored entries in the block (x) and in its mirror (y).
+        let (mut d, mut mx, mut my) = (0.0f64, 0.0f64, 0.0f64);
+        for (i, j, v) in m.entries_in(q) {
+            d = d.max((v - m.get(j, i)).abs());
+            mx = mx.max(v.abs());
+        }
+        for (i, j, v) in m.entries_in(qt) {
+            d = d.max((m.get(j, i) - v).abs());
+            my = my.max(v.abs());
+        }
+        check((d, mx, my), Some(*k));
     }
     Ok(worst)
 }
@@ -1009,7 +1047,7 @@ impl Model {
                     self.place_name(k),
                     match k {
                         None => value.constant[(i, j)],
-                        Some(k) => value.terms.iter().find(|t| t.0 == k).map_or(f64::NAN, |t| t.1[(i, j)]),
+                        Some(k) => value.coef(k).map_or(f64::NAN, |c| c.get(i, j)),
                     },
                     i + 1,
                     j + 1,
@@ -1247,7 +1285,13 @@ mod tests {
             assert_eq!(a.terms.len(), b.terms.len(), "{}", c.name);
             for (x, y) in a.terms.iter().zip(&b.terms) {
                 assert_eq!(x.0, y.0, "{}", c.name);
-                assert_eq!(bits(&x.1), bits(&y.1), "{}: term {}", c.name, x.0);
+                let rects = |c: &crate::affine::Coef| {
+                    c.tiles()
+                        .iter()
+                        .map(|t| (t.row0, t.col0, t.m.nrows(), t.m.ncols(), bits(&t.m)))
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(rects(&x.1), rects(&y.1), "{}: term {}", c.name, x.0);
             }
             assert_eq!(c.evaluated.partition, fresh.partition, "{}", c.name);
         }

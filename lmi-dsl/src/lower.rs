@@ -25,7 +25,7 @@
 //! `Problem` from the lists (no re-lowering); a change that alters the elimination or the
 //! set of SDP variables falls back to a full lowering.
 
-use crate::affine::{max_abs, Affine};
+use crate::affine::Affine;
 use crate::deadline::Deadline;
 use crate::error::{ErrorKind, LmiError};
 use crate::eval::Evaluated;
@@ -109,8 +109,8 @@ pub(crate) struct Lowered {
     pub problem: Problem,
 }
 
-fn nonzero(m: &faer::Mat<f64>) -> bool {
-    max_abs(m.as_ref()) > 0.0
+fn nonzero(m: &crate::affine::Coef) -> bool {
+    m.is_nonzero()
 }
 
 /// The weights `W = D⁻² = diag(w₁, …, w_n)` of the margin of a strict constraint
@@ -129,17 +129,19 @@ fn nonzero(m: &faer::Mat<f64>) -> bool {
 /// so `W` does not depend on which unknowns the elimination keeps.
 pub(crate) fn strict_weights(value: &Affine) -> Vec<f64> {
     let n = value.nrows().min(value.ncols());
-    (0..n)
-        .map(|r| {
-            let w = std::iter::once(&value.constant)
-                .chain(value.terms.iter().map(|(_, m)| m))
-                .fold(0.0f64, |w, m| w.max(m[(r, r)].abs()));
-            if w > 0.0 && w.is_finite() {
-                w
-            } else {
-                1.0
+    let mut diag: Vec<f64> = (0..n).map(|r| value.constant[(r, r)].abs()).collect();
+    for (_, m) in &value.terms {
+        for t in m.tiles() {
+            // The diagonal entries inside the tile.
+            let lo = t.row0.max(t.col0);
+            let hi = (t.row0 + t.m.nrows()).min(t.col0 + t.m.ncols()).min(n);
+            for r in lo..hi {
+                diag[r] = diag[r].max(t.m[(r - t.row0, r - t.col0)].abs());
             }
-        })
+        }
+    }
+    diag.into_iter()
+        .map(|w| if w > 0.0 && w.is_finite() { w } else { 1.0 })
         .collect()
 }
 
@@ -190,14 +192,19 @@ fn emit(
         }
     }
     let every = dl.every(n * (n + 1) / 2);
+    // The stored entries of the upper triangle, by columns as in the dense matrix.
+    let mut upper: Vec<(usize, usize, f64)> = Vec::new();
     for (t, (s, m)) in v.terms.iter().enumerate() {
         dl.check_every(t, every, || "lowering it to SDP entries".to_string())?;
-        for j in 0..n {
-            for i in 0..=j {
-                let c = m[(i, j)];
-                if c == 0.0 {
-                    continue;
-                }
+        upper.clear();
+        upper.extend(
+            m.entries_in((0, 0, n, n))
+                .filter(|&(i, j, c)| i <= j && c != 0.0)
+                .map(|(i, j, c)| (j, i, c)),
+        );
+        upper.sort_unstable_by_key(|&(j, i, _)| (j, i));
+        for &(j, i, c) in &upper {
+            {
                 match &map[*s] {
                     ScalarMap::Var(k) => push(k + 1, i, j, c),
                     ScalarMap::Affine { constant, terms } => {
@@ -223,7 +230,7 @@ fn objective_vector(
     let mut c = vec![0.0; nvars];
     let mut k0 = value.constant[(0, 0)];
     for (s, m) in &value.terms {
-        let w = m[(0, 0)];
+        let w = m.get(0, 0);
         if w == 0.0 {
             continue;
         }
@@ -315,7 +322,7 @@ impl Model {
                     let mut row = vec![0.0; cols.len()];
                     for (s, m) in &v.terms {
                         if let Ok(p) = cols.binary_search(s) {
-                            row[p] += m[(i, j)];
+                            row[p] += m.get(i, j);
                         }
                     }
                     let rhs = -v.constant[(i, j)];

@@ -100,8 +100,8 @@ pub(crate) struct VarInfo {
 }
 
 impl VarInfo {
-    /// The variable as an affine expression: one dense coefficient matrix per scalar
-    /// unknown (the deadline is checked about every
+    /// The variable as an affine expression: one coefficient per scalar unknown, a 1×1
+    /// tile per entry its basis touches (the deadline is checked about every
     /// [`CHECK_ENTRIES`](crate::deadline::CHECK_ENTRIES) numbers written).
     pub fn affine(&self, dl: Deadline) -> Result<Affine, LmiError> {
         let every = dl.every(self.rows * self.cols);
@@ -110,11 +110,25 @@ impl VarInfo {
             dl.check_every(k, every, || {
                 format!("forming the coefficients of variable '{}'", self.name)
             })?;
-            let mut m = Mat::zeros(self.rows, self.cols);
+            let mut tiles: Vec<crate::affine::Tile> = Vec::with_capacity(b.len());
             for &(i, j, v) in b {
-                m[(i, j)] += v;
+                match tiles.iter_mut().find(|t| (t.row0, t.col0) == (i, j)) {
+                    Some(t) => t.m[(0, 0)] += v,
+                    None => {
+                        let mut m = Mat::zeros(1, 1);
+                        m[(0, 0)] += v;
+                        tiles.push(crate::affine::Tile {
+                            row0: i,
+                            col0: j,
+                            m,
+                        });
+                    }
+                }
             }
-            terms.push((self.first + k, m));
+            terms.push((
+                self.first + k,
+                crate::affine::Coef::from_tiles(self.rows, self.cols, tiles),
+            ));
         }
         Ok(Affine {
             constant: self
@@ -776,7 +790,12 @@ impl Model {
         // faer pads each column to a multiple of 8 numbers; 64 bytes of allocation each.
         let per_matrix =
             (v.constant.nrows().div_ceil(8) * 8) as u128 * v.constant.ncols() as u128 * 8 + 64;
-        let bytes = (v.terms.len() as u128 + 1) * per_matrix;
+        let bytes = per_matrix
+            + v.terms
+                .iter()
+                .flat_map(|t| t.1.tiles())
+                .map(|t| (t.m.nrows().div_ceil(8) * 8) as u128 * t.m.ncols() as u128 * 8 + 64)
+                .sum::<u128>();
         let budget = Model::stored_budget();
         if self.stored + bytes > budget {
             return Err(LmiError::new(
