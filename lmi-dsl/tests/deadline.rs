@@ -14,8 +14,8 @@ use lmi_dsl::prelude::*;
 
 /// `minimise tr X` subject to `[X, B_k; B_kᵀ, I] ⪰ 0` (that is `X ⪰ B_k B_kᵀ`) for
 /// `k = 1..=count`, `X` symmetric `n×n` and `B_k` `n×m`, and, when `w` is given,
-/// `X ⪰ w·I` with `w` a parameter. Every constraint stores `n(n+1)/2` dense coefficient
-/// matrices of order `n + m`: evaluating and lowering them is most of the work.
+/// `X ⪰ w·I` with `w` a parameter. Every constraint stores `n(n+1)/2` coefficients (a tile
+/// or two each): evaluating and lowering them is most of the work.
 fn add_constraints(
     m: &mut Model,
     x: Var,
@@ -46,7 +46,9 @@ fn bound(limit: Duration) -> f64 {
 
 #[test]
 fn a_deadline_stops_the_evaluation_of_a_large_model() {
-    let (n, cols, count) = (30, 90, 12);
+    // (With the coefficients stored as tiles, 12 constraints of 30 + 90 rows took 6 ms
+    // instead of 0.5–1 s: 100 constraints with 3,240 unknowns each take 0.5–1 s now.)
+    let (n, cols, count) = (80, 10, 100);
     // Without a deadline: the whole evaluation and lowering.
     let t0 = Instant::now();
     let (mut m, _) = model(n, cols, count);
@@ -87,7 +89,7 @@ fn a_deadline_stops_the_evaluation_of_a_large_model() {
 
 #[test]
 fn a_deadline_stops_the_lowering_passes() {
-    let (n, cols, count) = (30, 90, 16);
+    let (n, cols, count) = (60, 20, 120);
     let (mut m, _) = model(n, cols, count);
     // The constraints are evaluated; the lowering (usage, emission, compaction) is left.
     let limit = Duration::from_millis(20);
