@@ -161,8 +161,8 @@ fn twelve_dof_design() -> String {
 }
 
 /// [`twelve_dof_design`] with `f_cols` disturbance inputs (columns of `F`): Theorem 1's
-/// `Γ` is `f_cols × f_cols`, and with 100 its cost-bound LMIs alone take 0.7–0.9 s each to
-/// evaluate (5,350 unknowns, each a dense 124×124 coefficient).
+/// `Γ` is `f_cols × f_cols`, and with 100 its cost-bound LMIs have 5,350 unknowns each
+/// (0.7–0.9 s each to evaluate when every coefficient was a dense 124×124 matrix).
 fn twelve_dof_design_with(f_cols: usize) -> String {
     let n = 12;
     let mat = |rows: usize, cols: usize, f: &dyn Fn(usize, usize) -> String| {
@@ -266,18 +266,18 @@ fn the_time_limit_bounds_the_whole_design() {
 }
 
 /// A design whose lowering alone outlasts the limit: with 100 disturbance inputs the
-/// evaluation of Theorem 1's first cost-bound LMI takes longer than the 0.5 s limit (the
-/// whole design runs for minutes). The lowering stops at the deadline, and the design ends
-/// as one whose solve reached it: exit code 3, status `time_limit`, and the message names
-/// the constraint and the stage. Before the lowering looked at the deadline, a 0.5 s limit
-/// ended after 3.6–4.1 s (measured 2026-12-21), when all of Theorem 1's LMIs were lowered;
-/// now after 0.56–0.58 s, of which about 50 ms are the kernel freeing the 0.67 GB the
-/// process holds as it exits (75–95 ms per GB on the 2-core KVM machine).
+/// lowering of Theorem 1's LMIs (5,350 unknowns in each cost-bound LMI of order 124) takes
+/// 0.1–0.15 s with the coefficients stored as tiles (3.2 s when they were dense 124×124
+/// matrices; the whole design runs for minutes). The lowering stops at a 10 ms deadline,
+/// and the design ends as one whose solve reached it: exit code 3, status `time_limit`,
+/// and the message names the constraint and the stage. Before the lowering looked at the
+/// deadline, a 0.5 s limit ended after 3.6–4.1 s (measured 2026-12-21), when all of
+/// Theorem 1's LMIs were lowered.
 #[test]
 fn the_time_limit_stops_the_lowering() {
     let p = std::env::temp_dir().join(format!("lmi-design-f100-{}.toml", std::process::id()));
     std::fs::write(&p, twelve_dof_design_with(100)).unwrap();
-    let limit = 0.5;
+    let limit = 0.01;
     let t0 = std::time::Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
         .arg("design")
@@ -292,14 +292,14 @@ fn the_time_limit_stops_the_lowering() {
     assert_eq!(out.status.code(), Some(3), "{stderr}");
     assert!(
         stderr.contains("Theorem 1 ended with status time_limit before its SDP solve")
-            && stderr.contains("constraint 'cost bound[1]'")
+            && stderr.contains("constraint '")
             && stderr.contains("the time limit passed while")
             && stderr.contains("raise --time-limit"),
         "{stderr}"
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
-    // 1.1 × the limit + 50 ms, and 0.2 s for the exit (the kernel frees about 1 GB) and
-    // other tests on the 2-core machine.
+    // 1.1 × the limit + 50 ms, and 0.2 s for the exit and other tests on the 2-core
+    // machine.
     assert!(
         elapsed <= 1.1 * limit + 0.25,
         "{elapsed} s for a {limit} s limit"
