@@ -128,11 +128,6 @@ impl Coef {
         &self.tiles
     }
 
-    /// Numbers stored (the entries of the tiles).
-    pub fn stored(&self) -> usize {
-        self.tiles.iter().map(|t| t.m.nrows() * t.m.ncols()).sum()
-    }
-
     /// Entry `(i, j)` (zero outside the tiles).
     pub fn get(&self, i: usize, j: usize) -> f64 {
         for t in &self.tiles {
@@ -172,6 +167,14 @@ impl Coef {
                 (c0..c1)
                     .flat_map(move |j| (r0..r1).map(move |i| (i, j, t.m[(i - t.row0, j - t.col0)])))
             })
+    }
+
+    /// The matrix when it is stored as one tile covering it.
+    pub fn as_full(&self) -> Option<&Mat<f64>> {
+        match &self.tiles[..] {
+            [t] if (t.m.nrows(), t.m.ncols()) == (self.nrows, self.ncols) => Some(&t.m),
+            _ => None,
+        }
     }
 
     /// The whole matrix, zeros included.
@@ -262,7 +265,7 @@ impl Coef {
     /// the dense matrices were added) where a tile of `b` lies; the tiles of the result
     /// are the rectangles of both, overlapping ones merged.
     pub fn add_scaled(a: Option<&Coef>, b: Option<&Coef>, s: f64) -> Coef {
-        let (nrows, ncols) = a.or(b).map_or((0, 0), |c| (c.nrows, c.ncols));
+        let (nrows, ncols) = a.or(b).map_or((0, 0), |c| (c.nrows(), c.ncols()));
         let empty: &[Tile] = &[];
         let ta = a.map_or(empty, |c| &c.tiles);
         let tb = b.map_or(empty, |c| &c.tiles);
@@ -345,6 +348,38 @@ pub(crate) fn patch_sum_coef(
 /// `transpose`) placed at the rectangle's corner; `false` when a tile of `side` crosses
 /// the rectangle's border or the new tiles' rectangles differ from the old ones.
 pub(crate) fn replace_in_rect(side: &mut Coef, rect: Rect, cell: &Coef, transpose: bool) -> bool {
+    // The same rectangles (the common case): the entries are copied in place.
+    let same = cell.tiles.len()
+        == side
+            .tiles
+            .iter()
+            .filter(|t| overlaps(t.rect(), rect))
+            .count()
+        && cell.tiles.iter().all(|t| {
+            let r = if transpose {
+                (rect.0 + t.col0, rect.1 + t.row0, t.m.ncols(), t.m.nrows())
+            } else {
+                (rect.0 + t.row0, rect.1 + t.col0, t.m.nrows(), t.m.ncols())
+            };
+            side.tiles.iter().any(|s| s.rect() == r)
+        });
+    if same {
+        for t in &cell.tiles {
+            let (r0, c0) = if transpose {
+                (rect.0 + t.col0, rect.1 + t.row0)
+            } else {
+                (rect.0 + t.row0, rect.1 + t.col0)
+            };
+            if let Some(s) = side.tiles.iter_mut().find(|s| (s.row0, s.col0) == (r0, c0)) {
+                if transpose {
+                    s.m.copy_from(t.m.transpose());
+                } else {
+                    s.m.copy_from(&t.m);
+                }
+            }
+        }
+        return true;
+    }
     let cell = if transpose {
         cell.transpose()
     } else {
@@ -395,10 +430,10 @@ pub(crate) fn read_rect(side: &Coef, rect: Rect) -> Option<Coef> {
 
 /// Groups of tiles whose ranges along one dimension (`key`: first index and length)
 /// overlap: `(first, end, tiles)` sorted by `first`.
-fn groups<'a>(
-    tiles: &'a [Tile],
+fn groups(
+    tiles: &[Tile],
     key: impl Fn(&Tile) -> (usize, usize),
-) -> Vec<(usize, usize, Vec<&'a Tile>)> {
+) -> Vec<(usize, usize, Vec<&Tile>)> {
     let mut sorted: Vec<&Tile> = tiles.iter().collect();
     sorted.sort_by_key(|t| key(t).0);
     let mut out: Vec<(usize, usize, Vec<&Tile>)> = Vec::new();
@@ -415,6 +450,11 @@ fn groups<'a>(
     out
 }
 
+/// Coefficients of at most this many entries are stored as one dense tile (products,
+/// variables): below it the tiles' bookkeeping costs more than the zeros (the re-solves
+/// of the 4-state MIP robot were 2–7 % slower with every coefficient tiled).
+pub(crate) const DENSE_BELOW: usize = 256;
+
 /// `A · m` for a constant `A`. Each group of tiles sharing columns is multiplied as one
 /// dense block over the inner indices `0..end` (starting at 0, so that faer splits the
 /// inner dimension where it splits the dense product, and the added terms are exact
@@ -422,6 +462,12 @@ fn groups<'a>(
 /// for them).
 fn lmul_coef(a: &Mat<f64>, m: &Coef) -> Coef {
     let (mm, kk, nn) = (a.nrows(), m.nrows, m.ncols);
+    if mm * nn <= DENSE_BELOW {
+        return Coef::dense(match m.as_full() {
+            Some(x) => product(a.as_ref(), x.as_ref()),
+            None => product(a.as_ref(), m.to_dense().as_ref()),
+        });
+    }
     let gs = groups(&m.tiles, |t| (t.col0, t.m.ncols()));
     if mm <= 1 || kk <= 1 || nn <= 1 {
         let d = product(a.as_ref(), m.to_dense().as_ref());
@@ -459,6 +505,12 @@ fn lmul_coef(a: &Mat<f64>, m: &Coef) -> Coef {
 /// of one row gets a second, zero row: faer forms a one-row product by dot products).
 fn rmul_coef(m: &Coef, b: &Mat<f64>) -> Coef {
     let (mm, kk, nn) = (m.nrows, m.ncols, b.ncols());
+    if mm * nn <= DENSE_BELOW {
+        return Coef::dense(match m.as_full() {
+            Some(x) => product(x.as_ref(), b.as_ref()),
+            None => product(m.to_dense().as_ref(), b.as_ref()),
+        });
+    }
     let mut gs = groups(&m.tiles, |t| (t.row0, t.m.nrows()));
     if mm <= 1 || kk <= 1 || nn <= 1 {
         let d = product(m.to_dense().as_ref(), b.as_ref());

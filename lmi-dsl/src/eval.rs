@@ -178,6 +178,7 @@ fn patch_sum(value: &mut Affine, a: &Affine, b: &Affine, s: f64, rect: Rect) -> 
                     if x.tiles()
                         .iter()
                         .any(|t| overlaps((t.row0, t.col0, t.m.nrows(), t.m.ncols()), rect))
+                        && !patch_sum_coef(m, Some(x), None, s, rect)
                     {
                         *m = x.clone();
                     }
@@ -1366,6 +1367,75 @@ mod tests {
         let err = m.set_param(u, mat![[1.0, 1.0]]).unwrap_err();
         assert_eq!(err.kind(), ErrorKind::NotSymmetric, "{err}");
         assert_fresh(&m);
+        assert!(m
+            .constraints
+            .iter()
+            .all(|c| c.params.is_empty() || c.cache.is_some()));
+    }
+
+    /// [`patched_cells_match_a_full_evaluation`] with variables large enough to be stored
+    /// as tiles (a 20×20 `P`): the patched tiles are the fresh ones, bit for bit.
+    #[test]
+    fn patched_tiled_cells_match_a_full_evaluation() {
+        let n = 20;
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                -1.0 - 0.1 * i as f64
+            } else if j == i + 1 {
+                0.7
+            } else {
+                0.0
+            }
+        });
+        let e = Mat::from_fn(
+            n,
+            n,
+            |i, j| if i == j { 1.0 + 0.01 * i as f64 } else { 0.0 },
+        );
+        let bu = Mat::from_fn(n, 3, |i, j| ((i + 2 * j) % 5) as f64 * 0.3 - 0.6);
+        let q_f = Mat::from_fn(n, n, |i, j| {
+            if i >= j {
+                0.1 * (1 + i - j) as f64
+            } else {
+                0.0
+            }
+        });
+        let mut m = Model::new();
+        let p = m.sym("P", n);
+        let y = m.full("Y", 3, n);
+        let r_f = m.param("R_F", Mat::identity(3, 3));
+        let w = m.param("W", Mat::identity(n, n));
+        m.add("P > 0", lmi! { p > 0 }).unwrap();
+        m.add(
+            "cost",
+            lmi! {
+                [ sm(&a * p * e.t() + &bu * y * e.t()), &e * p * &q_f, &e * y.t() * r_f ;
+                  *,                                     -I,            0 ;
+                  *,                                     *,             -I ] < 0
+            },
+        )
+        .unwrap();
+        m.add("pair", lmi! { [ p, w ; w.t(), p + I ] >= 0 })
+            .unwrap();
+        m.minimize(tr(p)).unwrap();
+        assert_fresh(&m);
+        for &r in &[2.0, 0.0, -1e-3, 1e6, 0.5] {
+            m.set_param(r_f, Mat::from_fn(3, 3, |i, j| if i == j { r } else { 0.0 }))
+                .unwrap();
+            assert_fresh(&m);
+            let wk = Mat::from_fn(n, n, |i, j| r * (1.0 + (i.min(j) as f64) * 0.01));
+            m.set_param(w, wk).unwrap();
+            assert_fresh(&m);
+        }
+        assert!(m
+            .constraints
+            .iter()
+            .any(|c| c
+                .evaluated
+                .value
+                .terms
+                .iter()
+                .any(|t| t.1.tiles().len() > 1)));
         assert!(m
             .constraints
             .iter()

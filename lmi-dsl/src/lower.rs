@@ -135,8 +135,8 @@ pub(crate) fn strict_weights(value: &Affine) -> Vec<f64> {
             // The diagonal entries inside the tile.
             let lo = t.row0.max(t.col0);
             let hi = (t.row0 + t.m.nrows()).min(t.col0 + t.m.ncols()).min(n);
-            for r in lo..hi {
-                diag[r] = diag[r].max(t.m[(r - t.row0, r - t.col0)].abs());
+            for (r, d) in diag.iter_mut().enumerate().take(hi).skip(lo) {
+                *d = d.max(t.m[(r - t.row0, r - t.col0)].abs());
             }
         }
     }
@@ -202,7 +202,9 @@ fn emit(
                 .filter(|&(i, j, c)| i <= j && c != 0.0)
                 .map(|(i, j, c)| (j, i, c)),
         );
-        upper.sort_unstable_by_key(|&(j, i, _)| (j, i));
+        if m.tiles().len() > 1 {
+            upper.sort_unstable_by_key(|&(j, i, _)| (j, i));
+        }
         for &(j, i, c) in &upper {
             {
                 match &map[*s] {

@@ -101,7 +101,7 @@ pub(crate) struct VarInfo {
 
 impl VarInfo {
     /// The variable as an affine expression: one coefficient per scalar unknown, a 1×1
-    /// tile per entry its basis touches (the deadline is checked about every
+    /// tile per entry its basis touches (one dense tile for a small variable) (the deadline is checked about every
     /// [`CHECK_ENTRIES`](crate::deadline::CHECK_ENTRIES) numbers written).
     pub fn affine(&self, dl: Deadline) -> Result<Affine, LmiError> {
         let every = dl.every(self.rows * self.cols);
@@ -110,6 +110,14 @@ impl VarInfo {
             dl.check_every(k, every, || {
                 format!("forming the coefficients of variable '{}'", self.name)
             })?;
+            if self.rows * self.cols <= crate::affine::DENSE_BELOW {
+                let mut m = Mat::zeros(self.rows, self.cols);
+                for &(i, j, v) in b {
+                    m[(i, j)] += v;
+                }
+                terms.push((self.first + k, crate::affine::Coef::dense(m)));
+                continue;
+            }
             let mut tiles: Vec<crate::affine::Tile> = Vec::with_capacity(b.len());
             for &(i, j, v) in b {
                 match tiles.iter_mut().find(|t| (t.row0, t.col0) == (i, j)) {
