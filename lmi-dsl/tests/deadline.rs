@@ -47,8 +47,8 @@ fn bound(limit: Duration) -> f64 {
 #[test]
 fn a_deadline_stops_the_evaluation_of_a_large_model() {
     // (With the coefficients stored as tiles, 12 constraints of 30 + 90 rows took 6 ms
-    // instead of 0.5–1 s: 100 constraints with 3,240 unknowns each take 0.5–1 s now.)
-    let (n, cols, count) = (80, 10, 100);
+    // instead of 0.5–1 s: 200 constraints with 3,240 unknowns each take 0.8–1.5 s now.)
+    let (n, cols, count) = (80, 10, 200);
     // Without a deadline: the whole evaluation and lowering.
     let t0 = Instant::now();
     let (mut m, _) = model(n, cols, count);
