@@ -184,7 +184,7 @@ pub fn hinf_state_feedback(
             problem: "H∞ state feedback".into(),
             status: sol.status.to_string(),
             stage: None,
-            diagnosis: None,
+            diagnosis: crate::theorem1::no_interior_diagnosis(&model, sol.status),
         });
     }
     let p = sol.value(pv)?.clone();

@@ -82,8 +82,8 @@ pub enum DesignError {
         /// limit passed while assembling a block matrix …"); `None` when the solve ran and
         /// ended with `status`.
         stage: Option<String>,
-        /// Why the solve failed, when the model can tell: for Theorem 2, that its strict LMIs
-        /// have no strictly feasible point ([`no_interior_diagnosis`]); `None` otherwise.
+        /// Why the solve failed, when the model can tell: that its strict LMIs have no
+        /// strictly feasible point ([`no_interior_diagnosis`]); `None` otherwise.
         diagnosis: Option<String>,
     },
     /// A model error (state-space form, polytope evaluation).
@@ -125,7 +125,7 @@ fn not_solved_message(
 pub const NO_INTERIOR_MARGIN: f64 = 1e-6;
 
 /// Why a solve of `model` that ended with `status` (not `optimal` or `reduced_accuracy`)
-/// failed, when its LMIs say so: the feasibility problem of the same LMIs (lmi-dsl's
+/// failed, when its LMIs say so (used by Theorems 1 and 2 and the H∞ design): the feasibility problem of the same LMIs (lmi-dsl's
 /// [`Model::solve_feasibility`]: the largest relative margin `t` with `D F D ⪰ tI` for each
 /// strict LMI `F ≻ 0`, every scalar unknown within its box) is solved, and a margin of at
 /// most [`NO_INTERIOR_MARGIN`] means that the LMIs hold only on the boundary of their
@@ -136,11 +136,13 @@ pub const NO_INTERIOR_MARGIN: f64 = 1e-6;
 /// `None` when the status is `time_limit` (no time is left), when the feasibility problem is
 /// not solved, or when the margin is larger (the failure is then the solver's, or the
 /// objective's).
-pub fn no_interior_diagnosis(model: &mut Model, status: sdp_core::Status) -> Option<String> {
+pub fn no_interior_diagnosis(model: &Model, status: sdp_core::Status) -> Option<String> {
     if status == sdp_core::Status::TimeLimit {
         return None;
     }
-    let sol = model.solve_feasibility().ok()?;
+    // On a copy: the model (kept for re-solves by `Theorem1`) keeps its lowered problem and
+    // its warm start.
+    let sol = model.clone().solve_feasibility().ok()?;
     if !matches!(
         sol.status,
         sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy
@@ -491,7 +493,7 @@ impl Theorem1 {
                 problem: "Theorem 1".into(),
                 status: sol.status.to_string(),
                 stage: None,
-                diagnosis: None,
+                diagnosis: no_interior_diagnosis(&self.model, sol.status),
             });
         }
         let p = sol.value(self.p)?.clone();

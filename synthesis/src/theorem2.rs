@@ -194,7 +194,7 @@ pub fn theorem2(
         sol.status,
         sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy
     ) {
-        let diagnosis = crate::theorem1::no_interior_diagnosis(&mut model, sol.status);
+        let diagnosis = crate::theorem1::no_interior_diagnosis(&model, sol.status);
         return Err(DesignError::NotSolved {
             problem: "Theorem 2".into(),
             status: sol.status.to_string(),

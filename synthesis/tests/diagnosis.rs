@@ -1,6 +1,6 @@
-//! Why a design fails, when its LMIs can say: Theorem 2 of a plant whose LMIs have no
-//! strictly feasible point is reported as such (`theorem1::no_interior_diagnosis`), not only
-//! as the solver's `numerical_error`.
+//! Why a design fails, when its LMIs can say: Theorem 1 or Theorem 2 of a plant whose LMIs
+//! have no strictly feasible point is reported as such (`theorem1::no_interior_diagnosis`),
+//! not only as the solver's `numerical_error`.
 
 use synthesis::design::design_from_str;
 use synthesis::theorem1::{LmiOptions, NO_INTERIOR_MARGIN};
@@ -57,4 +57,35 @@ fn lmis_without_a_strictly_feasible_point_are_named() {
         "{}",
         res.to_text()
     );
+}
+
+/// Theorem 1 of the same plant with its third degree of freedom neither actuated nor coupled
+/// to the others (`B` without its third row, `D` diagonal): an unstable mode no gain can
+/// reach, so the guaranteed-cost LMIs hold only with a singular `P`. The message says so; the
+/// plant with the coupling back is designed.
+#[test]
+fn an_unreachable_unstable_mode_is_named_by_theorem_1() {
+    let coupled_d = "D = [[0.1, -0.004, 0.0], [-0.004, 0.1125, 0.004], [0.0, 0.004, 0.125]]";
+    let b = "B = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]";
+    assert!(VELOCITIES.contains(coupled_d) && VELOCITIES.contains(b));
+    let unreachable = VELOCITIES
+        .replace(
+            coupled_d,
+            "D = [[0.1, 0.0, 0.0], [0.0, 0.1125, 0.0], [0.0, 0.0, 0.125]]",
+        )
+        .replace(b, "B = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]");
+    let Err(e) = design_from_str(&unreachable, &LmiOptions::default()) else {
+        panic!("no gain reaches the third mode");
+    };
+    let e = e.to_string();
+    assert!(e.contains("Theorem 1"), "{e}");
+    assert!(e.contains("no strictly feasible point"), "{e}");
+    assert!(quoted_margin(&e).abs() <= NO_INTERIOR_MARGIN, "{e}");
+    // With only `B`'s third row removed, the damping still couples the third mode to the
+    // actuated ones: Theorem 1 solves (Theorem 2, measuring velocities, then fails as above).
+    let coupled = VELOCITIES.replace(b, "B = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]");
+    let Err(e) = design_from_str(&coupled, &LmiOptions::default()) else {
+        panic!("Theorem 2 still has no design");
+    };
+    assert!(e.to_string().contains("Theorem 2"), "{e}");
 }
