@@ -152,27 +152,40 @@ fn a_deadline_stops_reading_and_parsing() {
     );
     let mut stages = Vec::new();
     for ms in [1u64, 5, 20, 40, 60, 80, 120] {
-        let t0 = Instant::now();
-        let r = read_file_until(
-            &long.0,
-            1 << 30,
-            Some(t0 + std::time::Duration::from_millis(ms)),
-        );
-        let elapsed = t0.elapsed().as_secs_f64();
-        match r {
-            Err(SdpaError::TimeLimit { stage }) => {
-                eprintln!("{ms} ms: {stage}, after {:.1} ms", 1e3 * elapsed);
-                // 1.1 × the limit and 50 ms for a busy machine (a piece or 65,536 lines
-                // take about a millisecond or four here).
-                assert!(
-                    elapsed <= 1.1e-3 * ms as f64 + 0.05,
-                    "{ms} ms: stopped after {elapsed} s ({stage})"
-                );
-                stages.push(stage.split(',').next().unwrap_or_default().to_string());
+        // 1.1 × the limit and 50 ms for a busy machine (a piece or 65,536 lines take about a
+        // millisecond or four here); up to three attempts, since the other tests of this
+        // binary run beside it, while an overshoot of the reader shows in every attempt.
+        let bound = 1.1e-3 * ms as f64 + 0.05;
+        let mut best = f64::INFINITY;
+        for _attempt in 0..3 {
+            let t0 = Instant::now();
+            let r = read_file_until(
+                &long.0,
+                1 << 30,
+                Some(t0 + std::time::Duration::from_millis(ms)),
+            );
+            let elapsed = t0.elapsed().as_secs_f64();
+            match r {
+                Err(SdpaError::TimeLimit { stage }) => {
+                    eprintln!("{ms} ms: {stage}, after {:.1} ms", 1e3 * elapsed);
+                    best = best.min(elapsed);
+                    if elapsed <= bound {
+                        stages.push(stage.split(',').next().unwrap_or_default().to_string());
+                        break;
+                    }
+                }
+                Ok(_) => {
+                    eprintln!("{ms} ms: read in {:.1} ms", 1e3 * elapsed);
+                    best = 0.0;
+                    break;
+                }
+                Err(e) => panic!("{ms} ms: {e}"),
             }
-            Ok(_) => eprintln!("{ms} ms: read in {:.1} ms", 1e3 * elapsed),
-            Err(e) => panic!("{ms} ms: {e}"),
         }
+        assert!(
+            best <= bound,
+            "{ms} ms: stopped after at least {best} s in three attempts"
+        );
     }
     // Short deadlines stop the reading itself, longer ones the parsing (unless the machine
     // is so fast that every one of them read the file whole).

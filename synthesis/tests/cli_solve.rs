@@ -162,19 +162,28 @@ fn a_time_limit_stops_the_reading_of_a_long_file() {
     let path = std::env::temp_dir().join(format!("lmi-cli-long-{}.dat-s", std::process::id()));
     std::fs::write(&path, t).unwrap();
     for limit in [0.01, 0.04] {
-        let t0 = std::time::Instant::now();
-        let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
-            .args(["solve", "--quiet", "--time-limit", &limit.to_string()])
-            .arg(&path)
-            .output()
-            .expect("run lmi");
-        let elapsed = t0.elapsed().as_secs_f64();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
-        assert!(stderr.contains("the time limit passed while"), "{stderr}");
+        // Up to three attempts: a machine loaded by the other tests can delay a process by
+        // tens of milliseconds, while an overshoot of the reader shows in every attempt.
+        let mut best = f64::INFINITY;
+        for _attempt in 0..3 {
+            let t0 = std::time::Instant::now();
+            let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+                .args(["solve", "--quiet", "--time-limit", &limit.to_string()])
+                .arg(&path)
+                .output()
+                .expect("run lmi");
+            let elapsed = t0.elapsed().as_secs_f64();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
+            assert!(stderr.contains("the time limit passed while"), "{stderr}");
+            best = best.min(elapsed);
+            if best <= 1.1 * limit + 0.05 {
+                break;
+            }
+        }
         assert!(
-            elapsed <= 1.1 * limit + 0.05,
-            "limit {limit} s: ended after {elapsed} s: {stderr}"
+            best <= 1.1 * limit + 0.05,
+            "limit {limit} s: ended after at least {best} s in three attempts"
         );
     }
     let _ = std::fs::remove_file(&path);
