@@ -980,11 +980,9 @@ pub(crate) fn run(
         }
     }
     // Double precision stalled above the tolerances: continue in double-double.
-    // From a feasible start, or from a best iterate within END_GAME_START_BELOW.
     let wants_end_game = end_game_available
         && matches!(status, Status::NumericalError | Status::ReducedAccuracy)
-        && iterations < settings.max_iterations
-        && (feasible.is_some() || best_worst.is_some_and(|b| b <= END_GAME_START_BELOW));
+        && iterations < settings.max_iterations;
     // Not when its first iteration (estimated) would end more than 5 % past the limit: the
     // time limit then is what stopped the solve, and the status says so.
     let fits_in_time = settings.time_limit.is_none_or(|t| {
@@ -1364,16 +1362,6 @@ const FEASIBLE_START_INFEASIBILITY: f64 = 1e-8;
 
 /// The largest relative gap of an iterate kept as the end game's feasible start.
 const FEASIBLE_START_GAP: f64 = 1e-4;
-
-/// The largest worst DIMACS measure of the best iterate from which the end game starts when
-/// no feasible start was kept. The end game adds digits where double precision ran out of
-/// them; it does not rescue a double phase that stalled far from the optimum. Measured
-/// 2026-12-21: over 736 end games (the 28 files and 708 renumberings of SDPLIB problems)
-/// the best iterate at the start was within 2.0e-4 (hinf7, renumbering 1), while on the
-/// Theorem 2 SDPs of plants whose LMIs have no interior (`synthesis/tests/diagnosis.rs`)
-/// it was 3.2e-2 to 9.9e-2, and the end game only raised μ before it stalled (4–14
-/// iterations, 2.3 s of a 6.8 s solve at m = 898), the status `numerical_error` either way.
-const END_GAME_START_BELOW: f64 = 1e-2;
 
 /// The largest DIMACS cone measure (errors 2 and 4: the dual's and the primal slack's
 /// smallest eigenvalue below zero, relative) that an `optimal` answer may have.

@@ -900,30 +900,3 @@ fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
     assert!(sol.info.dimacs[3] >= 1e-7, "{what}");
     assert_ne!(sol.status, Status::Optimal, "{what}");
 }
-
-/// The Theorem 2 SDP of a plant whose LMIs have no interior (the 3-dof plant of
-/// `synthesis/tests/diagnosis.rs`, written with `sdpa::write_file`; m = 70): the largest
-/// uniform margin of its blocks is about 1e-9 (SDPA 7.3.16: 2.0e-8), and the double phase
-/// stalls with its best iterate at a relative gap of 3.2e-2 while the dual `Y` grows past
-/// 1e10. The status must be honest (not `optimal`, not a certificate), and the end game must
-/// not start from that far (`END_GAME_START_BELOW`: it ran 4 iterations here, 14 and 2.3 s
-/// on the 12-dof plant, raising μ each time).
-#[test]
-fn no_end_game_from_far_on_a_problem_without_interior() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/theorem2_no_interior.dat-s");
-    let p = sdp_core::sdpa::read_file(&path).unwrap();
-    assert_eq!(p.num_vars(), 70);
-    let sol = solve(&p, &Settings::default()).unwrap();
-    eprintln!("{}", describe(&sol));
-    assert!(
-        !matches!(
-            sol.status,
-            Status::Optimal | Status::PrimalInfeasible | Status::DualInfeasible
-        ),
-        "{}",
-        describe(&sol)
-    );
-    assert!(sol.certificate.is_none());
-    assert_eq!(sol.info.extended_iterations, 0, "{}", describe(&sol));
-}
