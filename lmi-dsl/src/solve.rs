@@ -292,6 +292,36 @@ impl Model {
         self.solve_mode(Mode::Feasibility)
     }
 
+    /// The largest relative margin `t` with which the strict constraints can hold together
+    /// (`D F D ⪰ tI` for each, every scalar unknown within the feasibility box: the problem of
+    /// [`Model::solve_feasibility`]), solved on a copy, so that the model keeps its lowered
+    /// problem and its warm start. `Ok(None)` when the model has no strict constraint or the
+    /// feasibility problem ends neither `optimal` nor `reduced_accuracy`. A margin at the
+    /// solver's tolerance or below means that the constraints have no strictly feasible
+    /// point: they hold only on the boundary, if at all, and an interior-point solve of the
+    /// model itself then stalls (its dual's optimal set is unbounded).
+    ///
+    /// ```
+    /// use lmi_dsl::prelude::*;
+    /// use faer::mat;
+    /// let mut m = Model::new();
+    /// let p = m.sym("P", 2);
+    /// m.add("P > 0", lmi!{ p > 0 })?;
+    /// // A rotation: AᵀP + PA ≺ 0 has no solution, AᵀP + PA = 0 with P = I is the boundary.
+    /// let a = mat![[0.0, 1.0], [-1.0, 0.0]];
+    /// m.add("Lyapunov", lmi!{ sm(a.t() * p) < 0 })?;
+    /// let t = m.largest_strict_margin()?.expect("solved");
+    /// assert!(t.abs() < 1e-6, "{t}");
+    /// # Ok::<(), lmi_dsl::LmiError>(())
+    /// ```
+    pub fn largest_strict_margin(&self) -> Result<Option<f64>, LmiError> {
+        let sol = self.clone().solve_feasibility()?;
+        Ok(match sol.status {
+            Status::Optimal | Status::ReducedAccuracy => sol.feasibility_margin,
+            _ => None,
+        })
+    }
+
     /// The solver settings for a solve that starts now: the model's, with the time limit
     /// shortened to what is left before the deadline ([`Model::set_deadline`]).
     fn settings_now(&self) -> Result<sdp_core::Settings, LmiError> {

@@ -161,3 +161,29 @@ fn the_margin_weights_are_the_diagonal_scale_of_the_constraint() {
     );
     assert!(sol.report().contains("scaled"), "{sol}");
 }
+
+/// `Model::largest_strict_margin`: positive for the stable `A` above, about zero for a rotation
+/// (`AᵀP + PA ≺ 0` has no solution, `P = I` makes it zero: the boundary), and, being solved on
+/// a copy, it leaves the model's lowering and its answer as they were.
+#[test]
+fn the_largest_strict_margin_tells_an_interior_from_none() {
+    let lyapunov = |a: Mat<f64>| {
+        let mut m = Model::new();
+        let p = m.sym("P", a.nrows());
+        m.add("P > 0", lmi! { p > 0 }).unwrap();
+        m.add("Lyapunov", lmi! { sm(a.t() * p) < 0 }).unwrap();
+        m.minimize(tr(p)).unwrap();
+        m
+    };
+    let mut stable = lyapunov(a());
+    let before = stable.solve().unwrap();
+    let lowerings = stable.lowerings();
+    let t = stable.largest_strict_margin().unwrap().expect("solved");
+    assert!(t > 1e-3, "stable A: margin {t}");
+    assert_eq!(stable.lowerings(), lowerings);
+    let after = stable.solve().unwrap();
+    assert_eq!(before.sdp.x, after.sdp.x);
+    let rotation = lyapunov(mat![[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]);
+    let t = rotation.largest_strict_margin().unwrap().expect("solved");
+    assert!(t.abs() <= 1e-6, "rotation: margin {t}");
+}

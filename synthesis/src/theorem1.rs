@@ -125,9 +125,10 @@ fn not_solved_message(
 pub const NO_INTERIOR_MARGIN: f64 = 1e-6;
 
 /// Why a solve of `model` that ended with `status` (not `optimal` or `reduced_accuracy`)
-/// failed, when its LMIs say so (used by Theorems 1 and 2 and the H∞ design): the feasibility problem of the same LMIs (lmi-dsl's
-/// [`Model::solve_feasibility`]: the largest relative margin `t` with `D F D ⪰ tI` for each
-/// strict LMI `F ≻ 0`, every scalar unknown within its box) is solved, and a margin of at
+/// failed, when its LMIs say so (used by Theorems 1 and 2 and the H∞ design): the feasibility
+/// problem of the same LMIs (lmi-dsl's [`Model::largest_strict_margin`]: the largest
+/// relative margin `t` with `D F D ⪰ tI` for each strict LMI `F ≻ 0`, every scalar unknown
+/// within its box) is solved, and a margin of at
 /// most [`NO_INTERIOR_MARGIN`] means that the LMIs hold only on the boundary of their
 /// feasible set, if at all. Such a problem has no interior: the dual's optimal set is
 /// unbounded and interior-point methods stall on it (measured 2026-12-21 on Theorem 2 of a
@@ -140,16 +141,8 @@ pub fn no_interior_diagnosis(model: &Model, status: sdp_core::Status) -> Option<
     if status == sdp_core::Status::TimeLimit {
         return None;
     }
-    // On a copy: the model (kept for re-solves by `Theorem1`) keeps its lowered problem and
-    // its warm start.
-    let sol = model.clone().solve_feasibility().ok()?;
-    if !matches!(
-        sol.status,
-        sdp_core::Status::Optimal | sdp_core::Status::ReducedAccuracy
-    ) {
-        return None;
-    }
-    let t = sol.feasibility_margin?;
+    // (On a copy: `Theorem1` keeps its model for re-solves.)
+    let t = model.largest_strict_margin().ok()??;
     (t <= NO_INTERIOR_MARGIN).then(|| {
         format!(
             "its strict LMIs have no strictly feasible point: the largest relative margin \
