@@ -301,9 +301,93 @@ fn any_below<const L: usize>(d: &[f64], e: &[f64], scale: f64, xs: [f64; L]) -> 
     negative.map(|c| c > 0)
 }
 
+/// Runs `f` in code compiled for the widest vector unit the CPU has: AVX-512F, AVX2, or the
+/// build's baseline (SSE2 on x86-64).
+///
+/// The crate is compiled for the baseline, so its own loops (the `αx + y` column updates of
+/// the Schur assembly, say) run two lanes wide even where faer's kernels, which choose
+/// their instructions at run time, run eight. A loop inlined into `f` is compiled here
+/// with the wider instructions. Nothing is reassociated and no multiply-add is fused
+/// (neither feature set includes FMA), so the results are the baseline's to the bit.
+/// Measured 2026-12-21 (AMD EPYC Zen 5, 2-core KVM) with the whole crate built for
+/// x86-64-v3: infp1, infd1, gpp100 and control2 −20 to −25 % process time, control5 −28 %,
+/// all 26 SDPLIB answers identical to the bit; the Schur assembly's column updates were
+/// most of that gain.
+#[inline(always)]
+pub(crate) fn vectorized<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { vectorized_avx512(f) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { vectorized_avx2(f) };
+        }
+    }
+    f()
+}
+
+/// [`vectorized`] with AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn vectorized_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+/// [`vectorized`] with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn vectorized_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+/// `y += a x`, element by element (the same roundings in any vector width).
+#[inline(always)]
+pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (t, &v) in y.iter_mut().zip(x) {
+        *t += a * v;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The wide code of [`vectorized`] rounds as the baseline does: `y + a·x` with one
+    /// rounding for the product and one for the sum (no fused multiply-add), on lengths
+    /// around the vector widths and values whose fused and unfused results differ.
+    #[test]
+    fn vectorized_axpy_rounds_as_the_baseline() {
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut fused_differs = 0;
+        for n in [1, 2, 3, 7, 8, 9, 15, 16, 17, 31, 64, 100] {
+            let x: Vec<f64> = (0..n).map(|_| next()).collect();
+            let y0: Vec<f64> = (0..n).map(|_| next()).collect();
+            let a = next() * 3.0;
+            let mut y = y0.clone();
+            vectorized(
+                #[inline(always)]
+                || axpy(&mut y, a, &x),
+            );
+            for k in 0..n {
+                // Rounded separately, through opaque values so nothing is fused.
+                let p = std::hint::black_box(a) * std::hint::black_box(x[k]);
+                let want = std::hint::black_box(p) + y0[k];
+                assert_eq!(y[k].to_bits(), want.to_bits(), "n = {n}, entry {k}");
+                fused_differs += usize::from(a.mul_add(x[k], y0[k]) != want);
+            }
+        }
+        // The data tell a fused result from an unfused one.
+        assert!(fused_differs > 10, "{fused_differs}");
+    }
 
     #[test]
     fn min_eigenvalue_matches_full_decomposition() {

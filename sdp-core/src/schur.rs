@@ -3,6 +3,7 @@
 //! F1 batched per block as one matrix product; small blocks with many constraints whole,
 //! `Âᵀ K Â` (sequentially: they are small); diagonal blocks as `AᵀDA`.
 
+use crate::linalg;
 use crate::solution::BlockValue;
 use crate::stdform::{BlockData, ConstraintBlock, Formula, StdForm, Svec};
 use faer::linalg::matmul::matmul;
@@ -328,7 +329,6 @@ fn dense_g<'b>(
 ) -> &'b Mat<f64> {
     if let Some(cv) = &cj.cover {
         let r = cv.rows.len();
-        let n = x.nrows();
         let mut left = buf.xr.as_mut().subcols_mut(0, 2 * r);
         let mut right = buf.tt.as_mut().subcols_mut(0, 2 * r);
         // Only the accumulated halves need zeros: X[:, R] and W[:, R] are copied in.
@@ -337,23 +337,23 @@ fn dense_g<'b>(
         for (kk, &k) in cv.rows.iter().enumerate() {
             left.rb_mut().col_mut(kk).copy_from(x.col(k));
             right.rb_mut().col_mut(r + kk).copy_from(w.col(k));
-            // Column kk of (Aⱼ W)[R, :]ᵀ = Σ v W[:, c] over row R[kk]'s nonzeros.
-            let mut col = right.rb_mut().col_mut(kk);
-            for &(_, c, v) in &cv.part[cv.row_start[kk]..cv.row_start[kk + 1]] {
-                let wc = w.col(c);
-                for q in 0..n {
-                    col[q] += v * wc[q];
+        }
+        linalg::vectorized(
+            #[inline(always)]
+            || {
+                for kk in 0..r {
+                    // Column kk of (Aⱼ W)[R, :]ᵀ = Σ v W[:, c] over row R[kk]'s nonzeros.
+                    let col = col_slice_mut(right.rb_mut(), kk);
+                    for &(_, c, v) in &cv.part[cv.row_start[kk]..cv.row_start[kk + 1]] {
+                        linalg::axpy(col, v, col_slice(w, c));
+                    }
                 }
-            }
-        }
-        // (X B)[:, k] = Σ v X[:, a] over B's entries (a, k, v).
-        for &(a, kk, v) in &cv.rest {
-            let xa = x.col(a);
-            let mut col = left.rb_mut().col_mut(r + kk);
-            for q in 0..n {
-                col[q] += v * xa[q];
-            }
-        }
+                // (X B)[:, k] = Σ v X[:, a] over B's entries (a, k, v).
+                for &(a, kk, v) in &cv.rest {
+                    linalg::axpy(col_slice_mut(left.rb_mut(), r + kk), v, col_slice(x, a));
+                }
+            },
+        );
         matmul(
             buf.g.as_mut(),
             Accum::Replace,
@@ -491,19 +491,39 @@ const SPARSE_SHORT: usize = 8;
 
 /// `Tᵀ` (`n×r`, written over `tt`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
 fn rows_times_into(cj: &ConstraintBlock, w: MatRef<'_, f64>, mut tt: faer::MatMut<'_, f64>) {
-    let n = w.nrows();
     let r = cj.rows.len();
     tt.fill(0.0);
-    for kk in 0..r {
-        let mut col = tt.rb_mut().col_mut(kk);
-        for &(_, c, v) in &cj.full[cj.row_start[kk]..cj.row_start[kk + 1]] {
-            // column kk of Tᵀ += v · W[:, c]  (W symmetric)
-            let wc = w.col(c);
-            for q in 0..n {
-                col[q] += v * wc[q];
+    linalg::vectorized(
+        #[inline(always)]
+        || {
+            for kk in 0..r {
+                let col = col_slice_mut(tt.rb_mut(), kk);
+                for &(_, c, v) in &cj.full[cj.row_start[kk]..cj.row_start[kk + 1]] {
+                    // column kk of Tᵀ += v · W[:, c]  (W symmetric)
+                    linalg::axpy(col, v, col_slice(w, c));
+                }
             }
-        }
-    }
+        },
+    );
+}
+
+/// Column `j` of a matrix whose columns are contiguous (faer's `Mat` and its column
+/// ranges), as a slice.
+#[inline(always)]
+fn col_slice<'a>(a: MatRef<'a, f64>, j: usize) -> &'a [f64] {
+    a.col(j)
+        .try_as_col_major()
+        .expect("contiguous columns")
+        .as_slice()
+}
+
+/// [`col_slice`], mutable.
+#[inline(always)]
+fn col_slice_mut<'a>(a: faer::MatMut<'a, f64>, j: usize) -> &'a mut [f64] {
+    a.col_mut(j)
+        .try_as_col_major_mut()
+        .expect("contiguous columns")
+        .as_slice_mut()
 }
 
 /// Contributions of column `j` in a diagonal block: `Σ_k Aᵢ[k] Aⱼ[k] x_k / z_k`.

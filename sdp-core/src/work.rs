@@ -58,36 +58,42 @@ pub(crate) fn scale_sub_into(
     b: &[BlockValue],
     c: Option<&[BlockValue]>,
 ) {
-    for (k, (d, v)) in dst.iter_mut().zip(w).enumerate() {
-        match (d, v, &b[k], c.map(|c| &c[k])) {
-            (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r), t) => {
-                let t = t.map(|t| match t {
-                    BlockValue::Dense(t) => t,
-                    BlockValue::Diag(_) => unreachable!("same structure"),
-                });
-                for j in 0..p.ncols() {
-                    scale_sub_slices(
-                        p.col_as_slice_mut(j),
-                        s,
-                        q.col_as_slice(j),
-                        r.col_as_slice(j),
-                        t.map(|t| t.col_as_slice(j)),
-                    );
+    crate::linalg::vectorized(
+        #[inline(always)]
+        || {
+            for (k, (d, v)) in dst.iter_mut().zip(w).enumerate() {
+                match (d, v, &b[k], c.map(|c| &c[k])) {
+                    (BlockValue::Dense(p), BlockValue::Dense(q), BlockValue::Dense(r), t) => {
+                        let t = t.map(|t| match t {
+                            BlockValue::Dense(t) => t,
+                            BlockValue::Diag(_) => unreachable!("same structure"),
+                        });
+                        for j in 0..p.ncols() {
+                            scale_sub_slices(
+                                p.col_as_slice_mut(j),
+                                s,
+                                q.col_as_slice(j),
+                                r.col_as_slice(j),
+                                t.map(|t| t.col_as_slice(j)),
+                            );
+                        }
+                    }
+                    (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), t) => {
+                        let t = t.map(|t| match t {
+                            BlockValue::Diag(t) => &t[..],
+                            BlockValue::Dense(_) => unreachable!("same structure"),
+                        });
+                        scale_sub_slices(p, s, q, r, t);
+                    }
+                    _ => unreachable!("same structure"),
                 }
             }
-            (BlockValue::Diag(p), BlockValue::Diag(q), BlockValue::Diag(r), t) => {
-                let t = t.map(|t| match t {
-                    BlockValue::Diag(t) => &t[..],
-                    BlockValue::Dense(_) => unreachable!("same structure"),
-                });
-                scale_sub_slices(p, s, q, r, t);
-            }
-            _ => unreachable!("same structure"),
-        }
-    }
+        },
+    )
 }
 
 /// [`scale_sub_into`] on one column (or diagonal): `x = s·y − z − u`, in that order.
+#[inline(always)]
 fn scale_sub_slices(x: &mut [f64], s: f64, y: &[f64], z: &[f64], u: Option<&[f64]>) {
     match u {
         None => {
@@ -114,15 +120,22 @@ pub(crate) fn sub_into(dst: &mut [BlockValue], a: &[BlockValue], b: &[BlockValue
 
 /// `a += alpha·b`.
 pub(crate) fn axpy_in_place(a: &mut [BlockValue], alpha: f64, b: &[BlockValue]) {
-    for (u, v) in a.iter_mut().zip(b) {
-        match (u, v) {
-            (BlockValue::Dense(p), BlockValue::Dense(q)) => zip_cols(p, q, |x, y| *x += alpha * y),
-            (BlockValue::Diag(p), BlockValue::Diag(q)) => {
-                p.iter_mut().zip(q).for_each(|(x, y)| *x += alpha * y)
+    crate::linalg::vectorized(
+        #[inline(always)]
+        || {
+            for (u, v) in a.iter_mut().zip(b) {
+                match (u, v) {
+                    (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                        zip_cols(p, q, |x, y| *x += alpha * y)
+                    }
+                    (BlockValue::Diag(p), BlockValue::Diag(q)) => {
+                        p.iter_mut().zip(q).for_each(|(x, y)| *x += alpha * y)
+                    }
+                    _ => unreachable!("same structure"),
+                }
             }
-            _ => unreachable!("same structure"),
-        }
-    }
+        },
+    )
 }
 
 /// `out = a + alpha·b`.
@@ -131,6 +144,7 @@ pub(crate) fn axpy_into(out: &mut [BlockValue], a: &[BlockValue], alpha: f64, b:
     axpy_in_place(out, alpha, b);
 }
 
+#[inline(always)]
 fn zip_cols(p: &mut Mat<f64>, q: &Mat<f64>, f: impl Fn(&mut f64, f64)) {
     for j in 0..p.ncols() {
         p.col_as_slice_mut(j)
@@ -305,75 +319,88 @@ impl OrderScratch {
 
 /// `out = 𝒜*(y) = Σ yᵢ Aᵢ`.
 pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
-    for (blk, bd) in sf.blocks.iter().enumerate() {
-        let target = &mut out[blk];
-        match target {
-            BlockValue::Dense(g) => g.fill(0.0),
-            BlockValue::Diag(d) => d.iter_mut().for_each(|v| *v = 0.0),
-        }
-        for cb in &bd.cons {
-            let yi = y[cb.var];
-            if yi == 0.0 {
-                continue;
-            }
-            match target {
-                BlockValue::Dense(g) => {
-                    for &(a, b, v) in &cb.upper {
-                        g[(a, b)] += yi * v;
-                        if a != b {
-                            g[(b, a)] += yi * v;
+    crate::linalg::vectorized(
+        #[inline(always)]
+        || {
+            for (blk, bd) in sf.blocks.iter().enumerate() {
+                let target = &mut out[blk];
+                match target {
+                    BlockValue::Dense(g) => g.fill(0.0),
+                    BlockValue::Diag(d) => d.iter_mut().for_each(|v| *v = 0.0),
+                }
+                for cb in &bd.cons {
+                    let yi = y[cb.var];
+                    if yi == 0.0 {
+                        continue;
+                    }
+                    match target {
+                        BlockValue::Dense(g) => {
+                            for &(a, b, v) in &cb.upper {
+                                g[(a, b)] += yi * v;
+                                if a != b {
+                                    g[(b, a)] += yi * v;
+                                }
+                            }
+                        }
+                        BlockValue::Diag(d) => {
+                            for &(a, _, v) in &cb.upper {
+                                d[a] += yi * v;
+                            }
                         }
                     }
                 }
-                BlockValue::Diag(d) => {
-                    for &(a, _, v) in &cb.upper {
-                        d[a] += yi * v;
-                    }
-                }
             }
-        }
-    }
+        },
+    )
 }
 
 /// `out = 𝒜(H)`, `out[i] = ⟨Aᵢ, H⟩` (for a dense `H`, its symmetric part).
 pub(crate) fn op_a_into(sf: &StdForm, h: &[BlockValue], out: &mut [f64]) {
-    // Every entry (a, b) of a constraint's block lies inside the block (checked when the
-    // problem was built); the blocks of `h` must have the standard form's orders, checked
-    // here once so that the sums can read the entries without a bounds check each.
-    assert!(
-        h.len() == sf.blocks.len()
-            && h.iter().zip(&sf.blocks).all(|(g, bd)| match g {
-                BlockValue::Dense(g) => g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
-                BlockValue::Diag(d) => d.len() == bd.block.dim(),
-            }),
-        "op_a_into: blocks of the wrong order"
-    );
-    for (i, o) in out.iter_mut().enumerate().take(sf.m) {
-        *o = sf.var_blocks[i]
-            .iter()
-            .map(|&(blk, idx)| {
-                let cb = &sf.blocks[blk].cons[idx];
-                match &h[blk] {
-                    BlockValue::Dense(g) => {
-                        let g = g.as_ref();
-                        // SAFETY: a, b < the block's order = g's (asserted above).
-                        let at = |a: usize, b: usize| unsafe { *g.get_unchecked(a, b) };
-                        cb.upper
-                            .iter()
-                            .map(|&(a, b, v)| {
-                                if a == b {
-                                    v * at(a, a)
-                                } else {
-                                    v * (at(a, b) + at(b, a))
-                                }
-                            })
-                            .sum::<f64>()
-                    }
-                    BlockValue::Diag(d) => cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>(),
-                }
-            })
-            .sum();
-    }
+    crate::linalg::vectorized(
+        #[inline(always)]
+        || {
+            // Every entry (a, b) of a constraint's block lies inside the block (checked when the
+            // problem was built); the blocks of `h` must have the standard form's orders, checked
+            // here once so that the sums can read the entries without a bounds check each.
+            assert!(
+                h.len() == sf.blocks.len()
+                    && h.iter().zip(&sf.blocks).all(|(g, bd)| match g {
+                        BlockValue::Dense(g) =>
+                            g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
+                        BlockValue::Diag(d) => d.len() == bd.block.dim(),
+                    }),
+                "op_a_into: blocks of the wrong order"
+            );
+            for (i, o) in out.iter_mut().enumerate().take(sf.m) {
+                *o = sf.var_blocks[i]
+                    .iter()
+                    .map(|&(blk, idx)| {
+                        let cb = &sf.blocks[blk].cons[idx];
+                        match &h[blk] {
+                            BlockValue::Dense(g) => {
+                                let g = g.as_ref();
+                                // SAFETY: a, b < the block's order = g's (asserted above).
+                                let at = |a: usize, b: usize| unsafe { *g.get_unchecked(a, b) };
+                                cb.upper
+                                    .iter()
+                                    .map(|&(a, b, v)| {
+                                        if a == b {
+                                            v * at(a, a)
+                                        } else {
+                                            v * (at(a, b) + at(b, a))
+                                        }
+                                    })
+                                    .sum::<f64>()
+                            }
+                            BlockValue::Diag(d) => {
+                                cb.upper.iter().map(|&(a, _, v)| v * d[a]).sum::<f64>()
+                            }
+                        }
+                    })
+                    .sum();
+            }
+        },
+    )
 }
 
 /// Scratch of one solve: the largest faer stack any block kernel needs, and two dense
@@ -623,16 +650,21 @@ pub(crate) fn max_step(
                 // direction with a NaN or an infinity goes on to the eigenvalue (NaN: no step).
                 let direction_finite = all_finite(dm);
                 if alpha.is_finite() && direction_finite {
-                    for j in 0..n {
-                        let (wc, ac, dc) = (
-                            w.col_as_slice_mut(j),
-                            am.col_as_slice(j),
-                            dm.col_as_slice(j),
-                        );
-                        for i in j..n {
-                            wc[i] = ac[i] + alpha * dc[i];
-                        }
-                    }
+                    crate::linalg::vectorized(
+                        #[inline(always)]
+                        || {
+                            for j in 0..n {
+                                let (wc, ac, dc) = (
+                                    w.col_as_slice_mut(j),
+                                    am.col_as_slice(j),
+                                    dm.col_as_slice(j),
+                                );
+                                for i in j..n {
+                                    wc[i] = ac[i] + alpha * dc[i];
+                                }
+                            }
+                        },
+                    );
                     if llt::factor::cholesky_in_place(
                         w.as_mut(),
                         Default::default(),
