@@ -92,31 +92,36 @@ pub(crate) fn min_eigenvalue_below(a: MatRef<'_, f64>, threshold: f64) -> Option
 /// before 2026-12-21. Eight lanes of `v · 0` summed (NaN for a NaN or an infinity, else 0),
 /// which vectorises, per contiguous column.
 pub(crate) fn lower_is_finite(a: MatRef<'_, f64>) -> bool {
-    let n = a.nrows().min(a.ncols());
-    let mut lanes = [0.0f64; 8];
-    for j in 0..n {
-        let col = a.col(j);
-        match col.try_as_col_major() {
-            Some(c) => {
-                let c = &c.as_slice()[j..];
-                let mut chunks = c.chunks_exact(8);
-                for ch in &mut chunks {
-                    for (l, v) in lanes.iter_mut().zip(ch) {
-                        *l += v * 0.0;
+    vectorized(
+        #[inline(always)]
+        || {
+            let n = a.nrows().min(a.ncols());
+            let mut lanes = [0.0f64; 8];
+            for j in 0..n {
+                let col = a.col(j);
+                match col.try_as_col_major() {
+                    Some(c) => {
+                        let c = &c.as_slice()[j..];
+                        let mut chunks = c.chunks_exact(8);
+                        for ch in &mut chunks {
+                            for (l, v) in lanes.iter_mut().zip(ch) {
+                                *l += v * 0.0;
+                            }
+                        }
+                        for v in chunks.remainder() {
+                            lanes[0] += v * 0.0;
+                        }
+                    }
+                    None => {
+                        for i in j..a.nrows() {
+                            lanes[0] += a[(i, j)] * 0.0;
+                        }
                     }
                 }
-                for v in chunks.remainder() {
-                    lanes[0] += v * 0.0;
-                }
             }
-            None => {
-                for i in j..a.nrows() {
-                    lanes[0] += a[(i, j)] * 0.0;
-                }
-            }
-        }
-    }
-    lanes.iter().sum::<f64>() == 0.0
+            lanes.iter().sum::<f64>() == 0.0
+        },
+    )
 }
 
 /// The smallest eigenvalue of the symmetric `[a b; b c]` (finite entries), in closed form

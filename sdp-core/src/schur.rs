@@ -26,19 +26,7 @@ pub(crate) fn assemble(
     scratch: &mut Scratch,
 ) {
     let m = sf.m;
-    let column = |j: usize, col: &mut [f64], tt: &mut Mat<f64>| {
-        col.fill(0.0);
-        for &(blk, idx) in &sf.var_blocks[j] {
-            let bd = &sf.blocks[blk];
-            match (&x[blk], &w[blk]) {
-                (BlockValue::Dense(xb), BlockValue::Dense(wb)) => {
-                    psd_column(bd, idx, xb, wb, tt, col)
-                }
-                (BlockValue::Diag(xb), BlockValue::Diag(wb)) => diag_column(bd, idx, xb, wb, col),
-                _ => unreachable!("block kinds agree"),
-            }
-        }
-    };
+    let column = |j: usize, col: &mut [f64], tt: &mut Mat<f64>| column_into(sf, x, w, j, col, tt);
     // The `Tᵀ` of F2 columns (`n×r` at most).
     let (tt_rows, tt_cols) = sf
         .blocks
@@ -63,7 +51,10 @@ pub(crate) fn assemble(
                         .col_mut(0)
                         .try_as_col_major_mut()
                         .expect("contiguous");
-                    column(j, col.as_slice_mut(), tt);
+                    linalg::vectorized(
+                        #[inline(always)]
+                        || column(j, col.as_slice_mut(), tt),
+                    );
                 },
             );
     } else {
@@ -71,9 +62,14 @@ pub(crate) fn assemble(
             Some(t) if (t.nrows(), t.ncols()) == (tt_rows, tt_cols) => t,
             slot => slot.insert(Mat::zeros(tt_rows, tt_cols)),
         };
-        for j in 0..m {
-            column(j, mat.col_as_slice_mut(j), tt);
-        }
+        linalg::vectorized(
+            #[inline(always)]
+            || {
+                for j in 0..m {
+                    column(j, mat.col_as_slice_mut(j), tt);
+                }
+            },
+        );
     }
     if scratch.f1.len() != sf.blocks.len() {
         scratch.f1 = (0..sf.blocks.len()).map(|_| None).collect();
@@ -106,6 +102,28 @@ pub(crate) fn assemble(
             let v = mat[(i, j)] + mat[(j, i)];
             mat[(i, j)] = v;
             mat[(j, i)] = v;
+        }
+    }
+}
+
+/// Column `j` of the lower triangle of `M` (see [`assemble`]) from the F2 and F3 blocks and
+/// the diagonal blocks (F1 and whole blocks are added apart).
+#[inline(always)]
+fn column_into(
+    sf: &StdForm,
+    x: &[BlockValue],
+    w: &[BlockValue],
+    j: usize,
+    col: &mut [f64],
+    tt: &mut Mat<f64>,
+) {
+    col.fill(0.0);
+    for &(blk, idx) in &sf.var_blocks[j] {
+        let bd = &sf.blocks[blk];
+        match (&x[blk], &w[blk]) {
+            (BlockValue::Dense(xb), BlockValue::Dense(wb)) => psd_column(bd, idx, xb, wb, tt, col),
+            (BlockValue::Diag(xb), BlockValue::Diag(wb)) => diag_column(bd, idx, xb, wb, col),
+            _ => unreachable!("block kinds agree"),
         }
     }
 }
@@ -383,6 +401,7 @@ fn dense_g<'b>(
 }
 
 /// Contributions of column `j = bd.cons[idx].var` in a dense block.
+#[inline(always)]
 fn psd_column(
     bd: &BlockData,
     idx: usize,
@@ -527,6 +546,7 @@ fn col_slice_mut<'a>(a: faer::MatMut<'a, f64>, j: usize) -> &'a mut [f64] {
 }
 
 /// Contributions of column `j` in a diagonal block: `Σ_k Aᵢ[k] Aⱼ[k] x_k / z_k`.
+#[inline(always)]
 fn diag_column(bd: &BlockData, idx: usize, x: &[f64], w: &[f64], col: &mut [f64]) {
     let cj = &bd.cons[idx];
     let j = cj.var;
