@@ -40,10 +40,11 @@ pub enum ErrorKind {
     TooLarge,
     /// The model's deadline ([`Model::set_deadline`](crate::Model::set_deadline)) passed
     /// before the work was done: while a constraint or the objective was evaluated and
-    /// checked, while the model was lowered, or before the SDP solve could start. The
-    /// message names the stage (e.g. "constraint 'cost\[3\]': the time limit passed while
-    /// lowering it to SDP entries"). A solve that reaches the deadline is not an error but
-    /// the status `time_limit` of its [`LmiSolution`](crate::LmiSolution).
+    /// checked, while the model was lowered, before the SDP solve could start, or in the
+    /// solver's own set-up before it had a starting point ([`sdp_core::SolveError::TimeLimit`]).
+    /// The message names the stage (e.g. "constraint 'cost\[3\]': the time limit passed while
+    /// lowering it to SDP entries"). A solve that reaches the deadline with an iterate is not
+    /// an error but the status `time_limit` of its [`LmiSolution`](crate::LmiSolution).
     TimeLimit,
 }
 
@@ -172,7 +173,14 @@ impl std::error::Error for LmiError {}
 
 impl From<sdp_core::SolveError> for LmiError {
     fn from(e: sdp_core::SolveError) -> Self {
-        LmiError::new(ErrorKind::Solver, format!("the SDP solver failed: {e}"))
+        match e {
+            // The limit passed in the solver's set-up: no answer, as when it passes in the
+            // lowering.
+            sdp_core::SolveError::TimeLimit { .. } => {
+                LmiError::new(ErrorKind::TimeLimit, format!("the SDP solver: {e}"))
+            }
+            _ => LmiError::new(ErrorKind::Solver, format!("the SDP solver failed: {e}")),
+        }
     }
 }
 
@@ -188,4 +196,27 @@ impl From<sdp_core::ProblemError> for LmiError {
 /// Formats a size as `r×c`.
 pub(crate) fn sz(r: usize, c: usize) -> String {
     format!("{r}×{c}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The solver's set-up stopped by the limit is a time limit, not a solver failure, and
+    /// its message names the stage.
+    #[test]
+    fn a_solver_time_limit_is_a_time_limit_error() {
+        let e = LmiError::from(sdp_core::SolveError::TimeLimit {
+            stage: "building the standard form",
+            seconds: 0.25,
+        });
+        assert_eq!(e.kind(), ErrorKind::TimeLimit);
+        assert!(
+            e.to_string()
+                .contains("the time limit passed while building the standard form"),
+            "{e}"
+        );
+        let other = LmiError::from(sdp_core::SolveError::StructureChanged);
+        assert_eq!(other.kind(), ErrorKind::Solver);
+    }
 }

@@ -162,6 +162,18 @@ pub enum SolveError {
         /// What does not fit, with the block and the sizes.
         what: String,
     },
+    /// The time limit ([`crate::Settings::time_limit`]) passed in the set-up, before there
+    /// was a starting point to return within 10 % of it: there is no answer. (Once the
+    /// starting point exists, a limit ends the solve with [`crate::Status::TimeLimit`] and
+    /// the last iterate instead.)
+    #[error("the time limit passed while {stage}, after {seconds:.3} s; no answer")]
+    TimeLimit {
+        /// What the set-up was doing: "equilibrating the data", "building the standard
+        /// form", "testing the constraints' independence" or "forming the starting point".
+        stage: &'static str,
+        /// Seconds since the solve began.
+        seconds: f64,
+    },
 }
 
 /// An error reading or writing an SDPA sparse file (`.dat-s`); see [`crate::sdpa`].

@@ -2,6 +2,8 @@
 //! direction and Mehrotra's predictor-corrector, on the standard form of
 //! [`crate::stdform`].
 
+use crate::clock::{drop_later, Clock};
+use crate::error::SolveError;
 use crate::problem::{Block, Problem};
 use crate::refine;
 use crate::scaling::Scaling;
@@ -44,17 +46,40 @@ fn zeros(sf: &StdForm) -> Blocks {
     BlockMatrix::zeros(&sf.blocks.iter().map(|b| b.block).collect::<Vec<_>>()).blocks
 }
 
-fn identity(sf: &StdForm, scale: &[f64]) -> Blocks {
-    sf.blocks
-        .iter()
-        .zip(scale)
-        .map(|(b, &s)| match b.block {
+/// `sᵢ I` in every block `i`, or `None` as soon as `clock` has passed (read once per
+/// block).
+fn identity_until(sf: &StdForm, scale: &[f64], clock: &mut Clock) -> Option<Blocks> {
+    let mut out = Vec::with_capacity(sf.blocks.len());
+    for (b, &s) in sf.blocks.iter().zip(scale) {
+        if clock.passed() {
+            return None;
+        }
+        out.push(match b.block {
             Block::Psd(n) => {
                 BlockValue::Dense(Mat::from_fn(n, n, |i, j| if i == j { s } else { 0.0 }))
             }
             Block::Diag(n) => BlockValue::Diag(vec![s; n]),
-        })
-        .collect()
+        });
+    }
+    Some(out)
+}
+
+/// `C` (the standard form's `c` lists) as blocks, or `None` as soon as `clock` has passed
+/// (read once per block).
+fn c_blocks_until(sf: &StdForm, clock: &mut Clock) -> Option<Blocks> {
+    let mut out = Vec::with_capacity(sf.blocks.len());
+    for bd in &sf.blocks {
+        if clock.passed() {
+            return None;
+        }
+        let mut b = match bd.block {
+            Block::Psd(n) => BlockValue::Dense(Mat::zeros(n, n)),
+            Block::Diag(n) => BlockValue::Diag(vec![0.0; n]),
+        };
+        add_sparse(&mut b, &bd.c, 1.0);
+        out.push(b);
+    }
+    Some(out)
 }
 
 fn inner(a: &[BlockValue], b: &[BlockValue]) -> f64 {
@@ -342,34 +367,58 @@ fn prepared<'c>(
 }
 
 /// Runs the method on `problem`, with the set-up kept by `cache` if there is one.
+///
+/// Errors with [`SolveError::TimeLimit`] when the time limit passes before the starting
+/// point could be returned as the answer (see [`crate::clock`]).
 pub(crate) fn run(
     problem: &Problem,
     settings: &Settings,
     start_from: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
-) -> Solution {
+) -> Result<Solution, SolveError> {
     let start = Instant::now();
+    // A limit beyond what an `Instant` can hold (1e300 s, +∞) is no deadline.
+    let mut clock = Clock::new(settings.time_limit.and_then(|t| {
+        std::time::Duration::try_from_secs_f64(t)
+            .ok()
+            .and_then(|d| start.checked_add(d))
+    }));
+    let out_of_time = |stage: &'static str| SolveError::TimeLimit {
+        stage,
+        seconds: start.elapsed().as_secs_f64(),
+    };
     let sc = if settings.scaling {
-        Scaling::equilibrate(problem)
+        Scaling::equilibrate_until(problem, &mut clock).ok_or_else(|| out_of_time(STAGE_SCALING))?
     } else {
         Scaling::identity(problem)
     };
-    let built;
+    // What the set-up builds is freed on another thread when the limit stops it
+    // (`clock::drop_later`).
+    let mut built: Option<StdForm> = None;
     let (sf, gram_plan) = match cache {
         Some(cache) => prepared(cache, problem, &sc),
-        None => {
-            built = StdForm::new(problem, &sc);
-            (&built, None)
-        }
+        None => match StdForm::new_until(problem, &sc, &mut clock) {
+            Some(form) => (&*built.insert(form), None),
+            None => {
+                let e = out_of_time(STAGE_STANDARD_FORM);
+                drop_later(sc);
+                return Err(e);
+            }
+        },
     };
     // Linearly dependent constraints make the Schur complement singular; solve the Newton
     // systems on an independent subset (the others are still measured).
-    let keep = independent_constraints(sf, gram_plan);
+    let Some(keep) = independent_constraints_until(sf, gram_plan, &mut clock) else {
+        let e = out_of_time(STAGE_INDEPENDENCE);
+        drop_later((sc, built));
+        return Err(e);
+    };
     let red = (keep.len() < sf.m).then(|| sf.restrict(&keep));
-    let mut c_blocks = zeros(sf);
-    for (blk, bd) in sf.blocks.iter().enumerate() {
-        add_sparse(&mut c_blocks[blk], &bd.c, 1.0);
-    }
+    let Some(c_blocks) = c_blocks_until(sf, &mut clock) else {
+        let e = out_of_time(STAGE_STARTING_POINT);
+        drop_later((sc, built));
+        return Err(e);
+    };
     let norm_b = sf.b.iter().map(|v| v * v).sum::<f64>().sqrt();
     let ctx = Context {
         problem,
@@ -424,6 +473,11 @@ pub(crate) fn run(
     let mut xi = Vec::with_capacity(sf.blocks.len());
     let mut eta = Vec::with_capacity(sf.blocks.len());
     for (blk, bd) in sf.blocks.iter().enumerate() {
+        if clock.passed() {
+            let e = out_of_time(STAGE_STARTING_POINT);
+            drop_later((ctx.sc, ctx.c_blocks, ctx.red, built));
+            return Err(e);
+        }
         let n = bd.block.dim() as f64;
         let sn = n.sqrt();
         let mut xb = 10.0f64.max(sn);
@@ -449,8 +503,16 @@ pub(crate) fn run(
         eta.push(zb);
     }
     let t_start_point = Instant::now();
-    let mut x = identity(sf, &xi);
-    let mut z = identity(sf, &eta);
+    let Some(mut x) = identity_until(sf, &xi, &mut clock) else {
+        let e = out_of_time(STAGE_STARTING_POINT);
+        drop_later((ctx.sc, ctx.c_blocks, ctx.red, built));
+        return Err(e);
+    };
+    let Some(mut z) = identity_until(sf, &eta, &mut clock) else {
+        let e = out_of_time(STAGE_STARTING_POINT);
+        drop_later((ctx.sc, ctx.c_blocks, ctx.red, built, x));
+        return Err(e);
+    };
     // What allocating and writing two block vectors took (see SETUP_BLOCK_VECTORS).
     let start_point_seconds = t_start_point.elapsed().as_secs_f64();
     let mut y = vec![0.0; m];
@@ -540,6 +602,14 @@ pub(crate) fn run(
         let now = start.elapsed().as_secs_f64();
         let buffers = 0.5 * SETUP_BLOCK_VECTORS * start_point_seconds;
         if now >= t || now + buffers + finish_seconds > 1.05 * t {
+            // No answer when returning the starting point would itself end more than 10 %
+            // past the limit (with many blocks the answer costs about four times what the
+            // starting point took, FINISH_STARTING_POINTS).
+            if now + finish_seconds > 1.1 * t {
+                let e = out_of_time(STAGE_STARTING_POINT);
+                drop_later((ctx.sc, ctx.c_blocks, ctx.red, built, x, z));
+                return Err(e);
+            }
             phases.setup_seconds = now;
             let meas = ctx.measures(&x, &y, &z);
             let mut sol = finish(
@@ -556,7 +626,7 @@ pub(crate) fn run(
                 phases,
             );
             sol.info.warm_started = warm_started;
-            return sol;
+            return Ok(sol);
         }
     }
     let mut meas = Measures::new(&ctx);
@@ -1154,8 +1224,17 @@ pub(crate) fn run(
             p.schur_flops / (p.schur_assembly_seconds + p.schur_cholesky_seconds).max(1e-300)
         );
     }
-    sol
+    Ok(sol)
 }
+
+/// The stages of the set-up a time limit can stop ([`SolveError::TimeLimit`]).
+const STAGE_SCALING: &str = "equilibrating the data";
+/// See [`STAGE_SCALING`].
+const STAGE_STANDARD_FORM: &str = "building the standard form";
+/// See [`STAGE_SCALING`].
+const STAGE_INDEPENDENCE: &str = "testing the constraints' independence";
+/// See [`STAGE_SCALING`].
+const STAGE_STARTING_POINT: &str = "forming the starting point";
 
 /// The block vectors (one matrix or diagonal per block, like `X`) that the iterations'
 /// buffers take, counted in allocation time: the set-up stops at the time limit when
@@ -2012,29 +2091,43 @@ const GRAM_MAX_M: usize = 3000;
 /// largest counts as dependent), in their original order. All of them when `m` is large
 /// (the Gram matrix would cost more than the solve) or nothing is dependent. `plan`: the
 /// Gram plan of `sf`'s structure, if one is kept ([`SetupCache`]).
+#[cfg(test)]
 fn independent_constraints(sf: &StdForm, plan: Option<&GramPlan>) -> Vec<usize> {
+    match independent_constraints_until(sf, plan, &mut Clock::none()) {
+        Some(keep) => keep,
+        None => unreachable!("a clock without a deadline never passes"),
+    }
+}
+
+/// [`independent_constraints`], or `None` as soon as `clock` has passed (while the Gram
+/// plan is made, once per block).
+fn independent_constraints_until(
+    sf: &StdForm,
+    plan: Option<&GramPlan>,
+    clock: &mut Clock,
+) -> Option<Vec<usize>> {
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::cholesky::llt_pivoting::factor as piv;
     let m = sf.m;
     let all: Vec<usize> = (0..m).collect();
     if m == 0 || m > GRAM_MAX_M {
-        return all;
+        return Some(all);
     }
     let built;
     let plan = match plan {
         Some(plan) => plan,
         None => {
-            built = GramPlan::of(sf);
+            built = GramPlan::of_until(sf, clock)?;
             &built
         }
     };
     if plan.independent_by_structure(sf) {
-        return all;
+        return Some(all);
     }
     let mut g = plan.gram(sf);
     let dmax = (0..m).map(|i| g[(i, i)]).fold(0.0f64, f64::max);
     if !(dmax > 0.0) {
-        return all;
+        return Some(all);
     }
     let mut perm = vec![0usize; m];
     let mut perm_inv = vec![0usize; m];
@@ -2051,17 +2144,17 @@ fn independent_constraints(sf: &StdForm, plan: Option<&GramPlan>) -> Vec<usize> 
         MemStack::new(&mut buf),
         Default::default(),
     ) else {
-        return all;
+        return Some(all);
     };
     let rank = (0..info.rank)
         .take_while(|&k| g[(k, k)] * g[(k, k)] > 1e-12 * dmax)
         .count();
     if rank == m {
-        return all;
+        return Some(all);
     }
     let mut keep: Vec<usize> = perm[..rank].to_vec();
     keep.sort_unstable();
-    keep
+    Some(keep)
 }
 
 /// The Gram matrix `Gᵢⱼ = ⟨Aᵢ, Aⱼ⟩` of `sf`'s constraints (see [`GramPlan`]).
@@ -2110,12 +2203,21 @@ fn gram_weight(a: usize, b: usize) -> f64 {
 impl GramPlan {
     /// The plan of `sf`'s structure.
     fn of(sf: &StdForm) -> Self {
+        match Self::of_until(sf, &mut Clock::none()) {
+            Some(plan) => plan,
+            None => unreachable!("a clock without a deadline never passes"),
+        }
+    }
+
+    /// [`GramPlan::of`], or `None` as soon as `clock` has passed (read once per block).
+    fn of_until(sf: &StdForm, clock: &mut Clock) -> Option<Self> {
         let mut alone = Vec::new();
-        let blocks = sf
-            .blocks
-            .iter()
-            .enumerate()
-            .map(|(blk, bd)| {
+        let mut blocks = Vec::with_capacity(sf.blocks.len());
+        for (blk, bd) in sf.blocks.iter().enumerate() {
+            if clock.passed() {
+                return None;
+            }
+            blocks.push({
                 let mut pos = crate::stdform::PairMap::<usize>::default();
                 let mut at: Vec<Vec<(usize, usize, usize, f64)>> = Vec::new();
                 for (k, cb) in bd.cons.iter().enumerate() {
@@ -2155,9 +2257,9 @@ impl GramPlan {
                         row,
                     }
                 }
-            })
-            .collect();
-        GramPlan { blocks, alone }
+            });
+        }
+        Some(GramPlan { blocks, alone })
     }
 
     /// Whether every constraint of `sf` (whose structure the plan was made for) is

@@ -29,6 +29,7 @@
 // `!(v > 0.0)` is used on purpose throughout: it is true for NaN, which must be rejected too.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod clock;
 pub mod error;
 mod ipm;
 pub mod linalg;
@@ -57,9 +58,11 @@ pub use solution::{
 /// Solves `problem` with `settings`. See the [crate documentation](crate).
 ///
 /// Errors with [`SolveError::Settings`] when a setting is invalid ([`Settings::validate`];
-/// the fields are public) and with [`SolveError::TooLarge`], before anything is allocated,
+/// the fields are public), with [`SolveError::TooLarge`], before anything is allocated,
 /// when the solve's working memory is estimated above [`Settings::memory_limit`] (see
-/// [`memory`]); every other outcome is a [`Status`] of the returned [`Solution`].
+/// [`memory`]), and with [`SolveError::TimeLimit`] when [`Settings::time_limit`] passes in
+/// the set-up, before a starting point exists; every other outcome is a [`Status`] of the
+/// returned [`Solution`].
 pub fn solve(problem: &Problem, settings: &Settings) -> Result<Solution, SolveError> {
     run(problem, settings, None, None)
 }
@@ -150,9 +153,9 @@ fn run(
                 settings,
                 start.as_ref(),
                 cache,
-            ))
+            )?)
         }
-        None => run_on_pool(problem, settings, start, cache),
+        None => run_on_pool(problem, settings, start, cache)?,
     })
 }
 
@@ -222,7 +225,7 @@ fn run_on_pool(
     settings: &Settings,
     start: Option<&WarmStart>,
     cache: Option<&mut SetupCache>,
-) -> Solution {
+) -> Result<Solution, SolveError> {
     if settings.threads > 1 {
         let workers = worker_count(settings.threads);
         if workers > 1 && workers != rayon::current_num_threads() {

@@ -16,6 +16,7 @@
 //! until all are within a factor of two of one. This is what makes the paper's Theorem 1 LMI
 //! in SI units (entries from 1e-13 to 1) solvable as written.
 
+use crate::clock::Clock;
 use crate::problem::Problem;
 
 /// The scaling of one problem (see the [module documentation](self)).
@@ -51,6 +52,15 @@ impl Scaling {
 
     /// Computes the equilibration of `problem`.
     pub fn equilibrate(problem: &Problem) -> Self {
+        match Self::equilibrate_until(problem, &mut Clock::none()) {
+            Some(sc) => sc,
+            None => unreachable!("a clock without a deadline never passes"),
+        }
+    }
+
+    /// [`Scaling::equilibrate`], or `None` as soon as `clock` has passed (one step per
+    /// entry of the data).
+    pub(crate) fn equilibrate_until(problem: &Problem, clock: &mut Clock) -> Option<Self> {
         let mut sc = Scaling::identity(problem);
         let m = problem.num_vars();
         let mut row_max: Vec<Vec<f64>> = sc.d.iter().map(|d| vec![0.0; d.len()]).collect();
@@ -61,6 +71,9 @@ impl Scaling {
             for i in 1..=m {
                 let si = sc.s[i - 1];
                 for e in problem.entries(i) {
+                    if clock.passed_entry() {
+                        return None;
+                    }
                     let d = &sc.d[e.block];
                     let v = (si * d[e.row] * d[e.col] * e.value).abs();
                     let rm = &mut row_max[e.block];
@@ -83,6 +96,9 @@ impl Scaling {
                 let si = sc.s[i - 1];
                 let mut vmax = 0.0f64;
                 for e in problem.entries(i) {
+                    if clock.passed_entry() {
+                        return None;
+                    }
                     let d = &sc.d[e.block];
                     vmax = vmax.max((si * d[e.row] * d[e.col] * e.value).abs());
                 }
@@ -113,7 +129,7 @@ impl Scaling {
             .map(|(c, s)| (c * s).abs())
             .fold(0.0f64, f64::max);
         sc.gamma = if c_max > 0.0 { pow2(c_max) } else { 1.0 };
-        sc
+        Some(sc)
     }
 }
 

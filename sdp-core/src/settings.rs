@@ -38,7 +38,12 @@ pub struct Settings {
     pub tol_infeasible: f64,
     /// Iteration limit, double-double end game included (default 100).
     pub max_iterations: usize,
-    /// Wall-clock limit in seconds (default: none).
+    /// Wall-clock limit in seconds (default: none). Once the starting point exists, a solve
+    /// that reaches it ends with [`Status::TimeLimit`](crate::Status::TimeLimit) and the last
+    /// iterate; if it passes in the set-up before that (the equilibration, the standard
+    /// form, the independence test, the starting point: long only with very many blocks or
+    /// entries), the solve ends with [`SolveError::TimeLimit`](crate::SolveError::TimeLimit)
+    /// and no answer.
     pub time_limit: Option<f64>,
     /// Worker threads; 1 is sequential, 0 means all cores (default 0). More than the
     /// machine's cores run on as many workers as it has cores.

@@ -10,6 +10,7 @@
 //!
 //! with `C = −F̃₀`, `Aᵢ = F̃ᵢ`, `b = c̃` (the equilibrated data of [`crate::scaling`]).
 
+use crate::clock::{drop_later, Clock};
 use crate::problem::{Block, Problem};
 use crate::scaling::Scaling;
 use faer::Mat;
@@ -220,11 +221,23 @@ pub(crate) struct StdForm {
 impl StdForm {
     /// Builds the standard form of `problem` under `scaling`.
     pub fn new(problem: &Problem, sc: &Scaling) -> Self {
+        match Self::new_until(problem, sc, &mut Clock::none()) {
+            Some(sf) => sf,
+            None => unreachable!("a clock without a deadline never passes"),
+        }
+    }
+
+    /// [`StdForm::new`], or `None` as soon as `clock` has passed (read once per block part
+    /// of a constraint and per block).
+    pub fn new_until(problem: &Problem, sc: &Scaling, clock: &mut Clock) -> Option<Self> {
         let m = problem.num_vars();
-        let mut blocks: Vec<BlockData> = problem
-            .blocks()
-            .iter()
-            .map(|&block| BlockData {
+        let mut blocks: Vec<BlockData> = Vec::with_capacity(problem.blocks().len());
+        for &block in problem.blocks() {
+            if clock.passed() {
+                drop_later(blocks);
+                return None;
+            }
+            blocks.push(BlockData {
                 block,
                 c: Vec::new(),
                 cons: Vec::new(),
@@ -237,8 +250,8 @@ impl StdForm {
                 flat: Vec::new(),
                 flat_start: Vec::new(),
                 flat_var: Vec::new(),
-            })
-            .collect();
+            });
+        }
         for e in problem.entries(0) {
             let d = &sc.d[e.block];
             blocks[e.block]
@@ -258,6 +271,10 @@ impl StdForm {
             }
         }
         for (bd, &count) in blocks.iter_mut().zip(&cons_per_block) {
+            if clock.passed() {
+                drop_later(blocks);
+                return None;
+            }
             bd.cons.reserve_exact(count);
         }
         for i in 0..m {
@@ -265,6 +282,10 @@ impl StdForm {
             let entries = problem.entries(i + 1);
             let mut k = 0;
             while k < entries.len() {
+                if clock.passed() {
+                    drop_later(blocks);
+                    return None;
+                }
                 let blk = entries[k].block;
                 let d = &sc.d[blk];
                 let run = entries[k..].iter().take_while(|e| e.block == blk).count();
@@ -313,11 +334,19 @@ impl StdForm {
         // Order the constraints of each block for the Schur assembly, then classify every
         // (constraint, block) once by the cheapest formula.
         for bd in &mut blocks {
+            if clock.passed() {
+                drop_later(blocks);
+                return None;
+            }
             order_for_assembly(bd);
             classify(bd);
         }
+        if clock.passed_now() {
+            drop_later(blocks);
+            return None;
+        }
         let var_blocks = index_vars(&blocks, m);
-        StdForm {
+        Some(StdForm {
             blocks,
             b: problem
                 .c()
@@ -327,7 +356,7 @@ impl StdForm {
                 .collect(),
             m,
             var_blocks,
-        }
+        })
     }
 
     /// The same data with only the constraints `keep` (sorted, distinct), renumbered

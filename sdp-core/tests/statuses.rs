@@ -205,15 +205,25 @@ fn max_iterations() {
     );
 }
 
+/// A limit that has passed before the set-up's first step: no answer, the error naming the
+/// stage (the starting point did not exist yet). A limit that passes once the starting point
+/// exists ends with `Status::TimeLimit` and the last iterate (`time_limit.rs`).
 #[test]
 fn time_limit() {
     let p = theta_cycle(5, false, false);
     let s = Settings::builder().time_limit(1e-9).build().unwrap();
-    let sol = solve(&p, &s).unwrap();
-    let what = describe(&sol);
-    assert_eq!(sol.status, Status::TimeLimit, "{what}");
-    assert!(sol.certificate.is_none(), "{what}");
-    assert!(sol.x.iter().all(|v| v.is_finite()), "{what}");
+    match solve(&p, &s) {
+        Err(e @ sdp_core::SolveError::TimeLimit { .. }) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("the time limit passed while equilibrating the data")
+                    && msg.contains("no answer"),
+                "{msg}"
+            );
+        }
+        Ok(sol) => panic!("an answer: {}", describe(&sol)),
+        Err(e) => panic!("{e}"),
+    }
 }
 
 /// A variable with zero cost that appears in no constraint: any value is optimal for it.

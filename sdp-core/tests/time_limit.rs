@@ -163,6 +163,69 @@ fn time_limit_is_honoured_when_the_set_up_is_long() {
     assert!(late.is_empty(), "{late:#?}");
 }
 
+/// A limit that passes in the set-up, before the starting point exists, ends the solve at
+/// once with `SolveError::TimeLimit`, which names the stage (no answer), within
+/// `1.1 × limit + SLACK`. With 200,000 blocks of order 2 the set-up is long (the standard
+/// form, the independence test, the starting point and its answer in the user's units:
+/// 0.5–1.0 s on the 2-core KVM machine); before 2026-12-21 none of it was interrupted, and
+/// limits of 0.03–0.2 s ended after all of it (0.5 s and more). A limit long enough for the
+/// set-up still gives the starting point or an iterate as the answer (the other tests here).
+#[test]
+fn a_limit_in_the_set_up_gives_no_answer_in_time() {
+    let _turn = turn();
+    let p = many_small_blocks(200_000);
+    let mut late = Vec::new();
+    let mut stages = std::collections::BTreeSet::new();
+    for limit in [0.03, 0.1, 0.2] {
+        let s = Settings::builder()
+            .time_limit(limit)
+            .threads(1)
+            .build()
+            .unwrap();
+        let mut best = f64::INFINITY;
+        for _attempt in 0..3 {
+            let t0 = Instant::now();
+            let out = solve(&p, &s);
+            let elapsed = t0.elapsed().as_secs_f64();
+            match out {
+                Err(sdp_core::SolveError::TimeLimit { stage, seconds }) => {
+                    eprintln!(
+                        "limit {limit} s: no answer, stopped while {stage} after {seconds:.3} s; returned after {elapsed:.3} s"
+                    );
+                    assert!(
+                        seconds >= limit && seconds <= elapsed,
+                        "{seconds} {elapsed}"
+                    );
+                    stages.insert(stage);
+                }
+                Ok(sol) => panic!(
+                    "limit {limit} s: an answer ({}, {} iterations) after {elapsed:.3} s",
+                    sol.status, sol.info.iterations
+                ),
+                Err(e) => panic!("limit {limit} s: {e}"),
+            }
+            best = best.min(elapsed);
+            if best <= 1.1 * limit + SLACK {
+                break;
+            }
+        }
+        if best > 1.1 * limit + SLACK {
+            late.push(format!(
+                "limit {limit} s: returned after ≥ {best:.3} s in 3 attempts"
+            ));
+        }
+    }
+    assert!(late.is_empty(), "{late:#?}");
+    // The stages are named from the set-up's own list.
+    let known = [
+        "equilibrating the data",
+        "building the standard form",
+        "testing the constraints' independence",
+        "forming the starting point",
+    ];
+    assert!(stages.iter().all(|s| known.contains(s)), "{stages:?}");
+}
+
 /// A limit too large for the clock (1e300 s, +∞) is no limit: hinf5 ends as without one (its
 /// end game's deadline panicked in `Duration::from_secs_f64` before 2026-12-19).
 #[test]

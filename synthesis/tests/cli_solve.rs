@@ -162,29 +162,71 @@ fn a_time_limit_stops_the_reading_of_a_long_file() {
     let path = std::env::temp_dir().join(format!("lmi-cli-long-{}.dat-s", std::process::id()));
     std::fs::write(&path, t).unwrap();
     for limit in [0.01, 0.04] {
-        // Up to three attempts: a machine loaded by the other tests can delay a process by
-        // tens of milliseconds, while an overshoot of the reader shows in every attempt.
-        let mut best = f64::INFINITY;
-        for _attempt in 0..3 {
-            let t0 = std::time::Instant::now();
-            let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
-                .args(["solve", "--quiet", "--time-limit", &limit.to_string()])
-                .arg(&path)
-                .output()
-                .expect("run lmi");
-            let elapsed = t0.elapsed().as_secs_f64();
-            let stderr = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
-            assert!(stderr.contains("the time limit passed while"), "{stderr}");
-            best = best.min(elapsed);
-            if best <= 1.1 * limit + 0.05 {
-                break;
-            }
-        }
+        stops_in_time_without_an_answer(&path, limit);
+    }
+    let _ = std::fs::remove_file(&path);
+}
+
+/// Runs `lmi solve --quiet --time-limit limit path` until it ends within 1.1 × the limit and
+/// 50 ms, three attempts at most (a machine loaded by the other tests can delay a process by
+/// tens of milliseconds, while an overshoot of the program shows in every attempt), each
+/// with the exit code of `time_limit`, a message saying where the limit passed, "no answer",
+/// and no summary.
+fn stops_in_time_without_an_answer(path: &std::path::Path, limit: f64) {
+    let mut best = f64::INFINITY;
+    for _attempt in 0..3 {
+        let t0 = std::time::Instant::now();
+        let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .args(["solve", "--quiet", "--time-limit", &limit.to_string()])
+            .arg(path)
+            .output()
+            .expect("run lmi");
+        let elapsed = t0.elapsed().as_secs_f64();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
         assert!(
-            best <= 1.1 * limit + 0.05,
-            "limit {limit} s: ended after at least {best} s in three attempts"
+            stderr.contains("the time limit passed while") && stderr.contains("no answer"),
+            "{stderr}"
         );
+        assert!(!stdout.contains("status"), "{stdout}");
+        eprintln!("limit {limit} s: {elapsed:.3} s: {stderr}");
+        best = best.min(elapsed);
+        if best <= 1.1 * limit + 0.05 {
+            break;
+        }
+    }
+    assert!(
+        best <= 1.1 * limit + 0.05,
+        "limit {limit} s: ended after at least {best} s in three attempts"
+    );
+}
+
+/// A limit that passes in the solver's set-up (after the file is read, before a starting
+/// point exists) ends `lmi solve` with the exit code of `time_limit`, a message naming the
+/// stage and "no answer", within 1.1 × the limit and 50 ms. The file: 200,000 dense blocks of
+/// order 2 (16.7 MB), read in 0.15–0.3 s and set up in 0.5–1.0 s on the 2-core KVM machine.
+/// Before 2026-12-21 the set-up was not interrupted: limits of 0.2–0.5 s ended after
+/// 0.7–1.4 s.
+#[test]
+fn a_time_limit_stops_the_set_up_of_many_blocks() {
+    use std::fmt::Write as _;
+    let k = 200_000;
+    let mut t = format!("1\n{k}\n");
+    for _ in 0..k {
+        t.push_str("2 ");
+    }
+    t.push_str("\n1.0\n");
+    for b in 1..=k {
+        let _ = writeln!(t, "1 {b} 1 1 1.0\n1 {b} 2 2 1.0\n1 {b} 1 2 0.25");
+        if b % 97 != 1 {
+            let _ = writeln!(t, "0 {b} 1 1 {}", ((b - 1) % 97) as f64 / 97.0);
+        }
+    }
+    let path = std::env::temp_dir().join(format!("lmi-cli-blocks-{}.dat-s", std::process::id()));
+    std::fs::write(&path, t).unwrap();
+    for limit in [0.3, 0.45] {
+        stops_in_time_without_an_answer(&path, limit);
     }
     let _ = std::fs::remove_file(&path);
 }

@@ -4,7 +4,9 @@ use sdp_core::{Problem, Settings, Solution};
 use serde_json::{json, Value};
 
 /// Solves `problem`, prints the summary (and the JSON line when `json`) to standard output,
-/// and returns the exit code (`Status::exit_code()`, or 3 if the solver fails).
+/// and returns the exit code (`Status::exit_code()`, or 3 if the solver fails). A time limit
+/// that passes in the solver's set-up, before there is an iterate, gives no answer and the
+/// exit code of `time_limit`, as one that passes while the file is read.
 pub fn solve_and_report(name: &str, problem: &Problem, settings: &Settings, json: bool) -> i32 {
     match sdp_core::solve(problem, settings) {
         Ok(sol) => {
@@ -13,6 +15,13 @@ pub fn solve_and_report(name: &str, problem: &Problem, settings: &Settings, json
                 println!("{}", to_json(name, problem, &sol));
             }
             sol.status.exit_code()
+        }
+        Err(e @ sdp_core::SolveError::TimeLimit { .. }) => {
+            eprintln!(
+                "lmi: {name}: {e} (the solver's share of the time limit: {:.3} s)",
+                settings.time_limit.unwrap_or(0.0)
+            );
+            sdp_core::Status::TimeLimit.exit_code()
         }
         Err(e) => {
             eprintln!("lmi: {name}: solver error: {e}");
