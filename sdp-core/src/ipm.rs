@@ -344,26 +344,39 @@ pub(crate) struct Setup {
 
 /// The standard form of `problem` under `sc` and its Gram plan, from `cache`: the kept ones
 /// refilled with this problem's values when its structure is the same
-/// ([`Prepared::fits`]), else built anew (and kept).
+/// ([`Prepared::fits`]), else built anew (and kept); `None` when `clock` passed while they
+/// were built (the cache then keeps nothing).
 fn prepared<'c>(
     cache: &'c mut SetupCache,
     problem: &Problem,
     sc: &Scaling,
-) -> (&'c StdForm, Option<&'c GramPlan>) {
+    clock: &mut Clock,
+) -> Option<(&'c StdForm, Option<&'c GramPlan>)> {
     match &mut cache.kept {
         Some(setup) if setup.form.fits(problem) => {
             setup.form.refill(problem, sc);
             cache.reuses += 1;
         }
         _ => {
-            let form = Prepared::new(problem, sc);
-            let gram = (form.sf.m <= GRAM_MAX_M).then(|| GramPlan::of(&form.sf));
+            cache.kept = None;
+            let form = Prepared::new_until(problem, sc, clock)?;
+            let gram = if form.sf.m <= GRAM_MAX_M {
+                match GramPlan::of_until(&form.sf, clock) {
+                    Some(plan) => Some(plan),
+                    None => {
+                        drop_later(form);
+                        return None;
+                    }
+                }
+            } else {
+                None
+            };
             cache.kept = Some(Setup { form, gram });
             cache.builds += 1;
         }
     }
-    let setup = cache.kept.as_ref().expect("kept above");
-    (&setup.form.sf, setup.gram.as_ref())
+    let setup = cache.kept.as_ref()?;
+    Some((&setup.form.sf, setup.gram.as_ref()))
 }
 
 /// Runs the method on `problem`, with the set-up kept by `cache` if there is one.
@@ -396,7 +409,14 @@ pub(crate) fn run(
     // (`clock::drop_later`).
     let mut built: Option<StdForm> = None;
     let (sf, gram_plan) = match cache {
-        Some(cache) => prepared(cache, problem, &sc),
+        Some(cache) => match prepared(cache, problem, &sc, &mut clock) {
+            Some(kept) => kept,
+            None => {
+                let e = out_of_time(STAGE_STANDARD_FORM);
+                drop_later(sc);
+                return Err(e);
+            }
+        },
         None => match StdForm::new_until(problem, &sc, &mut clock) {
             Some(form) => (&*built.insert(form), None),
             None => {

@@ -543,8 +543,18 @@ pub(crate) struct Prepared {
 impl Prepared {
     /// Builds the standard form of `problem` under `sc` and records where its values come
     /// from.
+    #[cfg(test)]
     pub fn new(problem: &Problem, sc: &Scaling) -> Self {
-        let sf = StdForm::new(problem, sc);
+        match Self::new_until(problem, sc, &mut Clock::none()) {
+            Some(p) => p,
+            None => unreachable!("a clock without a deadline never passes"),
+        }
+    }
+
+    /// [`Prepared::new`], or `None` as soon as `clock` has passed (see
+    /// [`StdForm::new_until`]).
+    pub fn new_until(problem: &Problem, sc: &Scaling, clock: &mut Clock) -> Option<Self> {
+        let sf = StdForm::new_until(problem, sc, clock)?;
         let sources = sf
             .blocks
             .iter()
@@ -556,7 +566,7 @@ impl Prepared {
                     .collect()
             })
             .collect();
-        Prepared { sf, sources }
+        Some(Prepared { sf, sources })
     }
 
     /// Whether `problem` has the structure the form was built for: the same blocks, the same

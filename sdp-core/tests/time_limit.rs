@@ -226,6 +226,43 @@ fn a_limit_in_the_set_up_gives_no_answer_in_time() {
     assert!(stages.iter().all(|s| known.contains(s)), "{stages:?}");
 }
 
+/// The set-up kept by a `SetupCache` (lmi-dsl's models solve through one) is interrupted
+/// too, and the cache keeps nothing from it: the next solve builds the set-up again and
+/// gives the answer of a plain `solve`, to the bit.
+#[test]
+fn a_cached_set_up_stopped_by_the_limit_keeps_nothing() {
+    let _turn = turn();
+    let p = many_small_blocks(5_000);
+    let mut cache = sdp_core::SetupCache::new();
+    let tiny = Settings::builder().time_limit(1e-9).build().unwrap();
+    match cache.solve(&p, &tiny) {
+        Err(sdp_core::SolveError::TimeLimit { stage, .. }) => {
+            assert_eq!(stage, "equilibrating the data")
+        }
+        other => panic!("{:?}", other.map(|s| s.status)),
+    }
+    assert_eq!(cache.builds(), 0);
+    // The scaling off: the clock is then first read while the standard form is built.
+    let unscaled = Settings {
+        scaling: false,
+        ..tiny
+    };
+    match cache.solve(&p, &unscaled) {
+        Err(sdp_core::SolveError::TimeLimit { stage, .. }) => {
+            assert_eq!(stage, "building the standard form")
+        }
+        other => panic!("{:?}", other.map(|s| s.status)),
+    }
+    assert_eq!(cache.builds(), 0);
+    let free = solve(&p, &Settings::default()).unwrap();
+    let cached = cache.solve(&p, &Settings::default()).unwrap();
+    assert_eq!(cache.builds(), 1);
+    assert_eq!(free.status, Status::Optimal);
+    assert_eq!(cached.status, free.status);
+    assert_eq!(cached.x, free.x);
+    assert_eq!(cached.info.iterations, free.info.iterations);
+}
+
 /// A limit too large for the clock (1e300 s, +∞) is no limit: hinf5 ends as without one (its
 /// end game's deadline panicked in `Duration::from_secs_f64` before 2026-12-19).
 #[test]
