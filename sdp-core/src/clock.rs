@@ -66,16 +66,25 @@ impl Clock {
     }
 }
 
-/// Drops `value` on a thread of its own, so that a set-up stopped by its time limit returns
-/// at once: freeing what it had built is itself long with many blocks (the partial standard
-/// form of 200,000 blocks of order 2 took 31 ms to drop, the whole set-up's structures
-/// 60–70 ms, measured 2026-12-21). If no thread can be started, `value` is dropped here.
-pub(crate) fn drop_later<T: Send + 'static>(value: T) {
+/// Drops `value`, the set-up of a problem with `blocks` blocks, on a thread of its own when
+/// it has at least [`DROP_LATER_MIN_BLOCKS`], so that a set-up stopped by its time limit
+/// returns at once: freeing what it had built is itself long with many blocks (the partial
+/// standard form of 200,000 blocks of order 2 took 31 ms to drop, the whole set-up's
+/// structures 60–70 ms, measured 2026-12-21). Smaller ones are dropped here (a thread costs
+/// about 50 µs). If no thread can be started, `value` is dropped here too.
+pub(crate) fn drop_later<T: Send + 'static>(value: T, blocks: usize) {
+    if blocks < DROP_LATER_MIN_BLOCKS {
+        return drop(value);
+    }
     // `spawn` failing drops the closure, and `value` with it, on this thread.
     let _ = std::thread::Builder::new()
         .name("sdp-core drop".into())
         .spawn(move || drop(value));
 }
+
+/// Blocks from which [`drop_later`] frees on a thread of its own (about half a millisecond
+/// of freeing).
+pub(crate) const DROP_LATER_MIN_BLOCKS: usize = 2_000;
 
 #[cfg(test)]
 mod tests {

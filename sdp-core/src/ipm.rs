@@ -364,7 +364,7 @@ fn prepared<'c>(
                 match GramPlan::of_until(&form.sf, clock) {
                     Some(plan) => Some(plan),
                     None => {
-                        drop_later(form);
+                        drop_later(form, problem.blocks().len());
                         return None;
                     }
                 }
@@ -413,7 +413,7 @@ pub(crate) fn run(
             Some(kept) => kept,
             None => {
                 let e = out_of_time(STAGE_STANDARD_FORM);
-                drop_later(sc);
+                drop_later(sc, problem.blocks().len());
                 return Err(e);
             }
         },
@@ -421,7 +421,7 @@ pub(crate) fn run(
             Some(form) => (&*built.insert(form), None),
             None => {
                 let e = out_of_time(STAGE_STANDARD_FORM);
-                drop_later(sc);
+                drop_later(sc, problem.blocks().len());
                 return Err(e);
             }
         },
@@ -430,13 +430,13 @@ pub(crate) fn run(
     // systems on an independent subset (the others are still measured).
     let Some(keep) = independent_constraints_until(sf, gram_plan, &mut clock) else {
         let e = out_of_time(STAGE_INDEPENDENCE);
-        drop_later((sc, built));
+        drop_later((sc, built), problem.blocks().len());
         return Err(e);
     };
     let red = (keep.len() < sf.m).then(|| sf.restrict(&keep));
     let Some(c_blocks) = c_blocks_until(sf, &mut clock) else {
         let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later((sc, built));
+        drop_later((sc, built), problem.blocks().len());
         return Err(e);
     };
     let norm_b = sf.b.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -495,7 +495,10 @@ pub(crate) fn run(
     for (blk, bd) in sf.blocks.iter().enumerate() {
         if clock.passed() {
             let e = out_of_time(STAGE_STARTING_POINT);
-            drop_later((ctx.sc, ctx.c_blocks, ctx.red, built));
+            drop_later(
+                (ctx.sc, ctx.c_blocks, ctx.red, built),
+                problem.blocks().len(),
+            );
             return Err(e);
         }
         let n = bd.block.dim() as f64;
@@ -525,12 +528,18 @@ pub(crate) fn run(
     let t_start_point = Instant::now();
     let Some(mut x) = identity_until(sf, &xi, &mut clock) else {
         let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later((ctx.sc, ctx.c_blocks, ctx.red, built));
+        drop_later(
+            (ctx.sc, ctx.c_blocks, ctx.red, built),
+            problem.blocks().len(),
+        );
         return Err(e);
     };
     let Some(mut z) = identity_until(sf, &eta, &mut clock) else {
         let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later((ctx.sc, ctx.c_blocks, ctx.red, built, x));
+        drop_later(
+            (ctx.sc, ctx.c_blocks, ctx.red, built, x),
+            problem.blocks().len(),
+        );
         return Err(e);
     };
     // What allocating and writing two block vectors took (see SETUP_BLOCK_VECTORS).
@@ -627,7 +636,10 @@ pub(crate) fn run(
             // starting point took, FINISH_STARTING_POINTS).
             if now + finish_seconds > 1.1 * t {
                 let e = out_of_time(STAGE_STARTING_POINT);
-                drop_later((ctx.sc, ctx.c_blocks, ctx.red, built, x, z));
+                drop_later(
+                    (ctx.sc, ctx.c_blocks, ctx.red, built, x, z),
+                    problem.blocks().len(),
+                );
                 return Err(e);
             }
             phases.setup_seconds = now;

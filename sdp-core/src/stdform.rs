@@ -234,7 +234,7 @@ impl StdForm {
         let mut blocks: Vec<BlockData> = Vec::with_capacity(problem.blocks().len());
         for &block in problem.blocks() {
             if clock.passed() {
-                drop_later(blocks);
+                drop_later(blocks, problem.blocks().len());
                 return None;
             }
             blocks.push(BlockData {
@@ -272,7 +272,7 @@ impl StdForm {
         }
         for (bd, &count) in blocks.iter_mut().zip(&cons_per_block) {
             if clock.passed() {
-                drop_later(blocks);
+                drop_later(blocks, problem.blocks().len());
                 return None;
             }
             bd.cons.reserve_exact(count);
@@ -283,7 +283,7 @@ impl StdForm {
             let mut k = 0;
             while k < entries.len() {
                 if clock.passed() {
-                    drop_later(blocks);
+                    drop_later(blocks, problem.blocks().len());
                     return None;
                 }
                 let blk = entries[k].block;
@@ -335,14 +335,14 @@ impl StdForm {
         // (constraint, block) once by the cheapest formula.
         for bd in &mut blocks {
             if clock.passed() {
-                drop_later(blocks);
+                drop_later(blocks, problem.blocks().len());
                 return None;
             }
             order_for_assembly(bd);
             classify(bd);
         }
         if clock.passed_now() {
-            drop_later(blocks);
+            drop_later(blocks, problem.blocks().len());
             return None;
         }
         let var_blocks = index_vars(&blocks, m);
