@@ -695,9 +695,7 @@ pub(crate) fn run(
         .sum();
     let first_iteration_flops =
         assembly_flops + chol_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
-    let mut last_iteration = t_buffers
-        .elapsed()
-        .as_secs_f64()
+    let mut last_iteration = (FIRST_ITERATION_BUFFERS * t_buffers.elapsed().as_secs_f64())
         .max(FIRST_ITERATION_SECONDS_PER_FLOP * first_iteration_flops);
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
@@ -1276,6 +1274,14 @@ const STAGE_STARTING_POINT: &str = "forming the starting point";
 /// 200,000 dense blocks of order 2 (390 ms against 48 ms for the largest), 7.6 on mcp100;
 /// counted here as 10 times, so the estimate errs on the early side.
 const SETUP_BLOCK_VECTORS: f64 = 20.0;
+
+/// The time limit's estimate of the first iteration, in multiples of what allocating the
+/// iterations' buffers took (or from its flops, whichever is larger). Measured 2026-12-21
+/// (2-core AMD EPYC KVM) on 20,000, 40,000 and 200,000 dense blocks of order 2: the first
+/// iteration took 2.0, 2.3 and 2.3 times the buffers (0.097 s against 0.049 s, 0.198
+/// against 0.087, 0.903 against 0.396), the next ones 1.6–2.5 times. Counted as 1 before,
+/// 200,000 blocks with a 1.5 s limit ran the first iteration into 1.50 s of a 1.25 s share.
+const FIRST_ITERATION_BUFFERS: f64 = 2.5;
 
 /// Returning an answer (the iterate in the user's units, two block vectors, and the cone
 /// errors, an eigenvalue computation per block) is estimated at this many times what the
