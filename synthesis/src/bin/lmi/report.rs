@@ -32,11 +32,8 @@ pub fn solve_and_report(name: &str, problem: &Problem, settings: &Settings, json
 
 /// The human-readable summary of a solve.
 pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
-    let blocks: Vec<String> = problem
-        .blocks()
-        .iter()
-        .map(|b| b.sdpa_size().to_string())
-        .collect();
+    let sizes: Vec<i64> = problem.blocks().iter().map(|b| b.sdpa_size()).collect();
+    let blocks = block_list(&sizes);
     let dimacs: Vec<String> = sol.info.dimacs.iter().map(|d| format!("{d:.1e}")).collect();
     let mut s = format!(
         "problem           {name}: m = {}, blocks [{}], nnz = {}\n\
@@ -47,7 +44,7 @@ pub fn summary(name: &str, problem: &Problem, sol: &Solution) -> String {
          iterations        {} ({} in double-double)\n\
          solve time        {:.3} s\n",
         problem.num_vars(),
-        blocks.join(" "),
+        blocks,
         problem.nnz(),
         sol.status,
         sol.primal_objective,
@@ -101,4 +98,49 @@ pub fn to_json(name: &str, problem: &Problem, sol: &Solution) -> Value {
 /// `cᵀx` computed from the data.
 pub fn objective(problem: &Problem, x: &[f64]) -> f64 {
     problem.c().iter().zip(x).map(|(c, x)| c * x).sum()
+}
+
+/// The block sizes of an SDPA file as the summary prints them: in order, a run of three or
+/// more equal sizes as `size×count`, and at most [`BLOCK_LIST_GROUPS`] groups, the rest
+/// counted ("… 12 more blocks"). A file of 200,000 blocks of order 2 printed all of them, a
+/// line of 400 kB.
+fn block_list(sizes: &[i64]) -> String {
+    let mut groups: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < sizes.len() {
+        if groups.len() == BLOCK_LIST_GROUPS {
+            groups.push(format!("… {} more blocks", sizes.len() - k));
+            break;
+        }
+        let run = sizes[k..].iter().take_while(|&&s| s == sizes[k]).count();
+        if run >= 3 {
+            groups.push(format!("{}×{run}", sizes[k]));
+            k += run;
+        } else {
+            groups.push(sizes[k].to_string());
+            k += 1;
+        }
+    }
+    groups.join(" ")
+}
+
+/// The most groups [`block_list`] prints.
+const BLOCK_LIST_GROUPS: usize = 12;
+
+#[cfg(test)]
+mod tests {
+    use super::block_list;
+
+    #[test]
+    fn block_lists_are_short_and_in_order() {
+        assert_eq!(block_list(&[5, 5, 6]), "5 5 6");
+        assert_eq!(block_list(&[2; 200_000]), "2×200000");
+        assert_eq!(block_list(&[4, 4, 4, -3, 9, 9, 9, 9]), "4×3 -3 9×4");
+        let many: Vec<i64> = (1..=20).collect();
+        assert_eq!(
+            block_list(&many),
+            "1 2 3 4 5 6 7 8 9 10 11 12 … 8 more blocks"
+        );
+        assert_eq!(block_list(&[]), "");
+    }
 }
