@@ -400,44 +400,40 @@ pub(crate) fn run(
         stage,
         seconds: start.elapsed().as_secs_f64(),
     };
+    // The set-up stopped by the limit in `stage`: what it built so far is freed on another
+    // thread (`clock::drop_later`), and the solve ends with no answer.
+    macro_rules! stop_set_up {
+        ($stage:expr, $($built:expr),+) => {{
+            let e = out_of_time($stage);
+            drop_later(($($built,)+), problem.blocks().len());
+            return Err(e);
+        }};
+    }
     let sc = if settings.scaling {
         Scaling::equilibrate_until(problem, &mut clock).ok_or_else(|| out_of_time(STAGE_SCALING))?
     } else {
         Scaling::identity(problem)
     };
-    // What the set-up builds is freed on another thread when the limit stops it
-    // (`clock::drop_later`).
+    // Owned here (rather than a plain `let`) so that `stop_set_up!` can hand it over.
     let mut built: Option<StdForm> = None;
     let (sf, gram_plan) = match cache {
         Some(cache) => match prepared(cache, problem, &sc, &mut clock) {
             Some(kept) => kept,
-            None => {
-                let e = out_of_time(STAGE_STANDARD_FORM);
-                drop_later(sc, problem.blocks().len());
-                return Err(e);
-            }
+            None => stop_set_up!(STAGE_STANDARD_FORM, sc),
         },
         None => match StdForm::new_until(problem, &sc, &mut clock) {
             Some(form) => (&*built.insert(form), None),
-            None => {
-                let e = out_of_time(STAGE_STANDARD_FORM);
-                drop_later(sc, problem.blocks().len());
-                return Err(e);
-            }
+            None => stop_set_up!(STAGE_STANDARD_FORM, sc),
         },
     };
     // Linearly dependent constraints make the Schur complement singular; solve the Newton
     // systems on an independent subset (the others are still measured).
     let Some(keep) = independent_constraints_until(sf, gram_plan, &mut clock) else {
-        let e = out_of_time(STAGE_INDEPENDENCE);
-        drop_later((sc, built), problem.blocks().len());
-        return Err(e);
+        stop_set_up!(STAGE_INDEPENDENCE, sc, built);
     };
     let red = (keep.len() < sf.m).then(|| sf.restrict(&keep));
     let Some(c_blocks) = c_blocks_until(sf, &mut clock) else {
-        let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later((sc, built), problem.blocks().len());
-        return Err(e);
+        stop_set_up!(STAGE_STARTING_POINT, sc, built);
     };
     let norm_b = sf.b.iter().map(|v| v * v).sum::<f64>().sqrt();
     let ctx = Context {
@@ -494,12 +490,7 @@ pub(crate) fn run(
     let mut eta = Vec::with_capacity(sf.blocks.len());
     for (blk, bd) in sf.blocks.iter().enumerate() {
         if clock.passed() {
-            let e = out_of_time(STAGE_STARTING_POINT);
-            drop_later(
-                (ctx.sc, ctx.c_blocks, ctx.red, built),
-                problem.blocks().len(),
-            );
-            return Err(e);
+            stop_set_up!(STAGE_STARTING_POINT, ctx.sc, ctx.c_blocks, ctx.red, built);
         }
         let n = bd.block.dim() as f64;
         let sn = n.sqrt();
@@ -527,20 +518,17 @@ pub(crate) fn run(
     }
     let t_start_point = Instant::now();
     let Some(mut x) = identity_until(sf, &xi, &mut clock) else {
-        let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later(
-            (ctx.sc, ctx.c_blocks, ctx.red, built),
-            problem.blocks().len(),
-        );
-        return Err(e);
+        stop_set_up!(STAGE_STARTING_POINT, ctx.sc, ctx.c_blocks, ctx.red, built);
     };
     let Some(mut z) = identity_until(sf, &eta, &mut clock) else {
-        let e = out_of_time(STAGE_STARTING_POINT);
-        drop_later(
-            (ctx.sc, ctx.c_blocks, ctx.red, built, x),
-            problem.blocks().len(),
+        stop_set_up!(
+            STAGE_STARTING_POINT,
+            ctx.sc,
+            ctx.c_blocks,
+            ctx.red,
+            built,
+            x
         );
-        return Err(e);
     };
     // What allocating and writing two block vectors took (see SETUP_BLOCK_VECTORS).
     let start_point_seconds = t_start_point.elapsed().as_secs_f64();
@@ -635,12 +623,15 @@ pub(crate) fn run(
             // past the limit (with many blocks the answer costs about four times what the
             // starting point took, FINISH_STARTING_POINTS).
             if now + finish_seconds > 1.1 * t {
-                let e = out_of_time(STAGE_STARTING_POINT);
-                drop_later(
-                    (ctx.sc, ctx.c_blocks, ctx.red, built, x, z),
-                    problem.blocks().len(),
+                stop_set_up!(
+                    STAGE_STARTING_POINT,
+                    ctx.sc,
+                    ctx.c_blocks,
+                    ctx.red,
+                    built,
+                    x,
+                    z
                 );
-                return Err(e);
             }
             phases.setup_seconds = now;
             let meas = ctx.measures(&x, &y, &z);
