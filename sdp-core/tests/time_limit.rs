@@ -198,6 +198,15 @@ fn a_limit_in_the_set_up_gives_no_answer_in_time() {
                     );
                     stages.insert(stage);
                 }
+                // A machine fast enough to reach the starting point within the limit
+                // returns it (not here: 0.5–1.0 s to the starting point; never in 30 ms).
+                Ok(sol) if limit > 0.05 => {
+                    assert_eq!(sol.status, Status::TimeLimit, "limit {limit} s");
+                    eprintln!(
+                        "limit {limit} s: the starting point ({} iterations) after {elapsed:.3} s",
+                        sol.info.iterations
+                    );
+                }
                 Ok(sol) => panic!(
                     "limit {limit} s: an answer ({}, {} iterations) after {elapsed:.3} s",
                     sol.status, sol.info.iterations

@@ -170,8 +170,8 @@ fn a_time_limit_stops_the_reading_of_a_long_file() {
 /// Runs `lmi solve --quiet --time-limit limit path` until it ends within 1.1 × the limit and
 /// 50 ms, three attempts at most (a machine loaded by the other tests can delay a process by
 /// tens of milliseconds, while an overshoot of the program shows in every attempt), each
-/// with the exit code of `time_limit`, a message saying where the limit passed, "no answer",
-/// and no summary.
+/// with the exit code of `time_limit` and either no summary and a message saying where the
+/// limit passed and "no answer", or the summary of a `time_limit` answer.
 fn stops_in_time_without_an_answer(path: &std::path::Path, limit: f64) {
     let mut best = f64::INFINITY;
     for _attempt in 0..3 {
@@ -185,11 +185,15 @@ fn stops_in_time_without_an_answer(path: &std::path::Path, limit: f64) {
         let stderr = String::from_utf8_lossy(&out.stderr);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(14), "stderr:\n{stderr}");
+        // No answer, the message saying where the limit passed; or, on a machine fast
+        // enough to reach the starting point in time, the answer with status `time_limit`.
+        let no_answer = stderr.contains("the time limit passed while")
+            && stderr.contains("no answer")
+            && !stdout.contains("status");
         assert!(
-            stderr.contains("the time limit passed while") && stderr.contains("no answer"),
-            "{stderr}"
+            no_answer || stdout.contains("status            time_limit"),
+            "stdout:\n{stdout}\nstderr:\n{stderr}"
         );
-        assert!(!stdout.contains("status"), "{stdout}");
         eprintln!("limit {limit} s: {elapsed:.3} s: {stderr}");
         best = best.min(elapsed);
         if best <= 1.1 * limit + 0.05 {
