@@ -365,3 +365,25 @@ fn help_errors_and_closed_streams() {
         String::from_utf8_lossy(&closed.stderr)
     );
 }
+
+/// `lmi sweep --seconds` refuses what is not a finite number above the burn-in, saying so
+/// (NaN and +∞ were told only that they must exceed the burn-in), with exit code 2 and
+/// nothing simulated.
+#[test]
+fn sweep_refuses_seconds_that_are_not_finite() {
+    for s in ["nan", "inf", "0.5"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .args(["sweep", "--out"])
+            .arg(std::env::temp_dir().join(format!("lmi-sweep-{}", std::process::id())))
+            .args(["--seconds", s])
+            .output()
+            .expect("run lmi");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--seconds {s}: {stderr}");
+        assert!(
+            stderr.contains("is not a finite number above the 1 s burn-in"),
+            "--seconds {s}: {stderr}"
+        );
+        assert!(out.stdout.is_empty(), "--seconds {s}");
+    }
+}

@@ -44,7 +44,10 @@ fn describe(r: &SweepRow) -> String {
 /// Runs the sweep; returns the exit code (0 on success, 2 for invalid options, 3 on failure).
 pub fn run(args: &SweepArgs) -> i32 {
     if !(args.seconds.is_finite() && args.seconds > 1.0) {
-        eprintln!("lmi sweep: --seconds must exceed the 1 s burn-in");
+        eprintln!(
+            "lmi sweep: --seconds {} is not a finite number above the 1 s burn-in",
+            args.seconds
+        );
         return 2;
     }
     let cfg = SweepConfig::default_grid(args.seconds, args.seed);
