@@ -105,7 +105,7 @@ pub enum ProblemError {
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum SettingsError {
     /// A tolerance outside (0, 1).
-    #[error("setting `{name}` = {value} must lie in (0, 1)")]
+    #[error("setting `{name}` = {value:?} must lie in (0, 1)")]
     Tolerance {
         /// Setting name.
         name: &'static str,
@@ -113,7 +113,7 @@ pub enum SettingsError {
         value: f64,
     },
     /// A non-positive or NaN limit.
-    #[error("setting `{name}` = {value} must be positive")]
+    #[error("setting `{name}` = {value:?} must be positive")]
     NotPositive {
         /// Setting name.
         name: &'static str,

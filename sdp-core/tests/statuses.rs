@@ -337,6 +337,9 @@ fn negative_tolerance_is_a_settings_error() {
     }
     let e = Settings::builder().time_limit(-1.0).build().unwrap_err();
     assert!(e.to_string().contains("time_limit"), "{e}");
+    // The value as given, compactly (Display printed 1e300 with 301 digits).
+    let e = Settings::builder().tolerance(1e300).build().unwrap_err();
+    assert!(e.to_string().contains("= 1e300 must lie in (0, 1)"), "{e}");
     assert!(Settings::builder().max_iterations(0).build().is_err());
     assert!(Settings::builder().tol_gap(1e-10).build().is_ok());
 }

@@ -387,3 +387,51 @@ fn sweep_refuses_seconds_that_are_not_finite() {
         assert!(out.stdout.is_empty(), "--seconds {s}");
     }
 }
+
+/// Negative numbers reach the options' own checks (clap took `-1` for a flag: "unexpected
+/// argument '-1' found"), which name the setting and the value.
+#[test]
+fn negative_limits_are_refused_by_name() {
+    let f = sdplib("truss1.dat-s");
+    for (opt, value, says) in [
+        (
+            "--time-limit",
+            "-1",
+            "setting `time_limit` = -1.0 must be positive",
+        ),
+        (
+            "--tol",
+            "-0.5",
+            "setting `tol_gap` = -0.5 must lie in (0, 1)",
+        ),
+        (
+            "--tol",
+            "1e300",
+            "setting `tol_gap` = 1e300 must lie in (0, 1)",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+            .arg("solve")
+            .arg(&f)
+            .args(["--quiet", opt, value])
+            .output()
+            .expect("run lmi");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{opt} {value}: {stderr}");
+        assert!(stderr.contains(says), "{opt} {value}: {stderr}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
+        .args([
+            "design",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/mip.toml"),
+        ])
+        .args(["--time-limit", "-2"])
+        .output()
+        .expect("run lmi");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("`time_limit` = -2.0 must be positive"),
+        "{stderr}"
+    );
+}

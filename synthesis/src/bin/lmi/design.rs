@@ -23,7 +23,7 @@ pub struct DesignArgs {
     /// Wall-clock limit in seconds for the design (default: none): the building and
     /// lowering of the LMIs stop at it, each SDP solve of Theorems 1 and 2 gets the time
     /// left, and a design that reaches it ends with exit code 3 (status time_limit).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
 }
 

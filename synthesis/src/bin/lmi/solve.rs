@@ -14,7 +14,7 @@ pub struct SolveArgs {
     #[arg(long)]
     pub json: bool,
     /// Optimality tolerance (relative gap, primal and dual infeasibility), default 1e-8.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub tol: Option<f64>,
     /// Iteration limit (default 100).
     #[arg(long, value_name = "N")]
@@ -22,7 +22,7 @@ pub struct SolveArgs {
     /// Wall-clock limit in seconds for the command, reading the file included (default:
     /// none); the answer is then the last iterate, with status time_limit (a file not yet
     /// read by then gives no answer, with the same exit code).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
     /// Worker threads; 0 means all cores (the default).
     #[arg(long, value_name = "N")]
@@ -31,7 +31,7 @@ pub struct SolveArgs {
     /// machine's physical memory); a larger problem is refused before anything is allocated.
     /// The file's text is read up to this size (default: half the physical memory); `inf`
     /// sets no limit.
-    #[arg(long, value_name = "GB")]
+    #[arg(long, value_name = "GB", allow_negative_numbers = true)]
     pub memory_limit: Option<f64>,
     /// Do not print the iteration log.
     #[arg(long)]

@@ -17,7 +17,12 @@ pub struct SweepArgs {
     #[arg(long, value_name = "DIR", default_value = "sweep-out")]
     pub out: PathBuf,
     /// Simulated time per grid point, s.
-    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
     pub seconds: f64,
     /// Seed of the noise (the same for every point).
     #[arg(long, default_value_t = 1)]
