@@ -50,6 +50,7 @@ impl Clock {
         self.passed_every(ENTRY_STEPS)
     }
 
+    /// One step: whether the deadline has passed, read on every `steps`-th step.
     #[inline]
     fn passed_every(&mut self, steps: u32) -> bool {
         let Some(deadline) = self.deadline else {
