@@ -665,8 +665,9 @@ pub(crate) fn run(
     let mut bufs = DirBuffers::new(&x, red.m);
     let mut xrdw = zeros_like(&x);
     let mut corr = zeros_like(&x);
-    let mut dxa = zeros_like(&x);
-    let mut dza = zeros_like(&x);
+    // The predictor's direction and the taken one share these two buffers: the corrector
+    // needs the predictor's only through `corr`, formed before the corrector's solve writes
+    // over it (two block vectors fewer: 100 MB of 1.6 GB with 200,000 blocks of order 2).
     let mut dx = zeros_like(&x);
     let mut dz = zeros_like(&x);
     let mut rp_red = vec![0.0; red.m];
@@ -948,17 +949,18 @@ pub(crate) fn run(
                 target *= CENTRING_RAISE;
             }
         } else {
-            // Predictor.
-            let _dya = dir.solve(0.0, None, &mut bufs, &mut dxa, &mut dza);
+            // Predictor, in `dx` and `dz` until the corrector's solve overwrites them (the
+            // solve only writes its outputs before reading them).
+            let _dya = dir.solve(0.0, None, &mut bufs, &mut dx, &mut dz);
             let t_step = Instant::now();
-            let ap = max_step(&x, &fx, &dxa, 1.0, &mut ws, StepUse::Predictor);
-            let ad = max_step(&z, &fz, &dza, 1.0, &mut ws, StepUse::Predictor);
+            let ap = max_step(&x, &fx, &dx, 1.0, &mut ws, StepUse::Predictor);
+            let ad = max_step(&z, &fz, &dz, 1.0, &mut ws, StepUse::Predictor);
             phases.step_length_seconds += t_step.elapsed().as_secs_f64();
-            let mu_aff = inner_of_steps(&x, ap, &dxa, &z, ad, &dza) / ctx.n;
+            let mu_aff = inner_of_steps(&x, ap, &dx, &z, ad, &dz) / ctx.n;
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
             let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
             // Corrector.
-            triple_blocks(&mut corr, &dxa, &dza, &w, &mut bufs.tmp2, parallel);
+            triple_blocks(&mut corr, &dx, &dz, &w, &mut bufs.tmp2, parallel);
             let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
             (dy, step_fraction(ap.min(ad)))
         };
@@ -1042,7 +1044,7 @@ pub(crate) fn run(
     // end game's and the answer's allocations (`lmi` keeps freed memory in the process, so
     // these need no new pages; each new page costs a fault of about 4 µs).
     drop((
-        ws, fx, fz, w, schur, bufs, xrdw, corr, dxa, dza, dx, dz, rp_red, rp_after,
+        ws, fx, fz, w, schur, bufs, xrdw, corr, dx, dz, rp_red, rp_after,
     ));
     // Fall back on the best iterate when the method stopped without an answer: within
     // `tol_reduced` it is a reduced-accuracy answer; above it, it is still returned when it
