@@ -359,13 +359,8 @@ fn dense_g<'b>(
         linalg::vectorized(
             #[inline(always)]
             || {
-                for kk in 0..r {
-                    // Column kk of (Aⱼ W)[R, :]ᵀ = Σ v W[:, c] over row R[kk]'s nonzeros.
-                    let col = col_slice_mut(right.rb_mut(), kk);
-                    for &(_, c, v) in &cv.part[cv.row_start[kk]..cv.row_start[kk + 1]] {
-                        linalg::axpy(col, v, col_slice(w, c));
-                    }
-                }
+                // (Aⱼ W)[R, :]ᵀ from the cover's part of Aⱼ.
+                add_rows_times(&cv.part, &cv.row_start, w, right.rb_mut());
                 // (X B)[:, k] = Σ v X[:, a] over B's entries (a, k, v).
                 for &(a, kk, v) in &cv.rest {
                     linalg::axpy(col_slice_mut(left.rb_mut(), r + kk), v, col_slice(x, a));
@@ -510,20 +505,30 @@ const SPARSE_SHORT: usize = 8;
 
 /// `Tᵀ` (`n×r`, written over `tt`) with `T = (Aⱼ W)[R, :]` for the nonzero rows `R` of `Aⱼ`.
 fn rows_times_into(cj: &ConstraintBlock, w: MatRef<'_, f64>, mut tt: faer::MatMut<'_, f64>) {
-    let r = cj.rows.len();
     tt.fill(0.0);
     linalg::vectorized(
         #[inline(always)]
-        || {
-            for kk in 0..r {
-                let col = col_slice_mut(tt.rb_mut(), kk);
-                for &(_, c, v) in &cj.full[cj.row_start[kk]..cj.row_start[kk + 1]] {
-                    // column kk of Tᵀ += v · W[:, c]  (W symmetric)
-                    linalg::axpy(col, v, col_slice(w, c));
-                }
-            }
-        },
+        || add_rows_times(&cj.full, &cj.row_start, w, tt.rb_mut()),
     );
+}
+
+/// Column `kk` of `out` += `Σ v W[:, c]` over the entries `(_, c, v)` of row `kk` of a row
+/// list (`entries[row_start[kk]..row_start[kk + 1]]`): `out` gains `(A W)[R, :]ᵀ` for the
+/// rows `R` of `A` the list holds (`W` symmetric). Inlined into [`linalg::vectorized`]'s
+/// callers.
+#[inline(always)]
+fn add_rows_times(
+    entries: &[(usize, usize, f64)],
+    row_start: &[usize],
+    w: MatRef<'_, f64>,
+    mut out: faer::MatMut<'_, f64>,
+) {
+    for (kk, range) in row_start.windows(2).enumerate() {
+        let col = col_slice_mut(out.rb_mut(), kk);
+        for &(_, c, v) in &entries[range[0]..range[1]] {
+            linalg::axpy(col, v, col_slice(w, c));
+        }
+    }
 }
 
 /// Column `j` of a matrix whose columns are contiguous (faer's `Mat` and its column
