@@ -3,6 +3,7 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::linalg::evd::tridiag;
+use faer::reborrow::ReborrowMut;
 use faer::{Mat, MatRef, Par};
 
 /// Whether the symmetric `a` (lower triangle read) is numerically positive definite: its
@@ -348,6 +349,51 @@ fn vectorized_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// `A ← L + Lᵀ` off the diagonal of the square `a`: each pair `(i, j)`, `i < j`, becomes
+/// `a[(i, j)] + a[(j, i)]` on both sides (the diagonal is left as it is).
+///
+/// Swept in square tiles of [`SYMMETRIC_SUM_TILE`], so that the entries read along rows stay
+/// in the cache and the TLB: a plain sweep reads each `a[(j, i)]` from another column, a page
+/// apart from the last once `m` passes 512. Each sum has the same two operands as in that
+/// sweep, so the results are the same to the bit. Measured 2026-12-21 (AMD EPYC Zen 5, 2-core
+/// KVM): the plain sweep was 7 % of theta2's solve (m = 498).
+pub(crate) fn add_transpose_off_diagonal(mut a: faer::MatMut<'_, f64>) {
+    let m = a.nrows();
+    debug_assert_eq!(m, a.ncols());
+    let tile = SYMMETRIC_SUM_TILE;
+    let mut jb = 0;
+    while jb < m {
+        let je = (jb + tile).min(m);
+        // Columns `..jb` hold the lower entries `(j, i)`, columns `jb..` the upper `(i, j)`.
+        let (mut left, mut right) = a.rb_mut().split_at_col_mut(jb);
+        let mut ib = 0;
+        while ib < jb {
+            let ie = (ib + tile).min(jb);
+            for j in jb..je {
+                for i in ib..ie {
+                    let v = right[(i, j - jb)] + left[(j, i)];
+                    right[(i, j - jb)] = v;
+                    left[(j, i)] = v;
+                }
+            }
+            ib = ie;
+        }
+        // The diagonal tile.
+        for j in jb..je {
+            for i in jb..j {
+                let v = right[(i, j - jb)] + right[(j, i - jb)];
+                right[(i, j - jb)] = v;
+                right[(j, i - jb)] = v;
+            }
+        }
+        jb = je;
+    }
+}
+
+/// The tile of [`add_transpose_off_diagonal`]: 32 columns of 4 kB and more are 32 pages,
+/// well within the first-level TLB, and a 32×32 tile of each triangle is 16 kB of cache.
+const SYMMETRIC_SUM_TILE: usize = 32;
+
 /// `y += a x`, element by element (the same roundings in any vector width).
 #[inline(always)]
 pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
@@ -392,6 +438,37 @@ mod tests {
         }
         // The data tell a fused result from an unfused one.
         assert!(fused_differs > 10, "{fused_differs}");
+    }
+
+    /// The tiled sweep of [`add_transpose_off_diagonal`] gives the plain sweep's sums, to
+    /// the bit, on orders around the tile's multiples, with the diagonal untouched.
+    #[test]
+    fn tiled_transpose_sum_is_the_plain_one() {
+        for m in [0usize, 1, 2, 31, 32, 33, 64, 65, 100, 130] {
+            let a = Mat::<f64>::from_fn(m, m, |i, j| {
+                ((i * 37 + j * 101) % 97) as f64 / 7.0 - (j as f64).sqrt()
+            });
+            let mut plain = a.clone();
+            for j in 0..m {
+                for i in 0..j {
+                    let v = plain[(i, j)] + plain[(j, i)];
+                    plain[(i, j)] = v;
+                    plain[(j, i)] = v;
+                }
+            }
+            let mut tiled = a.clone();
+            add_transpose_off_diagonal(tiled.as_mut());
+            for j in 0..m {
+                for i in 0..m {
+                    assert_eq!(
+                        tiled[(i, j)].to_bits(),
+                        plain[(i, j)].to_bits(),
+                        "m = {m}, ({i}, {j})"
+                    );
+                }
+                assert_eq!(tiled[(j, j)], a[(j, j)]);
+            }
+        }
     }
 
     #[test]

@@ -97,13 +97,7 @@ pub(crate) fn assemble(
             add_f1_batched(bd, sv, xb.as_ref(), wb.as_ref(), parallel, mat, buf);
         }
     }
-    for j in 0..m {
-        for i in 0..j {
-            let v = mat[(i, j)] + mat[(j, i)];
-            mat[(i, j)] = v;
-            mat[(j, i)] = v;
-        }
-    }
+    linalg::add_transpose_off_diagonal(mat.as_mut());
 }
 
 /// Column `j` of the lower triangle of `M` (see [`assemble`]) from the F2 and F3 blocks and
