@@ -638,8 +638,9 @@ fn max_step<T: Real>(
 /// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. With `parallel`, the columns are shared among rayon's
 /// threads ([`schur_columns_par`]); each column is computed by the same operations in the
 /// same order either way, so the matrix is the same to the last bit. `None` once `deadline`
-/// has passed (checked before each column).
-#[inline(always)]
+/// has passed (checked before each column). (The iterations call [`schur_into`]; this is
+/// its allocating form, for the tests.)
+#[cfg(test)]
 fn schur<T: Real>(
     sf: &StdForm,
     x: &[DBlock<T>],
@@ -647,26 +648,38 @@ fn schur<T: Real>(
     deadline: Option<std::time::Instant>,
     parallel: bool,
 ) -> Option<dd::Sq<T>> {
+    let mut mat = dd::Sq::zeros(sf.m);
+    schur_into(sf, x, w, deadline, parallel, &mut mat)?;
+    Some(mat)
+}
+
+/// [`schur`] written over `mat` (of order `m`; reused from one iteration to the next, so
+/// that its pages are not returned to the system and faulted in again: on qap6, m = 229,
+/// forming the matrix from a column per allocation and freeing both took 13 % of a
+/// double-double iteration, measured 2026-12-21). Each column `j` is computed into the
+/// entries `i ≥ j` of `mat`'s column `j`, then mirrored to the upper triangle.
+fn schur_into<T: Real>(
+    sf: &StdForm,
+    x: &[DBlock<T>],
+    w: &[DBlock<T>],
+    deadline: Option<std::time::Instant>,
+    parallel: bool,
+    mat: &mut dd::Sq<T>,
+) -> Option<()> {
     let m = sf.m;
-    let cols = if parallel {
-        schur_columns_par(sf, x, w, deadline)?
+    debug_assert_eq!(mat.nrows(), m);
+    if parallel {
+        schur_columns_par(sf, x, w, deadline, mat)?;
     } else {
-        let mut cols: Vec<Vec<T>> = Vec::with_capacity(m);
         for j in 0..m {
             if deadline.is_some_and(|t| std::time::Instant::now() > t) {
                 return None;
             }
-            cols.push(schur_column(sf, x, w, j));
+            schur_column(sf, x, w, j, mat.col_as_slice_mut(j));
         }
-        cols
-    };
-    Some(dd::Sq::from_fn(m, |i, j| {
-        if i >= j {
-            cols[j][i]
-        } else {
-            cols[i][j]
-        }
-    }))
+    }
+    mat.mirror_lower();
+    Some(())
 }
 
 /// Smallest [`iteration_cost`] for which the end game's Schur complement is computed on
@@ -694,39 +707,49 @@ fn schur_columns_par<T: Real>(
     x: &[DBlock<T>],
     w: &[DBlock<T>],
     deadline: Option<std::time::Instant>,
-) -> Option<Vec<Vec<T>>> {
+    mat: &mut dd::Sq<T>,
+) -> Option<()> {
     use rayon::prelude::*;
     let fma = kernel::has_avx2();
-    (0..sf.m)
-        .into_par_iter()
-        .map_init(FlushDenormals::new, |_, j| {
+    let m = sf.m;
+    mat.a
+        .par_chunks_mut(m.max(1))
+        .enumerate()
+        .try_for_each_init(FlushDenormals::new, |_, (j, col)| {
             if deadline.is_some_and(|t| std::time::Instant::now() > t) {
                 return None;
             }
             #[cfg(target_arch = "x86_64")]
             if fma {
                 // SAFETY: the CPU has AVX2 and FMA (checked above).
-                return Some(unsafe { schur_column_fma(sf, x, w, j) });
+                unsafe { schur_column_fma(sf, x, w, j, col) };
+                return Some(());
             }
             let _ = fma;
-            Some(schur_column(sf, x, w, j))
+            schur_column(sf, x, w, j, col);
+            Some(())
         })
-        .collect()
 }
 
 /// [`schur_column`] compiled with AVX2 and FMA, for rayon's workers (see
 /// [`schur_columns_par`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn schur_column_fma<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize) -> Vec<T> {
-    schur_column(sf, x, w, j)
+fn schur_column_fma<T: Real>(
+    sf: &StdForm,
+    x: &[DBlock<T>],
+    w: &[DBlock<T>],
+    j: usize,
+    col: &mut [T],
+) {
+    schur_column(sf, x, w, j, col)
 }
 
-/// Column `j` of [`schur`] (its entries `i ≥ j`).
+/// Column `j` of [`schur`] written over `col` (of length `m`): its entries `i ≥ j`, zeros
+/// above.
 #[inline(always)]
-fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize) -> Vec<T> {
-    let m = sf.m;
-    let mut col = vec![T::ZERO; m];
+fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize, col: &mut [T]) {
+    col.fill(T::ZERO);
     for &(blk, idx) in &sf.var_blocks[j] {
         let bd = &sf.blocks[blk];
         let cj = &bd.cons[idx];
@@ -784,7 +807,6 @@ fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usiz
             _ => unreachable!("same structure"),
         }
     }
-    col
 }
 
 /// Rough cost of one double-double iteration in double-double multiply-adds (Schur
@@ -1054,6 +1076,7 @@ fn phase_body<T: Real>(
         sz: step_scratches(&z),
         tmp: Vec::new(),
         regularised: false,
+        schur: dd::Sq::zeros(0),
     };
     let end = loop {
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
@@ -1138,6 +1161,8 @@ struct Work<T> {
     tmp: Vec<T>,
     /// Whether an iteration's Schur factor has needed the regularisation of [`iterate`].
     regularised: bool,
+    /// The Schur complement ([`schur_into`]), kept for the next iteration.
+    schur: dd::Sq<T>,
 }
 
 /// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
@@ -1169,10 +1194,14 @@ fn iterate<T: Real>(
     // (The cost first: asking rayon for its thread count starts its global pool.)
     let parallel =
         eg.parallel && iteration_cost(red) >= PAR_MIN_COST && rayon::current_num_threads() > 1;
-    let Some(mmat) = schur(red, x, &w, eg.deadline, parallel) else {
+    if work.schur.nrows() != red.m {
+        work.schur = dd::Sq::zeros(red.m);
+    }
+    if schur_into(red, x, &w, eg.deadline, parallel, &mut work.schur).is_none() {
         debug("out of time");
         return None;
-    };
+    }
+    let mmat = &work.schur;
     let t_schur = t_iter.elapsed();
     // Cholesky; when even double-double loses definiteness (the hinf problems' Schur
     // complements reach cond(M) > 1e32), a growing multiple of the diagonal is added and
@@ -1180,7 +1209,7 @@ fn iterate<T: Real>(
     let dmax = (0..mmat.nrows())
         .map(|i| mmat[(i, i)].hi().abs())
         .fold(0.0, f64::max);
-    let mut factor = dd::cholesky_in(&mmat, parallel);
+    let mut factor = dd::cholesky_in(mmat, parallel);
     for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
         if factor.is_some() {
             break;
@@ -1215,7 +1244,7 @@ fn iterate<T: Real>(
         rd: &rd,
         xrdw: &xrdw,
         llt: &llt,
-        mmat: &mmat,
+        mmat,
     };
     let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None, tmp);
     let ap = max_step(x, &lx, &dxa, 1.0, &mut work.sx);
@@ -1894,6 +1923,26 @@ mod dd {
                 }
             }
             Sq { n, a }
+        }
+    }
+
+    impl<T: Copy> Sq<T> {
+        /// Copies the strict lower triangle onto the upper one (`A[i, j] = A[j, i]`,
+        /// `i < j`), in square tiles so that the entries read along rows stay in the cache.
+        pub fn mirror_lower(&mut self) {
+            const TILE: usize = 16;
+            let n = self.n;
+            let a = &mut self.a;
+            for jb in (0..n).step_by(TILE) {
+                let je = (jb + TILE).min(n);
+                for ib in (0..je).step_by(TILE) {
+                    for j in jb..je {
+                        for i in ib..(ib + TILE).min(j) {
+                            a[j * n + i] = a[i * n + j];
+                        }
+                    }
+                }
+            }
         }
     }
 
