@@ -110,6 +110,42 @@ pub(crate) trait Real:
         }
         acc
     }
+    /// `⟨Aᵢ, G⟩ = Σ v S_ab` over `Aᵢ`'s upper-triangle nonzeros `(a, b, v)`, for `S`
+    /// holding `G_ab + G_ba` above the diagonal and `G_aa` on it ([`symmetrize_upper`]).
+    #[inline(always)]
+    fn gather_sym(upper: &[(usize, usize, f64)], s: &[Self], n: usize) -> Self {
+        let mut acc = Self::ZERO;
+        for &(a, b, v) in upper {
+            acc = Self::madd_f64(acc, v, s[b * n + a]);
+        }
+        acc
+    }
+}
+
+/// Smallest block order whose Schur columns may gather from `G + Gᵀ` ([`schur_column`]).
+/// That rounds differently from the two products per nonzero (in the 32nd digit), and the
+/// small blocks' problems (SDPLIB's hinf family, orders 5–7) change their trajectories with
+/// any rounding: over the files and 40 renumberings each, hinf7 `optimal` 6 → 4 of 41 and
+/// hinf8 36 → 38 of 41 with it from order 1, the mean iterations the same. From order 16
+/// their answers stay those of the two products to the bit. `lmi solve` instructions:
+/// control5 (orders 50 and 25, about 112 nonzeros per constraint) 3.14e9 → 2.81e9, control3
+/// 4.48e8 → 4.11e8; qap6 in a renumbering (order 37, about 10 nonzeros per constraint, the
+/// same 39 iterations) 1.924e9 → 1.899e9. Over the files and 24 renumberings each, control5
+/// 358 → 309 ms a solve, all `optimal`, the same iterations; control3, control4 and qap6
+/// (12–24 renumberings) the same statuses and mean iterations. Measured 2026-12-21 (AMD EPYC
+/// Zen 5, 2-core KVM).
+const SYMMETRIC_GATHER_MIN_ORDER: usize = 16;
+
+/// `G[a, b] ← G[a, b] + G[b, a]` for `a < b` (column-major, order `n`): the upper triangle
+/// then holds what [`Real::gather_sym`] reads, one product per nonzero instead of two.
+#[inline(always)]
+fn symmetrize_upper<T: Real>(g: &mut [T], n: usize) {
+    for b in 0..n {
+        for a in 0..b {
+            let lower = g[a * n + b];
+            g[b * n + a] += lower;
+        }
+    }
 }
 
 impl Real for D {
@@ -138,6 +174,10 @@ impl Real for D {
     #[inline(always)]
     fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
         kernel::gather(upper, g, n)
+    }
+    #[inline(always)]
+    fn gather_sym(upper: &[(usize, usize, f64)], s: &[Self], n: usize) -> Self {
+        kernel::gather_sym(upper, s, n)
     }
 }
 
@@ -792,8 +832,22 @@ fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usiz
                         }
                     }
                 }
-                for ci in bd.cons.iter().filter(|ci| ci.var >= j) {
-                    col[ci.var] += T::gather(&ci.upper, &g, n);
+                // `⟨Aᵢ, G⟩` for the later constraints: from `G` as it is (two products per
+                // off-diagonal nonzero), or, in blocks of order ≥ SYMMETRIC_GATHER_MIN_ORDER
+                // where they have more nonzeros than `G` has entries above its diagonal, from
+                // `G + Gᵀ` formed once (one product each).
+                let later = || bd.cons.iter().filter(|ci| ci.var >= j);
+                let dense = n >= SYMMETRIC_GATHER_MIN_ORDER
+                    && later().map(|ci| ci.upper.len()).sum::<usize>() > n * (n - 1) / 2;
+                if dense {
+                    symmetrize_upper(&mut g, n);
+                    for ci in later() {
+                        col[ci.var] += T::gather_sym(&ci.upper, &g, n);
+                    }
+                } else {
+                    for ci in later() {
+                        col[ci.var] += T::gather(&ci.upper, &g, n);
+                    }
                 }
             }
             (DBlock::Diag(xb), DBlock::Diag(wb)) => {
@@ -1582,6 +1636,38 @@ mod kernel {
         gather_body(upper, g, n)
     }
 
+    /// [`super::Real::gather_sym`] with four accumulators, as [`gather_body`].
+    #[inline(always)]
+    fn gather_sym_body(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
+        let mut acc = [D::ZERO; 4];
+        let mut chunks = upper.chunks_exact(4);
+        for c in &mut chunks {
+            for (l, &(a, b, v)) in c.iter().enumerate() {
+                acc[l] = madd_f64(acc[l], v, s[b * n + a]);
+            }
+        }
+        for (l, &(a, b, v)) in chunks.remainder().iter().enumerate() {
+            acc[l] = madd_f64(acc[l], v, s[b * n + a]);
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "fma")]
+    fn gather_sym_fma(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
+        gather_sym_body(upper, s, n)
+    }
+
+    /// `⟨Aᵢ, G⟩` from the symmetrised `G` ([`super::Real::gather_sym`]).
+    pub fn gather_sym(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            // SAFETY: the CPU has FMA (checked just above).
+            return unsafe { gather_sym_fma(upper, s, n) };
+        }
+        gather_sym_body(upper, s, n)
+    }
+
     /// Four lanes of [`madd`] on deinterleaved high and low parts (AVX2).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
@@ -2245,6 +2331,42 @@ mod tests {
 
     fn bits(s: &dd::Sq<D>) -> Vec<(u64, u64)> {
         s.a.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
+    }
+
+    /// `⟨Aᵢ, G⟩` from `G + Gᵀ` (one product per nonzero) agrees with the two products per
+    /// nonzero to double-double rounding, on a non-symmetric `G` with diagonal and
+    /// off-diagonal nonzeros; both agree with an `f64` sum of the definition.
+    #[test]
+    fn symmetric_gather_is_the_plain_one_to_rounding() {
+        let n = 9;
+        let mut next = crate::testing::uniform();
+        let g: Vec<D> = (0..n * n)
+            .map(|_| D::from_f64(next()) * D::from_f64(next()))
+            .collect();
+        let mut upper = Vec::new();
+        for b in 0..n {
+            for a in 0..=b {
+                if (a * 7 + b * 3) % 4 != 1 {
+                    upper.push((a, b, next() * 4.0 - 2.0));
+                }
+            }
+        }
+        let plain = <D as Real>::gather(&upper, &g, n);
+        let mut s = g.clone();
+        symmetrize_upper(&mut s, n);
+        let sym = <D as Real>::gather_sym(&upper, &s, n);
+        // The reference: every product and sum in f64 pairs of the plain formula, exactly
+        // what `⟨Aᵢ, G⟩` means.
+        let mut want = 0.0f64;
+        for &(a, b, v) in &upper {
+            want += v * g[b * n + a].hi();
+            if a != b {
+                want += v * g[a * n + b].hi();
+            }
+        }
+        assert!((plain.hi() - want).abs() <= 1e-13 * want.abs().max(1.0));
+        let d = (sym - plain).hi().abs();
+        assert!(d <= 1e-29 * plain.hi().abs().max(1.0), "{d:e}");
     }
 
     /// The double-double Schur complement is the same to the last bit on rayon's threads
