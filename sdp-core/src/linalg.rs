@@ -352,46 +352,66 @@ fn vectorized_avx2<R>(f: impl FnOnce() -> R) -> R {
 /// `A ← L + Lᵀ` off the diagonal of the square `a`: each pair `(i, j)`, `i < j`, becomes
 /// `a[(i, j)] + a[(j, i)]` on both sides (the diagonal is left as it is).
 ///
-/// Swept in square tiles of [`SYMMETRIC_SUM_TILE`], so that the entries read along rows stay
-/// in the cache and the TLB: a plain sweep reads each `a[(j, i)]` from another column, a page
-/// apart from the last once `m` passes 512. Each sum has the same two operands as in that
-/// sweep, so the results are the same to the bit. Measured 2026-12-21 (AMD EPYC Zen 5, 2-core
-/// KVM): the plain sweep was 7 % of theta2's solve (m = 498).
+/// Swept in square tiles of [`SYMMETRIC_SUM_TILE`], each lower tile copied to the stack by
+/// its contiguous column pieces and back, so that nothing is read along a row: a plain sweep
+/// reads each `a[(j, i)]` from another column, a page apart from the last once `m` passes
+/// 512. Each sum has the same two operands as in that sweep, so the results are the same
+/// to the bit. Measured 2026-12-21 (AMD EPYC Zen 5, 2-core KVM, perf): the plain sweep was
+/// 7 % of theta2's solve (m = 498) and 6.3 % of qap5's (m = 136); tiles indexed entry by
+/// entry, qap5 3.3 %; these, 2.6 %.
 pub(crate) fn add_transpose_off_diagonal(mut a: faer::MatMut<'_, f64>) {
+    const T: usize = SYMMETRIC_SUM_TILE;
     let m = a.nrows();
     debug_assert_eq!(m, a.ncols());
-    let tile = SYMMETRIC_SUM_TILE;
+    // Column `j`'s rows `r` as a slice (the columns are contiguous: `Mat` storage).
+    fn rows(a: faer::MatMut<'_, f64>, j: usize, r: std::ops::Range<usize>) -> &mut [f64] {
+        &mut a
+            .col_mut(j)
+            .try_as_col_major_mut()
+            .expect("contiguous columns")
+            .as_slice_mut()[r]
+    }
+    // A tile of the lower triangle, transposed: entry `(j, i)` at `low[(i − ib) T + j − jb]`.
+    let mut low = [0.0f64; T * T];
     let mut jb = 0;
     while jb < m {
-        let je = (jb + tile).min(m);
-        // Columns `..jb` hold the lower entries `(j, i)`, columns `jb..` the upper `(i, j)`.
-        let (mut left, mut right) = a.rb_mut().split_at_col_mut(jb);
+        let je = (jb + T).min(m);
+        let w = je - jb;
         let mut ib = 0;
-        while ib < jb {
-            let ie = (ib + tile).min(jb);
+        while ib <= jb {
+            let ie = (ib + T).min(m);
+            for i in ib..ie {
+                low[(i - ib) * T..(i - ib) * T + w].copy_from_slice(rows(a.rb_mut(), i, jb..je));
+            }
             for j in jb..je {
-                for i in ib..ie {
-                    let v = right[(i, j - jb)] + left[(j, i)];
-                    right[(i, j - jb)] = v;
-                    left[(j, i)] = v;
+                // Above the diagonal only: `i < j`.
+                let up = rows(a.rb_mut(), j, ib..ie.min(j));
+                for (k, u) in up.iter_mut().enumerate() {
+                    let l = &mut low[k * T + (j - jb)];
+                    let v = *u + *l;
+                    *u = v;
+                    *l = v;
+                }
+            }
+            for i in ib..ie {
+                let piece = &low[(i - ib) * T..(i - ib) * T + w];
+                let dst = rows(a.rb_mut(), i, jb..je);
+                if i < jb {
+                    dst.copy_from_slice(piece);
+                } else {
+                    // The diagonal tile: only its strict lower part `(j, i)`, `j > i`.
+                    let from = i - jb + 1;
+                    dst[from..].copy_from_slice(&piece[from..]);
                 }
             }
             ib = ie;
-        }
-        // The diagonal tile.
-        for j in jb..je {
-            for i in jb..j {
-                let v = right[(i, j - jb)] + right[(j, i - jb)];
-                right[(i, j - jb)] = v;
-                right[(j, i - jb)] = v;
-            }
         }
         jb = je;
     }
 }
 
 /// The tile of [`add_transpose_off_diagonal`]: 32 columns of 4 kB and more are 32 pages,
-/// well within the first-level TLB, and a 32×32 tile of each triangle is 16 kB of cache.
+/// well within the first-level TLB, and the stack copy of a tile is 8 kB.
 const SYMMETRIC_SUM_TILE: usize = 32;
 
 /// `y += a x`, element by element (the same roundings in any vector width).
