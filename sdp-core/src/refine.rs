@@ -711,11 +711,12 @@ fn schur_into<T: Real>(
     if parallel {
         schur_columns_par(sf, x, w, deadline, mat)?;
     } else {
+        let scratch = &mut ColumnScratch::default();
         for j in 0..m {
             if deadline.is_some_and(|t| std::time::Instant::now() > t) {
                 return None;
             }
-            schur_column(sf, x, w, j, mat.col_as_slice_mut(j));
+            schur_column(sf, x, w, j, mat.col_as_slice_mut(j), scratch);
         }
     }
     mat.mirror_lower();
@@ -755,20 +756,49 @@ fn schur_columns_par<T: Real>(
     mat.a
         .par_chunks_mut(m.max(1))
         .enumerate()
-        .try_for_each_init(FlushDenormals::new, |_, (j, col)| {
-            if deadline.is_some_and(|t| std::time::Instant::now() > t) {
-                return None;
-            }
-            #[cfg(target_arch = "x86_64")]
-            if fma {
-                // SAFETY: the CPU has AVX2 and FMA (checked above).
-                unsafe { schur_column_fma(sf, x, w, j, col) };
-                return Some(());
-            }
-            let _ = fma;
-            schur_column(sf, x, w, j, col);
-            Some(())
-        })
+        .try_for_each_init(
+            || (FlushDenormals::new(), ColumnScratch::default()),
+            |(_, scratch), (j, col)| {
+                if deadline.is_some_and(|t| std::time::Instant::now() > t) {
+                    return None;
+                }
+                #[cfg(target_arch = "x86_64")]
+                if fma {
+                    // SAFETY: the CPU has AVX2 and FMA (checked above).
+                    unsafe { schur_column_fma(sf, x, w, j, col, scratch) };
+                    return Some(());
+                }
+                let _ = fma;
+                schur_column(sf, x, w, j, col, scratch);
+                Some(())
+            },
+        )
+}
+
+/// The buffers of [`schur_column`] (`T`, `X B` and `G` of a dense block), kept from one
+/// column to the next: on hinf1 the three allocations per block and column were most of the
+/// end game's calls to the allocator.
+struct ColumnScratch<T> {
+    t: Vec<T>,
+    xbm: Vec<T>,
+    g: Vec<T>,
+}
+
+impl<T> Default for ColumnScratch<T> {
+    fn default() -> Self {
+        ColumnScratch {
+            t: Vec::new(),
+            xbm: Vec::new(),
+            g: Vec::new(),
+        }
+    }
+}
+
+/// `v` as `len` zeros (its allocation kept).
+#[inline(always)]
+fn zeroed<T: Real>(v: &mut Vec<T>, len: usize) {
+    v.clear();
+    v.resize(len, T::ZERO);
 }
 
 /// [`schur_column`] compiled with AVX2 and FMA, for rayon's workers (see
@@ -781,14 +811,22 @@ fn schur_column_fma<T: Real>(
     w: &[DBlock<T>],
     j: usize,
     col: &mut [T],
+    scratch: &mut ColumnScratch<T>,
 ) {
-    schur_column(sf, x, w, j, col)
+    schur_column(sf, x, w, j, col, scratch)
 }
 
 /// Column `j` of [`schur`] written over `col` (of length `m`): its entries `i ≥ j`, zeros
 /// above.
 #[inline(always)]
-fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usize, col: &mut [T]) {
+fn schur_column<T: Real>(
+    sf: &StdForm,
+    x: &[DBlock<T>],
+    w: &[DBlock<T>],
+    j: usize,
+    col: &mut [T],
+    scratch: &mut ColumnScratch<T>,
+) {
     col.fill(T::ZERO);
     for &(blk, idx) in &sf.var_blocks[j] {
         let bd = &sf.blocks[blk];
@@ -804,14 +842,15 @@ fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usiz
                         None => (&cj.rows, &cj.row_start, &cj.full, &[]),
                     };
                 // Row k of T = (Aⱼ W)[R, :] is Σ v W[:, c] over row R[k]'s nonzeros.
-                let mut t = vec![T::ZERO; rows.len() * n];
+                let ColumnScratch { t, xbm, g } = scratch;
+                zeroed(t, rows.len() * n);
                 for (k, tk) in t.chunks_mut(n).enumerate() {
                     for &(_, c, v) in &part[row_start[k]..row_start[k + 1]] {
                         T::axpy(tk, T::from_f64(v), wb.col_as_slice(c));
                     }
                 }
                 // Column k of X B is Σ v X[:, a] over B's entries (a, k, v).
-                let mut xbm = vec![T::ZERO; if rest.is_empty() { 0 } else { rows.len() * n }];
+                zeroed(xbm, if rest.is_empty() { 0 } else { rows.len() * n });
                 for &(a, k, v) in rest {
                     T::axpy(
                         &mut xbm[k * n..(k + 1) * n],
@@ -820,7 +859,7 @@ fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usiz
                     );
                 }
                 // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
-                let mut g = vec![T::ZERO; n * n];
+                zeroed(g, n * n);
                 for (c, gc) in g.chunks_mut(n).enumerate() {
                     for (k, &r) in rows.iter().enumerate() {
                         T::axpy(gc, t[k * n + c], xb.col_as_slice(r));
@@ -840,13 +879,13 @@ fn schur_column<T: Real>(sf: &StdForm, x: &[DBlock<T>], w: &[DBlock<T>], j: usiz
                 let dense = n >= SYMMETRIC_GATHER_MIN_ORDER
                     && later().map(|ci| ci.upper.len()).sum::<usize>() > n * (n - 1) / 2;
                 if dense {
-                    symmetrize_upper(&mut g, n);
+                    symmetrize_upper(g, n);
                     for ci in later() {
-                        col[ci.var] += T::gather_sym(&ci.upper, &g, n);
+                        col[ci.var] += T::gather_sym(&ci.upper, g, n);
                     }
                 } else {
                     for ci in later() {
-                        col[ci.var] += T::gather(&ci.upper, &g, n);
+                        col[ci.var] += T::gather(&ci.upper, g, n);
                     }
                 }
             }
