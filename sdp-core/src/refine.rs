@@ -695,8 +695,9 @@ fn schur<T: Real>(
 
 /// [`schur`] written over `mat` (of order `m`; reused from one iteration to the next, so
 /// that its pages are not returned to the system and faulted in again: on qap6, m = 229,
-/// forming the matrix from a column per allocation and freeing both took 13 % of a
-/// double-double iteration, measured 2026-12-21). Each column `j` is computed into the
+/// forming the matrix from a column per allocation and freeing both took a fifth of the end
+/// game's time, perf samples 6.9 % and 3.8 % against 52 % for the end game, measured
+/// 2026-12-21). Each column `j` is computed into the
 /// entries `i ≥ j` of `mat`'s column `j`, then mirrored to the upper triangle.
 fn schur_into<T: Real>(
     sf: &StdForm,
