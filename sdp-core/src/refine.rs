@@ -698,7 +698,11 @@ fn schur<T: Real>(
 /// forming the matrix from a column per allocation and freeing both took a fifth of the end
 /// game's time, perf samples 6.9 % and 3.8 % against 52 % for the end game, measured
 /// 2026-12-21). Each column `j` is computed into the
-/// entries `i ≥ j` of `mat`'s column `j`, then mirrored to the upper triangle.
+/// entries `i ≥ j` of `mat`'s column `j`, then mirrored to the upper triangle. Inlined, so
+/// that the sequential path is compiled inside [`with_fma`] (a call of its own would compile
+/// the double-double and triple-double products of `schur_column` without FMA, each
+/// `mul_add` a call of the library's `fma`).
+#[inline(always)]
 fn schur_into<T: Real>(
     sf: &StdForm,
     x: &[DBlock<T>],
