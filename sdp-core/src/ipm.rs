@@ -2114,7 +2114,7 @@ const DEPENDENCE_EXACT: f64 = 1e-13;
 /// Refinement passes of a dependent constraint's coefficients in [`dependent_certificate`].
 const DEPENDENT_REFINEMENTS: usize = 3;
 
-/// The largest `m` for which [`independent_constraints`] forms the Gram matrix.
+/// The largest `m` for which [`independent_constraints_until`] forms the Gram matrix.
 const GRAM_MAX_M: usize = 3000;
 
 /// The constraints kept for the Newton systems: an independent subset found by a pivoted
@@ -2130,7 +2130,7 @@ fn independent_constraints(sf: &StdForm, plan: Option<&GramPlan>) -> Vec<usize> 
     }
 }
 
-/// [`independent_constraints`], or `None` as soon as `clock` has passed (while the Gram
+/// [`independent_constraints_until`], or `None` as soon as `clock` has passed (while the Gram
 /// plan is made, once per block).
 fn independent_constraints_until(
     sf: &StdForm,
@@ -2296,7 +2296,7 @@ impl GramPlan {
     /// Whether every constraint of `sf` (whose structure the plan was made for) is
     /// independent of the others by its sparsity alone: it has an entry at a position where
     /// no other constraint has one, large enough that the pivoted Cholesky factorisation of
-    /// the Gram matrix in [`independent_constraints`] would keep it. `Aᵢ`'s distance to the
+    /// the Gram matrix in [`independent_constraints_until`] would keep it. `Aᵢ`'s distance to the
     /// span of the others is then at least that entry (weighted as in the Gram matrix), so
     /// every pivot passes the rank test `L²ₖₖ > 1e-12 max ‖Aᵢ‖²`; the entry is asked to pass
     /// it 100 times over (1e-10), so that rounding cannot decide. The Gram matrix (theta2:

@@ -673,13 +673,7 @@ fn max_step<T: Real>(
     alpha
 }
 
-/// The HKM Schur complement `Mᵢⱼ = Σ_blocks ⟨Aᵢ, X Aⱼ W⟩` in double-double, column by
-/// column: `G = X[:, rows] (Aⱼ W)[rows, :]` on the nonzero rows of
-/// `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j`. With `parallel`, the columns are shared among rayon's
-/// threads ([`schur_columns_par`]); each column is computed by the same operations in the
-/// same order either way, so the matrix is the same to the last bit. `None` once `deadline`
-/// has passed (checked before each column). (The iterations call [`schur_into`]; this is
-/// its allocating form, for the tests.)
+/// [`schur_into`] into a new matrix (for the tests).
 #[cfg(test)]
 fn schur<T: Real>(
     sf: &StdForm,
@@ -693,15 +687,21 @@ fn schur<T: Real>(
     Some(mat)
 }
 
-/// [`schur`] written over `mat` (of order `m`; reused from one iteration to the next, so
-/// that its pages are not returned to the system and faulted in again: on qap6, m = 229,
-/// forming the matrix from a column per allocation and freeing both took a fifth of the end
-/// game's time, perf samples 6.9 % and 3.8 % against 52 % for the end game, measured
-/// 2026-12-21). Each column `j` is computed into the
-/// entries `i ≥ j` of `mat`'s column `j`, then mirrored to the upper triangle. Inlined, so
-/// that the sequential path is compiled inside [`with_fma`] (a call of its own would compile
-/// the double-double and triple-double products of `schur_column` without FMA, each
-/// `mul_add` a call of the library's `fma`).
+/// The HKM Schur complement `Mᵢⱼ = Σ_blocks ⟨Aᵢ, X Aⱼ W⟩` in double-double, written over
+/// `mat` (of order `m`), column by column: `G = X[:, rows] (Aⱼ W)[rows, :]` on the nonzero
+/// rows of `Aⱼ`, then `⟨Aᵢ, G⟩` for `i ≥ j` into the entries `i ≥ j` of `mat`'s column `j`,
+/// then mirrored to the upper triangle. With `parallel`, the columns are shared among
+/// rayon's threads ([`schur_columns_par`]); each column is computed by the same operations
+/// in the same order either way, so the matrix is the same to the last bit. `None` once
+/// `deadline` has passed (checked before each column).
+///
+/// `mat` is kept from one iteration to the next, so that its pages are not returned to the
+/// system and faulted in again: on qap6, m = 229, forming the matrix from a column per
+/// allocation and freeing both took a fifth of the end game's time (perf samples 6.9 % and
+/// 3.8 % against 52 % for the end game, measured 2026-12-21). Inlined, so that the
+/// sequential path is compiled inside [`with_fma`] (a call of its own would compile the
+/// double-double and triple-double products of `schur_column` without FMA, each `mul_add`
+/// a call of the library's `fma`).
 #[inline(always)]
 fn schur_into<T: Real>(
     sf: &StdForm,
@@ -735,7 +735,7 @@ fn schur_into<T: Real>(
 /// 20–40 µs) stay sequential.
 const PAR_MIN_COST: f64 = 1e6;
 
-/// The columns of [`schur`] on rayon's threads, each column one task (rayon balances them:
+/// The columns of [`schur_into`] on rayon's threads, each column one task (rayon balances them:
 /// the later columns have fewer entries `i ≥ j` to gather). Each task runs with
 /// flush-to-zero ([`FlushDenormals`]: the mode is per thread, and the workers' is restored
 /// when their share is done) and in code compiled with AVX2 and FMA
@@ -821,7 +821,7 @@ fn schur_column_fma<T: Real>(
     schur_column(sf, x, w, j, col, scratch)
 }
 
-/// Column `j` of [`schur`] written over `col` (of length `m`): its entries `i ≥ j`, zeros
+/// Column `j` of [`schur_into`] written over `col` (of length `m`): its entries `i ≥ j`, zeros
 /// above.
 #[inline(always)]
 fn schur_column<T: Real>(

@@ -541,8 +541,7 @@ pub(crate) struct Prepared {
 }
 
 impl Prepared {
-    /// Builds the standard form of `problem` under `sc` and records where its values come
-    /// from.
+    /// [`Prepared::new_until`] without a deadline (for the tests).
     #[cfg(test)]
     pub fn new(problem: &Problem, sc: &Scaling) -> Self {
         match Self::new_until(problem, sc, &mut Clock::none()) {
@@ -551,8 +550,8 @@ impl Prepared {
         }
     }
 
-    /// [`Prepared::new`], or `None` as soon as `clock` has passed (see
-    /// [`StdForm::new_until`]).
+    /// Builds the standard form of `problem` under `sc` and records where its values come
+    /// from, or `None` as soon as `clock` has passed (see [`StdForm::new_until`]).
     pub fn new_until(problem: &Problem, sc: &Scaling, clock: &mut Clock) -> Option<Self> {
         let sf = StdForm::new_until(problem, sc, clock)?;
         let sources = sf
