@@ -98,25 +98,21 @@ pub(crate) trait Real:
             .fold(s, |acc, (x, y)| Self::madd(acc, *x, *y))
     }
     /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
-    /// nonzeros `(a, b, v)`, `G` column-major of order `n`.
+    /// nonzeros `(a, b, v)`, `G` column-major of order `n`; with `SYMMETRISED`, `g` holds
+    /// `G_ab + G_ba` above the diagonal ([`symmetrize_upper`]) and each nonzero reads that
+    /// one entry.
     #[inline(always)]
-    fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
+    fn gather<const SYMMETRISED: bool>(
+        upper: &[(usize, usize, f64)],
+        g: &[Self],
+        n: usize,
+    ) -> Self {
         let mut acc = Self::ZERO;
         for &(a, b, v) in upper {
             acc = Self::madd_f64(acc, v, g[b * n + a]);
-            if a != b {
+            if !SYMMETRISED && a != b {
                 acc = Self::madd_f64(acc, v, g[a * n + b]);
             }
-        }
-        acc
-    }
-    /// `⟨Aᵢ, G⟩ = Σ v S_ab` over `Aᵢ`'s upper-triangle nonzeros `(a, b, v)`, for `S`
-    /// holding `G_ab + G_ba` above the diagonal and `G_aa` on it ([`symmetrize_upper`]).
-    #[inline(always)]
-    fn gather_sym(upper: &[(usize, usize, f64)], s: &[Self], n: usize) -> Self {
-        let mut acc = Self::ZERO;
-        for &(a, b, v) in upper {
-            acc = Self::madd_f64(acc, v, s[b * n + a]);
         }
         acc
     }
@@ -137,7 +133,8 @@ pub(crate) trait Real:
 const SYMMETRIC_GATHER_MIN_ORDER: usize = 16;
 
 /// `G[a, b] ← G[a, b] + G[b, a]` for `a < b` (column-major, order `n`): the upper triangle
-/// then holds what [`Real::gather_sym`] reads, one product per nonzero instead of two.
+/// then holds what [`Real::gather`] reads when symmetrised, one product per nonzero instead
+/// of two.
 #[inline(always)]
 fn symmetrize_upper<T: Real>(g: &mut [T], n: usize) {
     for b in 0..n {
@@ -172,12 +169,12 @@ impl Real for D {
         kernel::dot(s, a, b)
     }
     #[inline(always)]
-    fn gather(upper: &[(usize, usize, f64)], g: &[Self], n: usize) -> Self {
-        kernel::gather(upper, g, n)
-    }
-    #[inline(always)]
-    fn gather_sym(upper: &[(usize, usize, f64)], s: &[Self], n: usize) -> Self {
-        kernel::gather_sym(upper, s, n)
+    fn gather<const SYMMETRISED: bool>(
+        upper: &[(usize, usize, f64)],
+        g: &[Self],
+        n: usize,
+    ) -> Self {
+        kernel::gather::<SYMMETRISED>(upper, g, n)
     }
 }
 
@@ -886,11 +883,11 @@ fn schur_column<T: Real>(
                 if dense {
                     symmetrize_upper(g, n);
                     for ci in later() {
-                        col[ci.var] += T::gather_sym(&ci.upper, g, n);
+                        col[ci.var] += T::gather::<true>(&ci.upper, g, n);
                     }
                 } else {
                     for ci in later() {
-                        col[ci.var] += T::gather(&ci.upper, g, n);
+                        col[ci.var] += T::gather::<false>(&ci.upper, g, n);
                     }
                 }
             }
@@ -1634,16 +1631,16 @@ mod kernel {
     /// accumulator made every multiply-add wait for the previous one (a latency chain that
     /// made this loop most of control5's end game).
     #[inline(always)]
-    fn gather_body(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+    fn gather_body<const SYMMETRISED: bool>(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
         let mut acc = [D::ZERO; 4];
         let mut chunks = upper.chunks_exact(4);
         for c in &mut chunks {
             for (l, &e) in c.iter().enumerate() {
-                acc[l] = gather_add(acc[l], e, g, n);
+                acc[l] = gather_add::<SYMMETRISED>(acc[l], e, g, n);
             }
         }
         for (l, &e) in chunks.remainder().iter().enumerate() {
-            acc[l] = gather_add(acc[l], e, g, n);
+            acc[l] = gather_add::<SYMMETRISED>(acc[l], e, g, n);
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
@@ -1653,9 +1650,14 @@ mod kernel {
     /// `fma` library function (measured 2026-12-17 with perf on qap6: `__fma_fma3` called
     /// from `gather_body::{{closure}}`).
     #[inline(always)]
-    fn gather_add(acc: D, (a, b, v): (usize, usize, f64), g: &[D], n: usize) -> D {
+    fn gather_add<const SYMMETRISED: bool>(
+        acc: D,
+        (a, b, v): (usize, usize, f64),
+        g: &[D],
+        n: usize,
+    ) -> D {
         let acc = madd_f64(acc, v, g[b * n + a]);
-        if a != b {
+        if !SYMMETRISED && a != b {
             madd_f64(acc, v, g[a * n + b])
         } else {
             acc
@@ -1676,40 +1678,8 @@ mod kernel {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "fma")]
-    fn gather_fma(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
-        gather_body(upper, g, n)
-    }
-
-    /// [`super::Real::gather_sym`] with four accumulators, as [`gather_body`].
-    #[inline(always)]
-    fn gather_sym_body(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
-        let mut acc = [D::ZERO; 4];
-        let mut chunks = upper.chunks_exact(4);
-        for c in &mut chunks {
-            for (l, &(a, b, v)) in c.iter().enumerate() {
-                acc[l] = madd_f64(acc[l], v, s[b * n + a]);
-            }
-        }
-        for (l, &(a, b, v)) in chunks.remainder().iter().enumerate() {
-            acc[l] = madd_f64(acc[l], v, s[b * n + a]);
-        }
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "fma")]
-    fn gather_sym_fma(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
-        gather_sym_body(upper, s, n)
-    }
-
-    /// `⟨Aᵢ, G⟩` from the symmetrised `G` ([`super::Real::gather_sym`]).
-    pub fn gather_sym(upper: &[(usize, usize, f64)], s: &[D], n: usize) -> D {
-        #[cfg(target_arch = "x86_64")]
-        if has_fma() {
-            // SAFETY: the CPU has FMA (checked just above).
-            return unsafe { gather_sym_fma(upper, s, n) };
-        }
-        gather_sym_body(upper, s, n)
+    fn gather_fma<const SYMMETRISED: bool>(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+        gather_body::<SYMMETRISED>(upper, g, n)
     }
 
     /// Four lanes of [`madd`] on deinterleaved high and low parts (AVX2).
@@ -2003,15 +1973,14 @@ mod kernel {
         dot_body(s, a, b)
     }
 
-    /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
-    /// nonzeros `(a, b, v)`, `G` column-major of order `n`.
-    pub fn gather(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+    /// [`super::Real::gather`] in double-double (four accumulators, [`gather_body`]).
+    pub fn gather<const SYMMETRISED: bool>(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
             // SAFETY: the CPU has FMA (checked just above).
-            return unsafe { gather_fma(upper, g, n) };
+            return unsafe { gather_fma::<SYMMETRISED>(upper, g, n) };
         }
-        gather_body(upper, g, n)
+        gather_body::<SYMMETRISED>(upper, g, n)
     }
 }
 
@@ -2395,10 +2364,10 @@ mod tests {
                 }
             }
         }
-        let plain = <D as Real>::gather(&upper, &g, n);
+        let plain = <D as Real>::gather::<false>(&upper, &g, n);
         let mut s = g.clone();
         symmetrize_upper(&mut s, n);
-        let sym = <D as Real>::gather_sym(&upper, &s, n);
+        let sym = <D as Real>::gather::<true>(&upper, &s, n);
         // The reference: every product and sum in f64 pairs of the plain formula, exactly
         // what `⟨Aᵢ, G⟩` means.
         let mut want = 0.0f64;
