@@ -57,7 +57,30 @@ fn check(name: &str, p: &Problem, limit: f64, threads: usize, late: &mut Vec<Str
         let mut best = f64::INFINITY;
         for _attempt in 0..3 {
             let t0 = Instant::now();
-            let sol = solve(p, &s).unwrap();
+            let sol = match solve(p, &s) {
+                Ok(sol) => sol,
+                // On a host slow enough that the set-up alone outlasts the limit, the
+                // solve ends there with no answer (`a_limit_in_the_set_up_gives_no_answer_in_time`):
+                // the limit is honoured if that is in time (seen 2026-12-21 with 60,000
+                // blocks and 0.6 s: "forming the starting point" after 0.494 s while the
+                // host ran everything about three times slower than usual).
+                Err(sdp_core::SolveError::TimeLimit { stage, seconds }) => {
+                    let elapsed = t0.elapsed().as_secs_f64();
+                    eprintln!(
+                        "{name}: limit {limit} s, threads {threads}: no answer, stopped while {stage} after {seconds:.4} s, elapsed {elapsed:.4} s"
+                    );
+                    // (Before the limit too: the set-up also stops when returning the
+                    // starting point would end more than 10 % past it.)
+                    assert!(seconds > 0.0 && seconds <= elapsed, "{seconds} {elapsed}");
+                    worst = worst.max(elapsed - limit);
+                    best = best.min(elapsed);
+                    if elapsed <= 1.1 * limit + SLACK {
+                        break;
+                    }
+                    continue;
+                }
+                Err(e) => panic!("{name}: {e}"),
+            };
             let elapsed = t0.elapsed().as_secs_f64();
             eprintln!(
                 "{name}: limit {limit} s, threads {threads}: {} after {} iterations, elapsed {elapsed:.4} s (solve {:.4} s, overshoot {:+.1} ms)",
