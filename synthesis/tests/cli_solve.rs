@@ -4,6 +4,23 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The two tests that measure wall time run alone in this binary: the test harness runs
+/// tests on parallel threads, and on a loaded 2-core machine the others' `lmi` processes
+/// (an endless stream read to its memory limit, an enormous block refused) beside them
+/// pushed a 0.3 s limit's run past `1.1 × limit + 50 ms` (2026-12-21: at least 0.40 s in
+/// three attempts during a fresh clone's `.ci/run`, 0.35–0.38 s alone).
+static TIMING: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+/// The turn of a test that does not measure time (shared with the others like it).
+fn shared() -> std::sync::RwLockReadGuard<'static, ()> {
+    TIMING.read().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The turn of a test that measures time (alone).
+fn alone() -> std::sync::RwLockWriteGuard<'static, ()> {
+    TIMING.write().unwrap_or_else(|e| e.into_inner())
+}
+
 fn sdplib(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/sdplib");
     assert!(
@@ -16,6 +33,7 @@ fn sdplib(name: &str) -> PathBuf {
 
 #[test]
 fn solve_control1_json() {
+    let _turn = shared();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
         .args(["solve", "--json"])
         .arg(sdplib("control1.dat-s"))
@@ -52,6 +70,7 @@ fn solve_control1_json() {
 /// `Info::recession` reports, and the summary says so.
 #[test]
 fn solve_hinf1_reports_its_ray() {
+    let _turn = shared();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
         .args(["solve", "--json", "--quiet"])
         .arg(sdplib("hinf1.dat-s"))
@@ -91,6 +110,7 @@ fn solve_hinf1_reports_its_ray() {
 /// writes anything (it solves first), so its first write meets the closed pipe.
 #[test]
 fn a_closed_standard_output_ends_quietly() {
+    let _turn = shared();
     use std::process::Stdio;
     let mut child = Command::new(env!("CARGO_BIN_EXE_lmi"))
         .args(["solve", "--json", "--quiet"])
@@ -110,6 +130,7 @@ fn a_closed_standard_output_ends_quietly() {
 /// only up to the memory limit, then refused with exit code 2.
 #[test]
 fn an_endless_stream_stops_at_the_memory_limit() {
+    let _turn = shared();
     use std::io::Write;
     use std::process::Stdio;
     let mut child = Command::new(env!("CARGO_BIN_EXE_lmi"))
@@ -145,6 +166,7 @@ fn an_endless_stream_stops_at_the_memory_limit() {
 /// with m = 1 after 1.55 s with a 0.02 s limit.
 #[test]
 fn a_time_limit_stops_the_reading_of_a_long_file() {
+    let _turn = alone();
     use std::fmt::Write as _;
     let k = 1_000_000;
     let mut t = format!("{k}\n1\n-{k}\n");
@@ -214,6 +236,7 @@ fn stops_in_time_without_an_answer(path: &std::path::Path, limit: f64) {
 /// 0.7–1.4 s.
 #[test]
 fn a_time_limit_stops_the_set_up_of_many_blocks() {
+    let _turn = alone();
     use std::fmt::Write as _;
     let k = 200_000;
     let mut t = format!("1\n{k}\n");
@@ -237,6 +260,7 @@ fn a_time_limit_stops_the_set_up_of_many_blocks() {
 
 #[test]
 fn malformed_file_exits_2_naming_the_line() {
+    let _turn = shared();
     let path = std::env::temp_dir().join(format!("lmi-cli-bad-{}.dat-s", std::process::id()));
     std::fs::write(&path, "\"bad\n1\n1\n2\n1.0\n1 1 1 1 1\n1 1 2\n").unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
@@ -255,6 +279,7 @@ fn malformed_file_exits_2_naming_the_line() {
 
 #[test]
 fn missing_file_exits_2() {
+    let _turn = shared();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
         .args(["solve", "/nonexistent/none.dat-s"])
         .output()
@@ -267,6 +292,7 @@ fn missing_file_exits_2() {
 /// exit code 3, not an allocation failure; `--memory-limit` sets the limit.
 #[test]
 fn enormous_block_is_refused_with_exit_3() {
+    let _turn = shared();
     let path = std::env::temp_dir().join(format!("lmi-cli-big-{}.dat-s", std::process::id()));
     std::fs::write(&path, "1\n1\n100000\n1.0\n1 1 1 1 1.0\n0 1 1 1 1.0\n").unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
@@ -292,6 +318,7 @@ fn enormous_block_is_refused_with_exit_3() {
 /// refused with exit code 2.
 #[test]
 fn memory_limit_inf_is_no_limit() {
+    let _turn = shared();
     let run = |limit: &str| {
         Command::new(env!("CARGO_BIN_EXE_lmi"))
             .args(["solve", "--quiet", "--memory-limit", limit])
@@ -321,6 +348,7 @@ fn memory_limit_inf_is_no_limit() {
 /// standard library's start-up does (the binary has its own entry point).
 #[test]
 fn help_errors_and_closed_streams() {
+    let _turn = shared();
     let lmi = env!("CARGO_BIN_EXE_lmi");
     let help = Command::new(lmi)
         .args(["solve", "--help"])
@@ -371,6 +399,7 @@ fn help_errors_and_closed_streams() {
 /// nothing simulated.
 #[test]
 fn sweep_refuses_seconds_that_are_not_finite() {
+    let _turn = shared();
     for s in ["nan", "inf", "0.5"] {
         let out = Command::new(env!("CARGO_BIN_EXE_lmi"))
             .args(["sweep", "--out"])
@@ -392,6 +421,7 @@ fn sweep_refuses_seconds_that_are_not_finite() {
 /// argument '-1' found"), which name the setting and the value.
 #[test]
 fn negative_limits_are_refused_by_name() {
+    let _turn = shared();
     let f = sdplib("truss1.dat-s");
     for (opt, value, says) in [
         (
