@@ -39,6 +39,19 @@ fn model(n: usize, cols: usize, count: usize) -> (Model, Var) {
     (m, x)
 }
 
+/// The tests of this file take turns: each measures wall time against a bound of 50 ms
+/// beyond the limit, and the test harness runs tests on parallel threads, so on the 2-core
+/// CI machine one test's full evaluation (0.8–1.5 s) would run beside another's timed one
+/// (as it did for two timing tests of `sdp-core` and `synthesis` on a loaded host,
+/// 2026-12-21).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Takes this file's turn (see [`SERIAL`]); a test that panicked while holding it does not
+/// stop the others.
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The bound of every test: 1.1 × the limit + 50 ms.
 fn bound(limit: Duration) -> f64 {
     1.1 * limit.as_secs_f64() + 0.05
@@ -46,6 +59,7 @@ fn bound(limit: Duration) -> f64 {
 
 #[test]
 fn a_deadline_stops_the_evaluation_of_a_large_model() {
+    let _turn = turn();
     // (With the coefficients stored as tiles, 12 constraints of 30 + 90 rows took 6 ms
     // instead of 0.5–1 s: 200 constraints with 3,240 unknowns each take 0.8–1.5 s now.)
     let (n, cols, count) = (80, 10, 200);
@@ -89,6 +103,7 @@ fn a_deadline_stops_the_evaluation_of_a_large_model() {
 
 #[test]
 fn a_deadline_stops_the_lowering_passes() {
+    let _turn = turn();
     let (n, cols, count) = (60, 20, 120);
     let (mut m, _) = model(n, cols, count);
     // The constraints are evaluated; the lowering (usage, emission, compaction) is left.
@@ -115,6 +130,7 @@ fn a_deadline_stops_the_lowering_passes() {
 
 #[test]
 fn a_deadline_that_passed_stops_each_entry_point() {
+    let _turn = turn();
     let (mut m, x) = model(4, 3, 2);
     let w = m.param_scalar("w", 0.1);
     m.add("X >= wI", lmi! { x >= w * I }).unwrap();
@@ -151,6 +167,7 @@ fn bits(m: &Mat<f64>) -> Vec<u64> {
 /// after a parameter change, and the feasibility problem.
 #[test]
 fn a_distant_deadline_changes_no_bit_of_the_answer() {
+    let _turn = turn();
     let run = |deadline: Option<Instant>| {
         let (n, cols, count) = (10, 20, 4);
         let mut m = Model::new();
