@@ -614,7 +614,7 @@ fn max_step<T: Real>(
                 let l = l.as_ref().expect("dense block has a factor");
                 let sc = sc.as_mut().expect("dense block has a scratch");
                 let n = dm.nrows();
-                // Only λ < −1/α can lower α: a block with A + α ΔA ≻ 0 (one Cholesky
+                // Only λ < −1/α can lower α: a block with A + α ΔA ≻ 0 (one L D Lᵀ
                 // factorisation, in this precision) is dismissed before `S` is formed.
                 if alpha.is_finite() {
                     let DBlock::Dense(am) = blk else {
