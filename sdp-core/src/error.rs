@@ -213,8 +213,8 @@ pub enum SdpaError {
     /// The deadline of [`crate::sdpa::read_file_until`] passed before the file was read.
     #[error("the time limit passed while {stage}")]
     TimeLimit {
-        /// What was being done and how far it had come: reading the file (the bytes read)
-        /// or parsing its entries (the line reached).
+        /// What was being done and how far it had come: reading the file (the bytes read),
+        /// parsing its entries (the line reached) or sorting them once all were read.
         stage: String,
     },
     /// The file ended before the data were complete.

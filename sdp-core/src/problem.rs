@@ -8,6 +8,7 @@
 //! the nonnegative orthant of an LP). Each `Fᵢ` is stored sparsely as a list of upper-triangle
 //! [`Entry`]s.
 
+use crate::clock::Clock;
 use crate::error::ProblemError;
 use serde::{Deserialize, Serialize};
 
@@ -321,6 +322,17 @@ impl ProblemBuilder {
 
     /// Validates the block structure, merges duplicates and returns the [`Problem`].
     pub fn build(self) -> Result<Problem, ProblemError> {
+        match self.build_until(&mut Clock::none())? {
+            Some(problem) => Ok(problem),
+            None => unreachable!("a clock without a deadline never passes"),
+        }
+    }
+
+    /// [`ProblemBuilder::build`], stopped (`Ok(None)`) once `clock` has passed: the reader
+    /// of SDPA files builds under the deadline of `lmi solve --time-limit`. Sorting the
+    /// entries is the long part with many of them (600,000 entries in 200,000 blocks took
+    /// 60 ms, 2026-12-21, unread by the clock before).
+    pub(crate) fn build_until(self, clock: &mut Clock) -> Result<Option<Problem>, ProblemError> {
         if self.blocks.is_empty() {
             return Err(ProblemError::NoBlocks);
         }
@@ -349,8 +361,11 @@ impl ProblemBuilder {
         for (matrix, e) in self.entries {
             matrices[matrix].push(e);
         }
+        let nblocks = self.blocks.len();
         for list in &mut matrices {
-            canonicalize(list);
+            if clock.passed() || canonicalize(list, nblocks, clock).is_none() {
+                return Ok(None);
+            }
         }
         for (matrix, list) in matrices.iter().enumerate() {
             if let Some(e) = list.iter().find(|e| !e.value.is_finite()) {
@@ -362,33 +377,168 @@ impl ProblemBuilder {
                 });
             }
         }
-        Ok(Problem {
+        Ok(Some(Problem {
             blocks: self.blocks,
             c,
             matrices,
-        })
+        }))
     }
 }
 
-/// Sorts by `(block, row, col)`, sums duplicates and drops exact zeros.
-fn canonicalize(list: &mut Vec<Entry>) {
-    list.sort_by_key(|e| (e.block, e.row, e.col));
-    let mut out: Vec<Entry> = Vec::with_capacity(list.len());
-    for e in list.drain(..) {
-        match out.last_mut() {
-            Some(last) if (last.block, last.row, last.col) == (e.block, e.row, e.col) => {
-                last.value += e.value
+/// Lists of at least this many entries, over more than one block, are sorted by block with a
+/// counting sort and then block by block (see [`canonicalize`]).
+const BUCKET_MIN_ENTRIES: usize = 256;
+
+/// Sorts `list` (entries of `blocks` blocks) by `(block, row, col)`, keeping the order added
+/// among equal positions, sums duplicates in that order and drops exact zeros; `None` once
+/// `clock` has passed (the list is then left in some order).
+///
+/// A list already in order is only merged. A long one over several blocks is sorted by block
+/// with a stable counting sort (linear, read by the clock) and then each block's run by
+/// `(row, col)`: the same order as one stable sort by `(block, row, col)`, so the same sums to
+/// the bit, and with many small blocks (SDPA files list each block's entries together, not
+/// always in order within it) a fraction of a comparison sort's work.
+fn canonicalize(list: &mut Vec<Entry>, blocks: usize, clock: &mut Clock) -> Option<()> {
+    let key = |e: &Entry| (e.block, e.row, e.col);
+    if !list.is_sorted_by_key(key) {
+        if blocks > 1 && list.len() >= BUCKET_MIN_ENTRIES {
+            // `start[k]`: where block `k`'s run begins in the sorted list.
+            let mut start = vec![0usize; blocks + 1];
+            for e in list.iter() {
+                start[e.block + 1] += 1;
             }
-            _ => out.push(e),
+            for k in 0..blocks {
+                start[k + 1] += start[k];
+            }
+            let mut sorted = list.clone();
+            let mut next = start.clone();
+            for e in list.iter() {
+                if clock.passed_entry() {
+                    return None;
+                }
+                sorted[next[e.block]] = *e;
+                next[e.block] += 1;
+            }
+            for k in 0..blocks {
+                if clock.passed() {
+                    return None;
+                }
+                let run = &mut sorted[start[k]..start[k + 1]];
+                if !run.is_sorted_by_key(|e| (e.row, e.col)) {
+                    run.sort_by_key(|e| (e.row, e.col));
+                }
+            }
+            *list = sorted;
+        } else {
+            list.sort_by_key(key);
         }
     }
-    out.retain(|e| e.value != 0.0);
-    *list = out;
+    // Duplicates (now adjacent) summed into the first of them, in order.
+    let mut kept = 0usize;
+    for r in 0..list.len() {
+        let e = list[r];
+        match kept.checked_sub(1).map(|k| &mut list[k]) {
+            Some(last) if key(last) == key(&e) => last.value += e.value,
+            _ => {
+                list[kept] = e;
+                kept += 1;
+            }
+        }
+    }
+    list.truncate(kept);
+    list.retain(|e| e.value != 0.0);
+    Some(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reference order of [`canonicalize`]: one stable sort by `(block, row, col)`, then
+    /// duplicates summed in the order added and zeros dropped (what it did before the
+    /// counting sort by block, 2026-12-21).
+    fn canonical_by_one_sort(list: &[Entry]) -> Vec<Entry> {
+        let mut sorted = list.to_vec();
+        sorted.sort_by_key(|e| (e.block, e.row, e.col));
+        let mut out: Vec<Entry> = Vec::new();
+        for e in sorted {
+            match out.last_mut() {
+                Some(l) if (l.block, l.row, l.col) == (e.block, e.row, e.col) => l.value += e.value,
+                _ => out.push(e),
+            }
+        }
+        out.retain(|e| e.value != 0.0);
+        out
+    }
+
+    proptest::proptest! {
+        /// The counting sort by block and the sort of each block's run give the reference's
+        /// entries to the bit (values summed in the same order), on lists long enough for
+        /// it, shorter ones (one sort) and ones already in order, with many duplicates and
+        /// cancelling values.
+        #[test]
+        fn canonical_order_is_that_of_one_stable_sort(
+            raw in proptest::collection::vec(
+                (0usize..40, 0usize..4, 0usize..4, -3i32..4, 0u32..1000),
+                0..2000,
+            ),
+            presorted in proptest::bool::ANY,
+        ) {
+            let mut list: Vec<Entry> = raw
+                .iter()
+                .map(|&(block, i, j, v, w)| Entry {
+                    block,
+                    row: i.min(j),
+                    col: i.max(j),
+                    // Small integers (exact sums, cancellations) and fractions (sums whose
+                    // order shows in the last bits).
+                    value: if w % 2 == 0 { f64::from(v) } else { f64::from(w) / 7.0 - 70.0 },
+                })
+                .collect();
+            if presorted {
+                list.sort_by_key(|e| (e.block, e.row, e.col));
+            }
+            let reference = canonical_by_one_sort(&list);
+            canonicalize(&mut list, 40, &mut Clock::none()).unwrap();
+            proptest::prop_assert_eq!(list.len(), reference.len());
+            for (a, b) in list.iter().zip(&reference) {
+                proptest::prop_assert_eq!((a.block, a.row, a.col), (b.block, b.row, b.col));
+                proptest::prop_assert_eq!(a.value.to_bits(), b.value.to_bits());
+            }
+        }
+    }
+
+    /// A clock already passed stops the build (`Ok(None)`), after the checks that come first
+    /// (an empty block is still an error); without a deadline it is [`ProblemBuilder::build`].
+    #[test]
+    fn the_build_stops_on_a_passed_clock() {
+        let builder = || {
+            let mut b = ProblemBuilder::new(vec![Block::Psd(2); 300], 1);
+            for k in (0..300).rev() {
+                b.add_entry(1, k, 1, 1, 1.0).unwrap();
+                b.add_entry(1, k, 0, 0, 2.0).unwrap();
+            }
+            b
+        };
+        let passed = Some(std::time::Instant::now());
+        assert!(builder()
+            .build_until(&mut Clock::new(passed))
+            .unwrap()
+            .is_none());
+        let later = std::time::Instant::now() + std::time::Duration::from_secs(3600);
+        let built = builder()
+            .build_until(&mut Clock::new(Some(later)))
+            .unwrap()
+            .unwrap();
+        assert_eq!(built, builder().build().unwrap());
+        assert_eq!(built.entries(1).len(), 600);
+        assert_eq!((built.entries(1)[0].block, built.entries(1)[0].row), (0, 0));
+        let empty = ProblemBuilder::new(vec![Block::Psd(0)], 1);
+        assert!(matches!(
+            empty.build_until(&mut Clock::new(passed)),
+            Err(ProblemError::EmptyBlock { block: 1 })
+        ));
+    }
 
     #[test]
     fn duplicates_are_summed_and_zeros_dropped() {

@@ -527,9 +527,14 @@ impl<'a> Reader<'a> {
             Self::entry(&mut builder, &blocks, line, fields)?;
         }
         // (The line count only on the error path: it is a pass over the whole text.)
-        builder.build().map_err(|source| SdpaError::Problem {
-            line: self.eof_line(),
-            source,
+        let built = builder
+            .build_until(&mut crate::clock::Clock::new(self.deadline))
+            .map_err(|source| SdpaError::Problem {
+                line: self.eof_line(),
+                source,
+            })?;
+        built.ok_or_else(|| SdpaError::TimeLimit {
+            stage: "sorting the entries, after the last line".into(),
         })
     }
 

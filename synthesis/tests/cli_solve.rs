@@ -233,7 +233,11 @@ fn stops_in_time_without_an_answer(path: &std::path::Path, limit: f64) {
 /// stage and "no answer", within 1.1 × the limit and 50 ms. The file: 200,000 dense blocks of
 /// order 2 (16.7 MB), read in 0.15–0.3 s and set up in 0.5–1.0 s on the 2-core KVM machine.
 /// Before 2026-12-21 the set-up was not interrupted: limits of 0.2–0.5 s ended after
-/// 0.7–1.4 s.
+/// 0.7–1.4 s. Then, on CI's slower host, a 0.3 s limit still ended after 0.39–0.43 s: the
+/// sort of the entries after the last line was not read by the clock (60 ms here), and the
+/// solver, given no time at all, first allocated its scales (7 ms) and rounded them (14 ms);
+/// all three now stop at the deadline (the limit passing in them ends after 0.32–0.36 s here,
+/// of which 15–40 ms are the kernel freeing the process's 80–180 MB at exit).
 #[test]
 fn a_time_limit_stops_the_set_up_of_many_blocks() {
     let _turn = alone();
