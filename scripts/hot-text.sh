@@ -7,8 +7,9 @@
 #   scripts/hot-text.sh --check   only report how many of the list's names the binary has
 #
 # The record: valgrind's callgrind (every function executed, not a sample) on `lmi solve` of
-# SDPLIB's truss4, control1, hinf1, theta1, qap5, mcp100 and arch0, the paper's Theorem 1 LMI
-# (both files of ../shared/paper-lmis) and the main job (`lmi mip`). The list is ordered by
+# SDPLIB's truss4, control1, hinf1, hinf7 (its triple-double rerun), theta1, qap5, mcp100
+# and arch0, the paper's Theorem 1 LMI (both files of ../shared/paper-lmis) and the main job
+# (`lmi mip`). The list is ordered by
 # the number of those runs that executed a function (most first: start-up, reading, the
 # double-precision iteration), then by name, so that the code every solve runs comes first
 # and the double-double end game's after it. Names are mangled; they depend on the build (see
@@ -45,7 +46,7 @@ cargo build --release
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 runs=()
-for f in truss4 control1 hinf1 theta1 qap5 mcp100 arch0; do
+for f in truss4 control1 hinf1 hinf7 theta1 qap5 mcp100 arch0; do
   runs+=("solve --quiet ../shared/sdplib/$f.dat-s")
 done
 for f in thm1_n4_R1 thm1_n4_R1_scaled; do
@@ -56,8 +57,9 @@ k=0
 for r in "${runs[@]}"; do
   k=$((k + 1))
   # shellcheck disable=SC2086 # the run's words
+  # (Its exit code is the solve's status: hinf7 ends `reduced_accuracy`.)
   valgrind --tool=callgrind --demangle=no --callgrind-out-file="$tmp/cg.$k" "$bin" $r \
-    >/dev/null 2>&1
+    >/dev/null 2>&1 || true
   echo "recorded: lmi $r" >&2
 done
 python3 - "$bin" "$tmp" "$list" <<'PY'
