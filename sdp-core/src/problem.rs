@@ -385,8 +385,9 @@ impl ProblemBuilder {
     }
 }
 
-/// Lists of at least this many entries, over more than one block, are sorted by block with a
-/// counting sort and then block by block (see [`canonicalize`]).
+/// Lists of at least this many entries (and of the number of blocks), over more than one
+/// block, are sorted by block with a counting sort and then block by block (see
+/// [`canonicalize`]).
 const BUCKET_MIN_ENTRIES: usize = 256;
 
 /// Sorts `list` (entries of `blocks` blocks) by `(block, row, col)`, keeping the order added
@@ -401,7 +402,10 @@ const BUCKET_MIN_ENTRIES: usize = 256;
 fn canonicalize(list: &mut Vec<Entry>, blocks: usize, clock: &mut Clock) -> Option<()> {
     let key = |e: &Entry| (e.block, e.row, e.col);
     if !list.is_sorted_by_key(key) {
-        if blocks > 1 && list.len() >= BUCKET_MIN_ENTRIES {
+        // (Only where the list has at least as many entries as there are blocks, so that the
+        // counts cost no more than the list: a constraint with a few entries in a problem of
+        // many blocks is sorted as it stands.)
+        if blocks > 1 && list.len() >= BUCKET_MIN_ENTRIES.max(blocks) {
             // `start[k]`: where block `k`'s run begins in the sorted list.
             let mut start = vec![0usize; blocks + 1];
             for e in list.iter() {

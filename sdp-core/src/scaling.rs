@@ -162,9 +162,11 @@ impl Scaling {
 ///
 /// Read off the bits for a normal `v = 2ᵉ·f`, `1 ≤ f < 2`: `2ᵉ⁺¹` when `f ≥ √2`, else `2ᵉ`
 /// (√2 is irrational, so no `f` is a tie; the `f64` nearest √2 lies above it). The same
-/// powers as `2^round(log₂ v)` evaluated in `f64` (the test `pow2_is_the_nearest_power_in_log`
-/// compares them), at a fraction of the cost of `log2` and `powi`: with 200,000 blocks the
-/// rounding of the scales took 14 ms of the set-up (2026-12-21).
+/// powers as `2^round(log₂ v)` evaluated in `f64` wherever that logarithm is not within
+/// rounding of a half; near `2ᵉ√2` with large `|e|` it is, and the bits give the nearer power
+/// exactly (the test `pow2_is_the_nearest_power_in_log` checks both). At a fraction of the
+/// cost of `log2` and `powi`: with 200,000 blocks the rounding of the scales took 14 ms of the
+/// set-up (2026-12-21).
 fn pow2(v: f64) -> f64 {
     if !(v > 0.0) || !v.is_finite() {
         return 1.0;
