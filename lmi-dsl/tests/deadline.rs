@@ -52,6 +52,22 @@ fn turn() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// The smallest of `start`, `2 start`, `4 start`, … (at most `64 start`) constraints whose
+/// work, timed by `work`, takes longer than `seconds`, and that time. A test of a deadline
+/// needs work that outlasts its bound, and a fixed size did not on every host: 120
+/// constraints lowered in 0.070 s on a quiet one (2026-12-21), under the 0.072 s bound of a
+/// 20 ms limit, and failed the test that then could not tell a stop from a finish.
+fn enough(start: usize, seconds: f64, mut work: impl FnMut(usize) -> f64) -> (usize, f64) {
+    let mut count = start;
+    loop {
+        let t = work(count);
+        if t > seconds || count >= 64 * start {
+            return (count, t);
+        }
+        count *= 2;
+    }
+}
+
 /// The bound of every test: 1.1 × the limit + 50 ms.
 fn bound(limit: Duration) -> f64 {
     1.1 * limit.as_secs_f64() + 0.05
@@ -62,16 +78,19 @@ fn a_deadline_stops_the_evaluation_of_a_large_model() {
     let _turn = turn();
     // (With the coefficients stored as tiles, 12 constraints of 30 + 90 rows took 6 ms
     // instead of 0.5–1 s: 200 constraints with 3,240 unknowns each take 0.8–1.5 s now.)
-    let (n, cols, count) = (80, 10, 200);
-    // Without a deadline: the whole evaluation and lowering.
-    let t0 = Instant::now();
-    let (mut m, _) = model(n, cols, count);
-    let p = m.problem().unwrap();
-    let full = t0.elapsed().as_secs_f64();
-    assert_eq!(p.num_vars(), n * (n + 1) / 2);
-    drop((m, p));
-    // With one 50 ms away.
+    let (n, cols) = (80, 10);
     let limit = Duration::from_millis(50);
+    // Without a deadline: the whole evaluation and lowering, of as many constraints as it
+    // takes to outlast four times the bound on this machine (see `enough`).
+    let (count, full) = enough(200, 4.0 * bound(limit), |count| {
+        let t0 = Instant::now();
+        let (mut m, _) = model(n, cols, count);
+        let p = m.problem().unwrap();
+        let full = t0.elapsed().as_secs_f64();
+        assert_eq!(p.num_vars(), n * (n + 1) / 2);
+        full
+    });
+    // With one 50 ms away.
     let t0 = Instant::now();
     let mut m = Model::new();
     m.set_deadline(Some(t0 + limit));
@@ -79,7 +98,7 @@ fn a_deadline_stops_the_evaluation_of_a_large_model() {
     let res = add_constraints(&mut m, x, n, cols, count).and_then(|()| m.problem().map(drop));
     let elapsed = t0.elapsed().as_secs_f64();
     let err = res.expect_err(&format!("no error: the model took {elapsed} s"));
-    eprintln!("without a deadline {full:.3} s; with a {limit:?} deadline {elapsed:.3} s: {err}");
+    eprintln!("{count} constraints: without a deadline {full:.3} s; with a {limit:?} deadline {elapsed:.3} s: {err}");
     assert!(
         full >= 4.0 * bound(limit),
         "the model must outlast the bound: {full} s"
@@ -104,20 +123,28 @@ fn a_deadline_stops_the_evaluation_of_a_large_model() {
 #[test]
 fn a_deadline_stops_the_lowering_passes() {
     let _turn = turn();
-    let (n, cols, count) = (60, 20, 120);
+    let (n, cols) = (60, 20);
+    let limit = Duration::from_millis(20);
+    // The whole lowering of a model with as many constraints as it takes to outlast the bound
+    // by half again on this machine (see `enough`; 120 took 0.070 s once, under the bound
+    // of 0.072 s, on a quiet host).
+    let (count, full) = enough(120, 1.5 * bound(limit), |count| {
+        let (mut m, _) = model(n, cols, count);
+        let t1 = Instant::now();
+        m.problem().unwrap();
+        t1.elapsed().as_secs_f64()
+    });
     let (mut m, _) = model(n, cols, count);
     // The constraints are evaluated; the lowering (usage, emission, compaction) is left.
-    let limit = Duration::from_millis(20);
     let t0 = Instant::now();
     m.set_deadline(Some(t0 + limit));
     let res = m.problem().map(drop);
     let elapsed = t0.elapsed().as_secs_f64();
     let err = res.expect_err(&format!("no error: the lowering took {elapsed} s"));
+    // The stopped model lowers whole once the deadline is lifted.
     m.set_deadline(None);
-    let t1 = Instant::now();
     m.problem().unwrap();
-    let full = t1.elapsed().as_secs_f64();
-    eprintln!("lowering {full:.3} s; with a {limit:?} deadline {elapsed:.3} s: {err}");
+    eprintln!("{count} constraints: lowering {full:.3} s; with a {limit:?} deadline {elapsed:.3} s: {err}");
     assert!(
         full > bound(limit),
         "the lowering must outlast the bound: {full} s"
