@@ -409,15 +409,6 @@ pub(crate) fn run(
             return Err(e);
         }};
     }
-    // A limit already passed (what `lmi solve` leaves of its limit after a long read) stops
-    // before the first allocation of the set-up, which with many blocks is itself long.
-    if clock.passed_now() {
-        return Err(out_of_time(if settings.scaling {
-            STAGE_SCALING
-        } else {
-            STAGE_STANDARD_FORM
-        }));
-    }
     let sc = if settings.scaling {
         Scaling::equilibrate_until(problem, &mut clock).ok_or_else(|| out_of_time(STAGE_SCALING))?
     } else {

@@ -437,19 +437,15 @@ fn canonicalize(list: &mut Vec<Entry>, blocks: usize, clock: &mut Clock) -> Opti
             list.sort_by_key(key);
         }
     }
-    // Duplicates (now adjacent) summed into the first of them, in order.
-    let mut kept = 0usize;
-    for r in 0..list.len() {
-        let e = list[r];
-        match kept.checked_sub(1).map(|k| &mut list[k]) {
-            Some(last) if key(last) == key(&e) => last.value += e.value,
-            _ => {
-                list[kept] = e;
-                kept += 1;
-            }
+    // Duplicates (now adjacent) summed into the first of them, in order (`dedup_by` hands
+    // each entry with the last one kept).
+    list.dedup_by(|e, kept| {
+        let same = key(e) == key(kept);
+        if same {
+            kept.value += e.value;
         }
-    }
-    list.truncate(kept);
+        same
+    });
     list.retain(|e| e.value != 0.0);
     Some(())
 }
