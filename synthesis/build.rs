@@ -13,6 +13,9 @@
 //! some local functions (`.llvm.` suffixes), on the code: a name not in the binary is
 //! ignored (`--no-warn-symbol-ordering`), and the list is made again by
 //! `scripts/hot-text.sh` when too few of its names are found (the script reports how many).
+//! It is made for the binary of `cargo build --release`: a build of all targets (`cargo test
+//! --workspace`) unifies the dev-dependencies' features into the dependencies', which gives
+//! them other hashes, so that binary matches only the standard library's names.
 //! Only for the default target with its LLD linker (rust-lld, the default of
 //! `x86_64-unknown-linux-gnu` since Rust 1.90); elsewhere nothing is added.
 
