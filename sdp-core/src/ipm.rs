@@ -248,8 +248,10 @@ struct Context<'a> {
     user_c_inf: f64,
     user_f0_max: f64,
     n: f64,
-    /// The settings' gap and reduced-accuracy tolerances (for `finish`'s final checks).
+    /// The settings' gap, dual-infeasibility and reduced-accuracy tolerances (for
+    /// `finish`'s final checks).
     tol_gap: f64,
+    tol_dual: f64,
     tol_reduced: f64,
 }
 
@@ -451,6 +453,7 @@ pub(crate) fn run(
         c_blocks,
         norm_b,
         tol_gap: settings.tol_gap,
+        tol_dual: settings.tol_dual,
         tol_reduced: settings.tol_reduced,
     };
     let sf = ctx.sf;
@@ -1615,6 +1618,18 @@ fn finish(
     let mut dimacs = meas.dimacs;
     dimacs[2] = rounding / (1.0 + ctx.user_f0_max);
     (dimacs[1], dimacs[3]) = cone_errors(ctx, &dual, &primal_slack);
+    // That rounding is the slack's error as returned: where `x` is so large that it
+    // exceeds the tolerance (`‖S‖ ε` beyond `tol_dual (1 + ‖F₀‖max)`), `Σ xᵢFᵢ − F₀ = S`
+    // does not hold to the tolerance in `f64`, whatever the iterations' residual said
+    // (seen 2026-12-21: `x` at 7e20, the exact slack positive semidefinite, the rounding
+    // 2.3e-5 of `1 + ‖F₀‖max`, and the answer was `optimal`).
+    if status == Status::Optimal && !(dimacs[2] <= ctx.tol_dual) {
+        status = if dimacs[2] <= ctx.tol_reduced {
+            Status::ReducedAccuracy
+        } else {
+            Status::NumericalError
+        };
+    }
     // `cᵀx` of the `x` returned, summed in twice the working precision: along a ray that
     // leaves `X` and the objective unchanged `x` can be huge (5.6e6 with cᵢ ≈ 2.6e6), and the
     // plain sum lost 4.9e-4 of it to cancellation, reported as an `optimal` 0 (a probe with

@@ -780,8 +780,8 @@ fn a_feasible_problem_with_a_huge_f0_is_not_declared_infeasible() {
 /// computed entry by entry from exact products (FMA), summed from the smallest term up with
 /// the rounding errors carried; the fourth DIMACS measure judges it, and the answer is not
 /// `optimal`.
-#[test]
-fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
+/// The problem of [`the_slack_of_a_huge_x_is_measured_without_cancellation`].
+fn huge_x_problem() -> Problem {
     let text = "19\n\
         1\n\
         9\n\
@@ -841,7 +841,12 @@ fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
         18 1 6 8 -268435456.0\n\
         19 1 1 7 268435456.0\n\
         19 1 2 2 3.0517578125e-05\n";
-    let p = sdp_core::sdpa::read_str(text).unwrap();
+    sdp_core::sdpa::read_str(text).unwrap()
+}
+
+#[test]
+fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
+    let p = huge_x_problem();
     let sol = solve(&p, &Settings::default()).unwrap();
     let what = describe(&sol);
     // Σ xᵢFᵢ − F₀ − S entry by entry (lower triangle), each from its exact parts.
@@ -899,4 +904,29 @@ fn the_slack_of_a_huge_x_is_measured_without_cancellation() {
     );
     assert!(sol.info.dimacs[3] >= 1e-7, "{what}");
     assert_ne!(sol.status, Status::Optimal, "{what}");
+}
+
+/// The same problem at the tolerance 1e-7: the iterations end with `x` at 7.4e24 and the
+/// slack that `x` makes positive semidefinite (the fourth DIMACS measure 0), but so large that
+/// its rounding to `f64` alone, the third measure, is 2.2e-5 of `1 + ‖F₀‖max`: the returned
+/// `x` and slack satisfy `Σ xᵢFᵢ − F₀ = S` only to that, beyond the tolerance and
+/// `tol_reduced`, so the answer is `numerical_error`. It was `optimal` until 2026-12-21 (the
+/// measure was recomputed after the last status check).
+#[test]
+fn a_slack_whose_rounding_exceeds_the_tolerance_is_not_optimal() {
+    let p = huge_x_problem();
+    let settings = Settings {
+        tol_gap: 1e-7,
+        tol_primal: 1e-7,
+        tol_dual: 1e-7,
+        ..Settings::default()
+    };
+    let sol = solve(&p, &settings).unwrap();
+    let what = describe(&sol);
+    assert!(sol.info.dimacs[2] > settings.tol_reduced, "{what}");
+    assert!(sol.info.dimacs[3] < settings.tol_dual, "{what}");
+    assert_eq!(sol.status, Status::NumericalError, "{what}");
+    // The gap and the primal residual hold: only the slack's representation fails.
+    assert!(sol.info.dimacs[4].abs() <= settings.tol_gap, "{what}");
+    assert!(sol.info.dimacs[0] <= settings.tol_primal, "{what}");
 }
