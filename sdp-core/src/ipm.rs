@@ -1618,18 +1618,6 @@ fn finish(
     let mut dimacs = meas.dimacs;
     dimacs[2] = rounding / (1.0 + ctx.user_f0_max);
     (dimacs[1], dimacs[3]) = cone_errors(ctx, &dual, &primal_slack);
-    // That rounding is the slack's error as returned: where `x` is so large that it
-    // exceeds the tolerance (`‖S‖ ε` beyond `tol_dual (1 + ‖F₀‖max)`), `Σ xᵢFᵢ − F₀ = S`
-    // does not hold to the tolerance in `f64`, whatever the iterations' residual said
-    // (seen 2026-12-21: `x` at 7e20, the exact slack positive semidefinite, the rounding
-    // 2.3e-5 of `1 + ‖F₀‖max`, and the answer was `optimal`).
-    if status == Status::Optimal && !(dimacs[2] <= ctx.tol_dual) {
-        status = if dimacs[2] <= ctx.tol_reduced {
-            Status::ReducedAccuracy
-        } else {
-            Status::NumericalError
-        };
-    }
     // `cᵀx` of the `x` returned, summed in twice the working precision: along a ray that
     // leaves `X` and the objective unchanged `x` can be huge (5.6e6 with cᵢ ≈ 2.6e6), and the
     // plain sum lost 4.9e-4 of it to cancellation, reported as an `optimal` 0 (a probe with
@@ -1640,8 +1628,20 @@ fn finish(
         let denom = 1.0 + primal_objective.abs() + meas.user_dobj.abs();
         dimacs[4] = (primal_objective - meas.user_dobj) / denom;
         dimacs[5] *= old_denom / denom;
-        if status == Status::Optimal && dimacs[4].abs() > ctx.tol_gap {
-            status = if dimacs[4].abs() <= ctx.tol_reduced {
+    }
+    // The stopping test again, on the measures as recomputed here. Error 3 is the rounding
+    // of the slack returned: where `x` is so large that it exceeds the tolerance (`‖S‖ ε`
+    // beyond `tol_dual (1 + ‖F₀‖max)`), `Σ xᵢFᵢ − F₀ = S` does not hold to the tolerance in
+    // `f64`, whatever the iterations' residual said (seen 2026-12-21: `x` at 7.4e24, the
+    // exact slack positive semidefinite, the rounding 2.2e-5 of `1 + ‖F₀‖max`, and the
+    // answer was `optimal`); errors 5 and 6 are measured with the recomputed `cᵀx`. An
+    // `optimal` that no longer passes is `reduced_accuracy` within `tol_reduced`, else
+    // `numerical_error` (a NaN fails both).
+    if status == Status::Optimal {
+        let gap = dimacs[4].abs().max(dimacs[5]);
+        let holds = gap <= ctx.tol_gap && dimacs[2] <= ctx.tol_dual;
+        if !holds {
+            status = if gap.max(dimacs[2]) <= ctx.tol_reduced {
                 Status::ReducedAccuracy
             } else {
                 Status::NumericalError
