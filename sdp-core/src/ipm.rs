@@ -1638,10 +1638,10 @@ fn finish(
     // `optimal` that no longer passes is `reduced_accuracy` within `tol_reduced`, else
     // `numerical_error` (a NaN fails both).
     if status == Status::Optimal {
-        let gap = dimacs[4].abs().max(dimacs[5]);
-        let holds = gap <= ctx.tol_gap && dimacs[2] <= ctx.tol_dual;
+        let (gap, rounding) = ([dimacs[4].abs(), dimacs[5]], dimacs[2]);
+        let holds = gap.iter().all(|v| *v <= ctx.tol_gap) && rounding <= ctx.tol_dual;
         if !holds {
-            status = if gap.max(dimacs[2]) <= ctx.tol_reduced {
+            status = if gap.iter().all(|v| *v <= ctx.tol_reduced) && rounding <= ctx.tol_reduced {
                 Status::ReducedAccuracy
             } else {
                 Status::NumericalError
