@@ -251,6 +251,7 @@ struct Context<'a> {
     /// The settings' gap, dual-infeasibility and reduced-accuracy tolerances (for
     /// `finish`'s final checks).
     tol_gap: f64,
+    tol_primal: f64,
     tol_dual: f64,
     tol_reduced: f64,
 }
@@ -453,6 +454,7 @@ pub(crate) fn run(
         c_blocks,
         norm_b,
         tol_gap: settings.tol_gap,
+        tol_primal: settings.tol_primal,
         tol_dual: settings.tol_dual,
         tol_reduced: settings.tol_reduced,
     };
@@ -1623,30 +1625,44 @@ fn finish(
     // plain sum lost 4.9e-4 of it to cancellation, reported as an `optimal` 0 (a probe with
     // problems of known answer, 2026-12-20). The gap is measured with it.
     let primal_objective = crate::solution::compensated_dot(ctx.problem.c(), &xs);
-    if primal_objective.is_finite() {
-        let old_denom = 1.0 + meas.user_pobj.abs() + meas.user_dobj.abs();
-        let denom = 1.0 + primal_objective.abs() + meas.user_dobj.abs();
-        dimacs[4] = (primal_objective - meas.user_dobj) / denom;
-        dimacs[5] *= old_denom / denom;
-    }
-    // The stopping test again, on the measures as recomputed here. Error 3 is the rounding
-    // of the slack returned: where `x` is so large that it exceeds the tolerance (`‖S‖ ε`
-    // beyond `tol_dual (1 + ‖F₀‖max)`), `Σ xᵢFᵢ − F₀ = S` does not hold to the tolerance in
-    // `f64`, whatever the iterations' residual said (seen 2026-12-21: `x` at 7.4e24, the
-    // exact slack positive semidefinite, the rounding 2.2e-5 of `1 + ‖F₀‖max`, and the
-    // answer was `optimal`); errors 5 and 6 are measured with the recomputed `cᵀx`. An
-    // `optimal` that no longer passes is `reduced_accuracy` within `tol_reduced`, else
-    // `numerical_error` (a NaN fails both).
-    if status == Status::Optimal {
-        let (gap, rounding) = ([dimacs[4].abs(), dimacs[5]], dimacs[2]);
-        let holds = gap.iter().all(|v| *v <= ctx.tol_gap) && rounding <= ctx.tol_dual;
-        if !holds {
-            status = if gap.iter().all(|v| *v <= ctx.tol_reduced) && rounding <= ctx.tol_reduced {
-                Status::ReducedAccuracy
-            } else {
-                Status::NumericalError
-            };
-        }
+    // Errors 1, 5 and 6 of the matrices returned, on the user's data: the iterate's own
+    // measures are of the scaled problem mapped back, and the mapping (`Y = γ D X D`, the
+    // slack recomputed above) rounds. Where the entries' products are far larger than what
+    // they sum to, that rounding is far larger than the tolerance: found by the honesty fuzz
+    // (sdp-core/tests/fuzz_honesty.rs, 2026-12-21), e.g. a problem without a primal interior
+    // with blocks scaled by up to 1e6, `optimal` with a gap of 3.3e-10 measured on the
+    // iterate and 1.1e-8 on the answer, and one with ⟨X, Y⟩ of −4.8e-8 on the iterate (a
+    // negative measure passed the test) and 3.5e-8 on the answer.
+    let (residual, dual_objective, xy) =
+        crate::solution::answer_products(ctx.problem, &dual, &primal_slack);
+    dimacs[0] = residual / (1.0 + ctx.user_c_inf);
+    // (A non-finite objective fails the tests below; the value reported falls back to the
+    // iterate's.)
+    let denom = 1.0 + primal_objective.abs() + dual_objective.abs();
+    dimacs[4] = (primal_objective - dual_objective) / denom;
+    dimacs[5] = xy / denom;
+    // The stopping test again, on the measures of the answer returned. Error 3 is the
+    // rounding of the slack returned: where `x` is so large that it exceeds the tolerance
+    // (`‖S‖ ε` beyond `tol_dual (1 + ‖F₀‖max)`), `Σ xᵢFᵢ − F₀ = S` does not hold to the
+    // tolerance in `f64`, whatever the iterations' residual said (seen 2026-12-21: `x` at
+    // 7.4e24, the exact slack positive semidefinite, the rounding 2.2e-5 of `1 + ‖F₀‖max`,
+    // and the answer was `optimal`). Errors 1, 5 and 6 are those just computed, error 6 by
+    // its magnitude (a negative `⟨X, Y⟩` is no better than a positive one). An `optimal`
+    // or `reduced_accuracy` that no longer passes its tolerances is `reduced_accuracy`
+    // within `tol_reduced`, else `numerical_error` (a NaN fails both).
+    let measures = [dimacs[0], dimacs[2], dimacs[4].abs(), dimacs[5].abs()];
+    let within = |tols: [f64; 4]| measures.iter().zip(tols).all(|(v, t)| *v <= t);
+    let reduced = [ctx.tol_reduced; 4];
+    if status == Status::Optimal
+        && !within([ctx.tol_primal, ctx.tol_dual, ctx.tol_gap, ctx.tol_gap])
+    {
+        status = if within(reduced) {
+            Status::ReducedAccuracy
+        } else {
+            Status::NumericalError
+        };
+    } else if status == Status::ReducedAccuracy && !within(reduced) {
+        status = Status::NumericalError;
     }
     if status == Status::Optimal
         && (dimacs[1].max(dimacs[3]) > CONE_TOLERANCE || dimacs.iter().any(|v| v.is_nan()))
@@ -1683,7 +1699,11 @@ fn finish(
         } else {
             meas.user_pobj
         },
-        dual_objective: meas.user_dobj,
+        dual_objective: if dual_objective.is_finite() {
+            dual_objective
+        } else {
+            meas.user_dobj
+        },
         info,
         certificate,
         warm_start: None,

@@ -231,6 +231,55 @@ pub(crate) fn compensated_dot(a: &[f64], b: &[f64]) -> f64 {
     d.rounded().0
 }
 
+/// What an answer's dual `Y` and slack `X` give on the user's data, each inner product
+/// summed as if in twice the working precision ([`Dot2`]) and then rounded:
+/// `(‖(⟨Fᵢ,Y⟩ − cᵢ)ᵢ‖₂, ⟨F₀,Y⟩, ⟨X,Y⟩)`, the numerators of DIMACS errors 1 and 6 and the
+/// dual objective of error 5, for the matrices returned rather than for the iterate they
+/// were mapped from (see `ipm::finish`). NaN where `Y` or `X` lacks the problem's
+/// structure.
+pub(crate) fn answer_products(
+    problem: &Problem,
+    dual: &BlockMatrix,
+    slack: &BlockMatrix,
+) -> (f64, f64, f64) {
+    if !(dual.has_structure(problem.blocks()) && slack.has_structure(problem.blocks())) {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let inner_f = |matrix: usize, minus: f64| {
+        let mut d = Dot2::default();
+        for e in problem.entries(matrix) {
+            let w = if e.row == e.col { 1.0 } else { 2.0 };
+            d.add_product(w * e.value, dual.blocks[e.block].get(e.row, e.col));
+        }
+        d.add_product(-1.0, minus);
+        d.rounded().0
+    };
+    let residual = (1..=problem.num_vars())
+        .map(|i| inner_f(i, problem.c()[i - 1]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let dual_objective = inner_f(0, 0.0);
+    let mut xy = Dot2::default();
+    for (a, b) in slack.blocks.iter().zip(&dual.blocks) {
+        match (a, b) {
+            (BlockValue::Dense(a), BlockValue::Dense(b)) => {
+                for j in 0..a.ncols() {
+                    for i in 0..a.nrows() {
+                        xy.add_product(a[(i, j)], b[(i, j)]);
+                    }
+                }
+            }
+            (BlockValue::Diag(a), BlockValue::Diag(b)) => {
+                for (u, v) in a.iter().zip(b) {
+                    xy.add_product(*u, *v);
+                }
+            }
+            _ => return (f64::NAN, f64::NAN, f64::NAN),
+        }
+    }
+    (residual, dual_objective, xy.rounded().0)
+}
+
 /// `Σ xᵢ Fᵢ + f₀ F₀` (entries added in the order of the data).
 pub(crate) fn combination(problem: &Problem, x: &[f64], f0: f64) -> BlockMatrix {
     let mut out = BlockMatrix::zeros(problem.blocks());
