@@ -30,6 +30,8 @@
 //!   ends are known. (On a problem built infeasible, `optimal` is honest exactly when the
 //!   measures hold: an inconsistency scaled far below the other data is within the relative
 //!   tolerances. Such answers are counted in the summary.)
+//! * `reduced_accuracy`: all six measures, recomputed so, within `tol_reduced` (what the
+//!   status says);
 //! * `primal_infeasible` / `dual_infeasible`: the certificate present and of that kind, its
 //!   residuals recomputed here within `tol_infeasible`. (A problem without an interior is
 //!   within rounding of infeasible, so a certificate that checks out is an honest answer
@@ -843,6 +845,25 @@ fn judge(
                 if !(p >= lo - margin && p <= hi + margin) {
                     wrong.push(format!(
                         "optimal objective {p:e} outside the bracket [{lo:e}, {hi:e}]"
+                    ));
+                }
+            }
+        }
+        Status::ReducedAccuracy => {
+            // "Every measure below tol_reduced" (`Status::ReducedAccuracy`).
+            let (e, allow) = dimacs(case, sol);
+            let tol = settings.tol_reduced * (1.0 + 1e-6);
+            for (k, value) in e.iter().enumerate() {
+                let extra = match k {
+                    1 => allow[0],
+                    3 => allow[1],
+                    _ => 0.0,
+                };
+                if !(value.abs() <= tol + extra) {
+                    wrong.push(format!(
+                        "reduced_accuracy, but DIMACS error {} is {value:e} here (claimed {:e})",
+                        k + 1,
+                        sol.info.dimacs[k]
                     ));
                 }
             }
