@@ -21,8 +21,9 @@
 //! the construction has them, so `⟨F₀, Y₀⟩ ≤ p* ≤ cᵀx₀` brackets the optimum (checked on
 //! the final data before the solve, so the generator itself is tested).
 //!
-//! What is checked, for every case (the default [`Settings`], tolerance 1e-8, or 1e-7 or
-//! 1e-6 at random):
+//! What is checked, for every case (the default [`Settings`], tolerance 1e-8, or 1e-10,
+//! 1e-7 or 1e-6 at random; blocks of order up to 5 and up to 6 constraints, one case in
+//! seven up to 12 and 24):
 //!
 //! * `optimal`: the six DIMACS measures recomputed from the returned `x`, `X` and `Y`, with
 //!   compensated sums and faer's eigenvalues, each within its tolerance (the cone measures
@@ -368,8 +369,14 @@ fn positive(rng: &mut Rng) -> f64 {
 
 /// The base problem of a kind, before the modifiers.
 fn build(kind: Kind, rng: &mut Rng) -> Case {
+    // Mostly small; one case in seven larger, where the Schur complement takes its dense
+    // formulas and the extended-precision end game costs more.
+    let large = rng.chance(1.0 / 7.0);
     let nblocks = rng.int(1, 3);
-    let mut blocks: Vec<Block> = (0..nblocks).map(|_| Block::Psd(rng.int(1, 5))).collect();
+    let max_order = if large { 12 } else { 5 };
+    let mut blocks: Vec<Block> = (0..nblocks)
+        .map(|_| Block::Psd(rng.int(1, max_order)))
+        .collect();
     if rng.chance(0.3) {
         blocks.push(Block::Diag(rng.int(1, 4)));
     }
@@ -382,7 +389,7 @@ fn build(kind: Kind, rng: &mut Rng) -> Case {
     if blocks[0].dim() < least {
         blocks[0] = Block::Psd(least);
     }
-    let m = rng.int(1, 6);
+    let m = rng.int(1, if large { 24 } else { 6 });
     let story = vec![format!("{kind:?}, blocks {blocks:?}, m = {m}")];
     let x0: Vec<f64> = (0..m).map(|_| rng.uniform(-1.0, 1.0)).collect();
     let mut f: Vec<Dense> = (0..=m).map(|_| random_dense(&blocks, rng)).collect();
@@ -918,7 +925,7 @@ fn every_claim_on_ill_posed_problems_holds_when_checked_here() {
         modify(&mut case, &mut rng);
         case.symmetrize();
         let bracket = case.check_knowledge();
-        let tol = [1e-8, 1e-8, 1e-7, 1e-6][rng.int(0, 3)];
+        let tol = [1e-8, 1e-8, 1e-7, 1e-6, 1e-10][rng.int(0, 4)];
         let settings = Settings::builder()
             .tolerance(tol)
             .threads(1)
