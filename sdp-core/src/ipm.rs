@@ -1647,28 +1647,32 @@ fn finish(
     // tolerance in `f64`, whatever the iterations' residual said (seen 2026-12-21: `x` at
     // 7.4e24, the exact slack positive semidefinite, the rounding 2.2e-5 of `1 + ‖F₀‖max`,
     // and the answer was `optimal`). Errors 1, 5 and 6 are those just computed, error 6 by
-    // its magnitude (a negative `⟨X, Y⟩` is no better than a positive one). An `optimal`
-    // or `reduced_accuracy` that no longer passes its tolerances is `reduced_accuracy`
-    // within `tol_reduced`, else `numerical_error` (a NaN fails both).
+    // its magnitude (a negative `⟨X, Y⟩` is no better than a positive one); errors 2 and 4
+    // (the cones) within CONE_TOLERANCE for `optimal`, within `tol_reduced` for
+    // `reduced_accuracy`. The status follows what the answer passes:
+    // * `optimal` stays only if every measure holds;
+    // * `optimal`, `reduced_accuracy` and `numerical_error` are `reduced_accuracy` if every
+    //   measure is within `tol_reduced` (a breakdown whose best answer holds to it says so:
+    //   in the honesty fuzz, problems with no interior on either side, 2026-12-21), and
+    //   otherwise `numerical_error` (a NaN fails every test);
+    // * the other statuses (limits, infeasibility) say why the solve stopped and stay.
     let measures = [dimacs[0], dimacs[2], dimacs[4].abs(), dimacs[5].abs()];
-    let within = |tols: [f64; 4]| measures.iter().zip(tols).all(|(v, t)| *v <= t);
-    let reduced = [ctx.tol_reduced; 4];
-    if status == Status::Optimal
-        && !within([ctx.tol_primal, ctx.tol_dual, ctx.tol_gap, ctx.tol_gap])
-    {
-        status = if within(reduced) {
+    let holds = |tols: [f64; 4], cone: f64| {
+        measures.iter().zip(tols).all(|(v, t)| *v <= t) && dimacs[1] <= cone && dimacs[3] <= cone
+    };
+    let optimal_holds = holds(
+        [ctx.tol_primal, ctx.tol_dual, ctx.tol_gap, ctx.tol_gap],
+        CONE_TOLERANCE,
+    );
+    let reduced_holds = holds([ctx.tol_reduced; 4], ctx.tol_reduced.max(CONE_TOLERANCE));
+    status = match status {
+        Status::Optimal if optimal_holds => Status::Optimal,
+        Status::Optimal | Status::ReducedAccuracy | Status::NumericalError if reduced_holds => {
             Status::ReducedAccuracy
-        } else {
-            Status::NumericalError
-        };
-    } else if status == Status::ReducedAccuracy && !within(reduced) {
-        status = Status::NumericalError;
-    }
-    if status == Status::Optimal
-        && (dimacs[1].max(dimacs[3]) > CONE_TOLERANCE || dimacs.iter().any(|v| v.is_nan()))
-    {
-        status = Status::ReducedAccuracy;
-    }
+        }
+        Status::Optimal | Status::ReducedAccuracy => Status::NumericalError,
+        other => other,
+    };
     let solve_seconds = start.elapsed().as_secs_f64();
     phases.other_seconds = (solve_seconds
         - phases.schur_assembly_seconds
