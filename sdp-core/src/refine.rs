@@ -1706,15 +1706,35 @@ mod kernel {
     }
 
     /// [`axpy_body`] four elements at a time: two loads of `[h₀ l₀ h₁ l₁]`, `[h₂ l₂ h₃ l₃]`
-    /// deinterleave into high and low lanes (`unpacklo`/`unpackhi`) and back.
-    #[cfg(target_arch = "x86_64")]
+    /// deinterleave into high and low lanes (`unpacklo`/`unpackhi`) and back. (The tests'
+    /// entry point: the solver inlines [`axpy4`] itself.)
+    #[cfg(all(test, target_arch = "x86_64"))]
     #[target_feature(enable = "avx2,fma")]
     fn axpy_avx2(y: &mut [D], a: D, x: &[D]) {
+        // SAFETY: the target features of this function are those `axpy4` needs.
+        unsafe { axpy4(y, a, x) }
+    }
+
+    /// The body of [`axpy_avx2`], `#[inline(always)]` without target features of its own so
+    /// that it is compiled inside its caller: in the end game ([`super::with_fma`]) the
+    /// dispatch of [`axpy`] and this loop are then inline, where they were two calls. On
+    /// hinf1 (columns of order 4–6) the 25,659 calls of a solve cost about 99 instructions
+    /// each, 28 of them in the dispatcher (callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core
+    /// KVM). (`#[inline]` on the target-feature function instead is a hint LLVM declined.)
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 and FMA. Call it from code compiled with those features (else
+    /// every intrinsic is a call of its own; the results are the same).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn axpy4(y: &mut [D], a: D, x: &[D]) {
         use std::arch::x86_64::*;
         let n = y.len().min(x.len());
         let full = n / 4 * 4;
         // SAFETY: `D` is `#[repr(C)]` (hi, lo) of `f64`, so `k` elements are `2k` contiguous
-        // `f64`; every access is below `2·full ≤ 2n` of either slice.
+        // `f64`; every access is below `2·full ≤ 2n` of either slice. The CPU has AVX2 and
+        // FMA (the caller's contract).
         unsafe {
             let (ah, al) = (_mm256_set1_pd(a.0), _mm256_set1_pd(a.1));
             let yp = y.as_mut_ptr() as *mut f64;
@@ -1799,7 +1819,8 @@ mod kernel {
                 _mm512_storeu_pd(yp.add(o + 8), _mm512_unpackhi_pd(h, l));
             }
         }
-        axpy_avx2(&mut y[full..n], a, &x[full..n]);
+        // SAFETY: this function's target features include AVX2 and FMA.
+        unsafe { axpy4(&mut y[full..n], a, &x[full..n]) };
     }
 
     /// Whether the CPU has AVX-512F (with AVX2 and FMA, [`has_avx2`]).
@@ -1816,15 +1837,29 @@ mod kernel {
     }
 
     /// [`dot_body`] in four lanes (each lane sums every fourth product), the lanes then
-    /// added in order.
-    #[cfg(target_arch = "x86_64")]
+    /// added in order. (The tests' entry point: the solver inlines [`dot4`] itself.)
+    #[cfg(all(test, target_arch = "x86_64"))]
     #[target_feature(enable = "avx2,fma")]
     fn dot_avx2(s: D, a: &[D], b: &[D]) -> D {
+        // SAFETY: the target features of this function are those `dot4` needs.
+        unsafe { dot4(s, a, b) }
+    }
+
+    /// The body of [`dot_avx2`], inlined into its caller as [`axpy4`] is (hinf1: 3,356
+    /// calls a solve at about 180 instructions each, callgrind, 2026-12-21, AMD EPYC Zen 3,
+    /// 2-core KVM).
+    ///
+    /// # Safety
+    ///
+    /// As for [`axpy4`]: the CPU must have AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn dot4(s: D, a: &[D], b: &[D]) -> D {
         use std::arch::x86_64::*;
         let n = a.len().min(b.len());
         let full = n / 4 * 4;
         let mut lanes = [D::ZERO; 4];
-        // SAFETY: as in `axpy_avx2`; `lanes` holds exactly 8 `f64`.
+        // SAFETY: as in `axpy4`; `lanes` holds exactly 8 `f64`.
         unsafe {
             let (mut h, mut l) = (_mm256_setzero_pd(), _mm256_setzero_pd());
             let ap = a.as_ptr() as *const f64;
@@ -1881,18 +1916,20 @@ mod kernel {
         }
     }
 
-    /// `y ← y + a x` in double-double.
+    /// `y ← y + a x` in double-double. Inlined, with the four-lane loop ([`axpy4`]), into
+    /// the end game; slices of eight elements or more call the eight-lane [`axpy_avx512`]
+    /// where the CPU has AVX-512F.
+    #[inline(always)]
     pub fn axpy(y: &mut [D], a: D, x: &[D]) {
         #[cfg(target_arch = "x86_64")]
-        if y.len() >= 8 && has_avx512() {
-            // SAFETY: the CPU has AVX-512F, AVX2 and FMA (checked just above).
-            unsafe { axpy_avx512(y, a, x) };
-            return;
-        }
-        #[cfg(target_arch = "x86_64")]
         if has_avx2() {
+            if y.len() >= 8 && has_avx512() {
+                // SAFETY: the CPU has AVX-512F, AVX2 and FMA (checked just above).
+                unsafe { axpy_avx512(y, a, x) };
+                return;
+            }
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            unsafe { axpy_avx2(y, a, x) };
+            unsafe { axpy4(y, a, x) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
@@ -1954,12 +1991,61 @@ mod kernel {
         }
     }
 
-    /// `s + Σ aᵢ bᵢ` in double-double (pass `−a` for `s − Σ aᵢ bᵢ`).
+    /// The dispatched `dot` (inlined here into code without target features) and the AVX2
+    /// one give the four-lane order of [`dot4`] bit for bit, written out with scalar
+    /// [`madd`]s: lane `k mod 4` sums the products `k`, the lanes are added to `s` in
+    /// order, then the tail. Every length from 0 to 40, with cancellation and zeros.
+    #[cfg(test)]
+    #[test]
+    fn vector_dots_are_the_four_lane_order_to_the_last_bit() {
+        let mut next = crate::testing::uniform();
+        let mut draw = |k: usize| {
+            let h = next() * 10f64.powi((k % 9) as i32 - 4);
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            qd_pair(s, l - (s - h))
+        };
+        let bits = |d: D| (d.0.to_bits(), d.1.to_bits());
+        for n in 0..=40 {
+            let a: Vec<D> = (0..n).map(&mut draw).collect();
+            let mut b: Vec<D> = (0..n).map(&mut draw).collect();
+            for (k, bk) in b.iter_mut().enumerate() {
+                if k % 7 == 3 {
+                    *bk = D::ZERO;
+                } else if k % 5 == 1 {
+                    *bk = -*bk;
+                }
+            }
+            let s = draw(n + 1);
+            let full = n / 4 * 4;
+            let mut lanes = [D::ZERO; 4];
+            for k in 0..full {
+                lanes[k % 4] = madd(lanes[k % 4], a[k], b[k]);
+            }
+            let mut want = s;
+            for v in lanes {
+                want += v;
+            }
+            let want = dot_body(want, &a[full..], &b[full..]);
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                assert_eq!(bits(dot(s, &a, &b)), bits(want), "dispatch, n = {n}");
+                // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                let got = unsafe { dot_avx2(s, &a, &b) };
+                assert_eq!(bits(got), bits(want), "AVX2, n = {n}");
+            }
+            let _ = want;
+        }
+    }
+
+    /// `s + Σ aᵢ bᵢ` in double-double (pass `−a` for `s − Σ aᵢ bᵢ`); inlined, with
+    /// [`dot4`], into the end game.
+    #[inline(always)]
     pub fn dot(s: D, a: &[D], b: &[D]) -> D {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { dot_avx2(s, a, b) };
+            return unsafe { dot4(s, a, b) };
         }
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
@@ -1970,7 +2056,16 @@ mod kernel {
     }
 
     /// [`super::Real::gather`] in double-double (four accumulators, [`gather_body`]).
+    /// Inlined: where the CPU has AVX2 and FMA the end game runs in code compiled with them
+    /// ([`super::with_fma`]), and [`gather_body`] is compiled there (hinf1: 2,412 calls of
+    /// `gather_fma` a solve at about 200 instructions each, callgrind, 2026-12-21, AMD EPYC
+    /// Zen 3, 2-core KVM); elsewhere by [`gather_fma`] where the CPU has FMA.
+    #[inline(always)]
     pub fn gather<const SYMMETRISED: bool>(upper: &[(usize, usize, f64)], g: &[D], n: usize) -> D {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            return gather_body::<SYMMETRISED>(upper, g, n);
+        }
         #[cfg(target_arch = "x86_64")]
         if has_fma() {
             // SAFETY: the CPU has FMA (checked just above).
