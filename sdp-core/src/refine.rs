@@ -1824,16 +1824,10 @@ mod kernel {
     }
 
     /// Whether the CPU has AVX-512F (with AVX2 and FMA, [`has_avx2`]).
+    #[cfg(test)]
     #[inline(always)]
     fn has_avx512() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            has_avx2() && std::arch::is_x86_feature_detected!("avx512f")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
+        level() >= AVX512
     }
 
     /// [`dot_body`] in four lanes (each lane sums every fourth product), the lanes then
@@ -1889,31 +1883,66 @@ mod kernel {
         dot_body(acc, &a[full..n], &b[full..n])
     }
 
+    /// [`level`]: FMA only.
+    const FMA: u8 = 2;
+    /// [`level`]: AVX2 and FMA.
+    const AVX2: u8 = 3;
+    /// [`level`]: AVX-512F, AVX2 and FMA.
+    const AVX512: u8 = 4;
+
+    /// The [`level`] once detected (0 before).
+    static LEVEL: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+    /// What the CPU has of the kernels' target features: 1 none, then [`FMA`], [`AVX2`],
+    /// [`AVX512`], each including the previous ones. One load and a comparison where each
+    /// `is_x86_feature_detected!` is a load, a test for "not yet detected" and a bit test:
+    /// the kernels are inlined into the end game (see [`axpy4`]), which checks at every
+    /// call, three features for an `axpy` (hinf1: about 30,000 kernel calls a solve, and
+    /// the tests 325,000 of the end game's 9.4 M instructions, callgrind, 2026-12-21, AMD
+    /// EPYC Zen 3, 2-core KVM).
+    #[inline(always)]
+    fn level() -> u8 {
+        let v = LEVEL.load(std::sync::atomic::Ordering::Relaxed);
+        if v != 0 {
+            v
+        } else {
+            detect_level()
+        }
+    }
+
+    /// [`level`]'s first call: the detection, stored (every thread stores the same value).
+    #[cold]
+    #[inline(never)]
+    fn detect_level() -> u8 {
+        #[cfg(target_arch = "x86_64")]
+        let v = {
+            use std::arch::is_x86_feature_detected;
+            if !is_x86_feature_detected!("fma") {
+                1
+            } else if !is_x86_feature_detected!("avx2") {
+                FMA
+            } else if !is_x86_feature_detected!("avx512f") {
+                AVX2
+            } else {
+                AVX512
+            }
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let v = 1;
+        LEVEL.store(v, std::sync::atomic::Ordering::Relaxed);
+        v
+    }
+
     /// Whether the CPU has AVX2 and FMA.
     #[inline(always)]
     pub fn has_avx2() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
+        level() >= AVX2
     }
 
     /// Whether the CPU has FMA (`fma` is otherwise a library call per operation).
     #[inline(always)]
     fn has_fma() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            std::arch::is_x86_feature_detected!("fma")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
+        level() >= FMA
     }
 
     /// `y ← y + a x` in double-double. Inlined, with the four-lane loop ([`axpy4`]), into
@@ -1922,8 +1951,10 @@ mod kernel {
     #[inline(always)]
     pub fn axpy(y: &mut [D], a: D, x: &[D]) {
         #[cfg(target_arch = "x86_64")]
-        if has_avx2() {
-            if y.len() >= 8 && has_avx512() {
+        let level = level();
+        #[cfg(target_arch = "x86_64")]
+        if level >= AVX2 {
+            if y.len() >= 8 && level >= AVX512 {
                 // SAFETY: the CPU has AVX-512F, AVX2 and FMA (checked just above).
                 unsafe { axpy_avx512(y, a, x) };
                 return;
@@ -1933,7 +1964,7 @@ mod kernel {
             return;
         }
         #[cfg(target_arch = "x86_64")]
-        if has_fma() {
+        if level >= FMA {
             // SAFETY: the CPU has FMA (checked just above).
             unsafe { axpy_fma(y, a, x) };
             return;
