@@ -201,6 +201,20 @@ impl Real for triple::Triple {
     fn madd_f64(y: Self, v: f64, x: Self) -> Self {
         y.madd_f64(v, x)
     }
+    /// Four lanes where the CPU has AVX2 and FMA ([`triple::axpy4`], the same operations on
+    /// every element as the loop of [`Real::axpy`]).
+    #[inline(always)]
+    fn axpy(y: &mut [Self], a: Self, x: &[Self]) {
+        #[cfg(target_arch = "x86_64")]
+        if kernel::has_avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { triple::axpy4(y, a, x) };
+            return;
+        }
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi = yi.madd(a, *xi);
+        }
+    }
 }
 
 /// One block in extended precision.

@@ -14,7 +14,9 @@
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A triple-double `hi + mid + lo`, `hi` the value rounded to a double (within an ulp).
+/// `repr(transparent)`: `k` values are `3k` contiguous doubles ([`axpy4`] reads them so).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
 pub(crate) struct Triple(pub [f64; 3]);
 
 /// `a + b` exactly, as `(s, e)` with `s = fl(a + b)`.
@@ -129,6 +131,122 @@ impl Triple {
         // s + (a − s²) x / 2
         let res = self.madd(-s, s);
         s.madd(res * x, half)
+    }
+}
+
+/// `y ← y + a x` ([`Triple::madd`] on every element), four elements at a time with AVX2 and
+/// FMA, the rest one at a time. Each lane performs the operations of [`Triple::madd`] in
+/// the same order (the same `two_prod`, `two_sum` and renormalisation, nothing fused or
+/// reassociated that the scalar code does not), so every element is the same to the last
+/// bit (tested below). Three loads of `[a₀ b₀ c₀ a₁]`, `[b₁ c₁ a₂ b₂]`, `[c₂ a₃ b₃ c₃]`
+/// transpose into the components by seven blends and shuffles, and back.
+///
+/// Why: the end game's triple-double rerun (hinf5, hinf7, hinf8) spends about a third of
+/// its time in `axpy`s of columns of order 5 and 6 (Schur columns, block products, the
+/// triangular solves of the step length): hinf8 about 3.2 M of its 35.8 M instructions
+/// (callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core KVM).
+///
+/// # Safety
+///
+/// The CPU must have AVX2 and FMA. `#[inline(always)]` without target features, so that it
+/// compiles inside the end game (`super::with_fma`); call it from code compiled with AVX2
+/// and FMA (elsewhere each intrinsic is a call; the results are the same).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(super) unsafe fn axpy4(y: &mut [Triple], a: Triple, x: &[Triple]) {
+    use std::arch::x86_64::*;
+    /// `two_sum` in four lanes.
+    #[inline(always)]
+    unsafe fn sum(a: __m256d, b: __m256d) -> (__m256d, __m256d) {
+        let s = _mm256_add_pd(a, b);
+        let bb = _mm256_sub_pd(s, a);
+        (
+            s,
+            _mm256_add_pd(_mm256_sub_pd(a, _mm256_sub_pd(s, bb)), _mm256_sub_pd(b, bb)),
+        )
+    }
+    /// `two_prod` in four lanes (`fma(a, b, −p)` is `a b − p` rounded once).
+    #[inline(always)]
+    unsafe fn prod(a: __m256d, b: __m256d) -> (__m256d, __m256d) {
+        let p = _mm256_mul_pd(a, b);
+        (p, _mm256_fmsub_pd(a, b, p))
+    }
+    /// Four values at `p` as their three components.
+    #[inline(always)]
+    unsafe fn load(p: *const f64) -> [__m256d; 3] {
+        // SAFETY: the caller's 12 doubles at `p`.
+        let (r0, r1, r2) = unsafe {
+            (
+                _mm256_loadu_pd(p),
+                _mm256_loadu_pd(p.add(4)),
+                _mm256_loadu_pd(p.add(8)),
+            )
+        };
+        let u = _mm256_blend_pd(r0, r2, 0b1100); // a0 b0 b3 c3
+        let v = _mm256_permute2f128_pd(r0, r2, 0x21); // c0 a1 c2 a3
+        let hi = _mm256_blend_pd(u, r1, 0b1100); // a0 b0 a2 b2
+        let lo = _mm256_blend_pd(r1, u, 0b1100); // b1 c1 b3 c3
+        [
+            _mm256_shuffle_pd(hi, v, 0b1010),
+            _mm256_shuffle_pd(hi, lo, 0b0101),
+            _mm256_shuffle_pd(v, lo, 0b1010),
+        ]
+    }
+    /// The inverse of `load`.
+    #[inline(always)]
+    unsafe fn store(p: *mut f64, [a, b, c]: [__m256d; 3]) {
+        let hi = _mm256_unpacklo_pd(a, b); // a0 b0 a2 b2
+        let lo = _mm256_unpackhi_pd(b, c); // b1 c1 b3 c3
+        let v = _mm256_shuffle_pd(c, a, 0b1010); // c0 a1 c2 a3
+                                                 // SAFETY: the caller's 12 doubles at `p`.
+        unsafe {
+            _mm256_storeu_pd(p, _mm256_permute2f128_pd(hi, v, 0x20));
+            _mm256_storeu_pd(p.add(4), _mm256_blend_pd(lo, hi, 0b1100));
+            _mm256_storeu_pd(p.add(8), _mm256_permute2f128_pd(v, lo, 0x31));
+        }
+    }
+    let n = y.len().min(x.len());
+    let full = n / 4 * 4;
+    // (Not `a.0.map(..)`: that closure was not inlined, a call per `axpy`.)
+    let (a0, a1, a2) = (
+        _mm256_set1_pd(a.0[0]),
+        _mm256_set1_pd(a.0[1]),
+        _mm256_set1_pd(a.0[2]),
+    );
+    let yp = y.as_mut_ptr() as *mut f64;
+    let xp = x.as_ptr() as *const f64;
+    for o in (0..3 * full).step_by(12) {
+        // SAFETY: `Triple` is `repr(transparent)` over `[f64; 3]`, so `k` elements are `3k`
+        // contiguous doubles; `o + 12 ≤ 3·full ≤ 3n` of either slice.
+        let ([y0, y1, y2], [b0, b1, b2]) = unsafe { (load(yp.add(o)), load(xp.add(o))) };
+        // `Triple::madd`, lane by lane.
+        let (p00, e00) = prod(a0, b0);
+        let (p01, e01) = prod(a0, b1);
+        let (p10, e10) = prod(a1, b0);
+        let t2 = _mm256_fmadd_pd(a0, b2, _mm256_fmadd_pd(a1, b1, _mm256_mul_pd(a2, b0)));
+        let (s0, r0) = sum(y0, p00);
+        let (s1, q) = sum(y1, e00);
+        let eps2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_add_pd(_mm256_add_pd(q, y2), e01), e10),
+            t2,
+        );
+        // `finish(s0, r0, [s1, p01, p10], eps2)`.
+        let (f1, q) = sum(r0, s1);
+        let eps2 = _mm256_add_pd(eps2, q);
+        let (f1, q) = sum(f1, p01);
+        let eps2 = _mm256_add_pd(eps2, q);
+        let (f1, q) = sum(f1, p10);
+        let eps2 = _mm256_add_pd(eps2, q);
+        // `renormalise(s0, f1, eps2)`.
+        let (b, c) = sum(f1, eps2);
+        let (a, b) = sum(s0, b);
+        let (b, c) = sum(b, c);
+        let (a, b) = sum(a, b);
+        // SAFETY: as for the loads.
+        unsafe { store(yp.add(o), [a, b, c]) };
+    }
+    for (yi, xi) in y[full..n].iter_mut().zip(&x[full..n]) {
+        *yi = yi.madd(a, *xi);
     }
 }
 
@@ -261,6 +379,41 @@ mod tests {
             assert!(err(s, exact(abs), a.hi().abs()) < 1e-45, "sqrt {k}");
         }
         assert!(worst > 0.0, "the reference sees the rounding");
+    }
+
+    /// [`super::axpy4`] gives [`Triple::madd`]'s result on every element bit for bit, on
+    /// every length from 0 to 40 (full vectors and every tail), with cancellation against
+    /// `a x`, zeros and signs.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn four_lane_axpy_is_the_scalar_one_to_the_last_bit() {
+        if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            return;
+        }
+        let bits =
+            |v: &[Triple]| -> Vec<[u64; 3]> { v.iter().map(|t| t.0.map(f64::to_bits)).collect() };
+        for n in 0..=40u64 {
+            let a = sample(1000 + n);
+            let a = if n % 3 == 0 { -a } else { a };
+            let x: Vec<Triple> = (0..n).map(|k| sample(7 * k + n)).collect();
+            let mut y0: Vec<Triple> = (0..n).map(|k| sample(5000 + 3 * k + n)).collect();
+            for (k, (yk, xk)) in y0.iter_mut().zip(&x).enumerate() {
+                if k % 5 == 1 {
+                    *yk = -(a * *xk);
+                } else if k % 7 == 3 {
+                    *yk = Triple::ZERO;
+                } else if k % 11 == 4 {
+                    *yk = Triple::from_f64(-0.0);
+                }
+            }
+            let want: Vec<Triple> = y0.iter().zip(&x).map(|(y, x)| y.madd(a, *x)).collect();
+            let mut got = y0.clone();
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
+            unsafe { super::axpy4(&mut got, a, &x) };
+            assert_eq!(bits(&got), bits(&want), "n = {n}");
+        }
     }
 
     #[test]
