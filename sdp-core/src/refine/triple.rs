@@ -141,10 +141,13 @@ impl Triple {
 /// bit (tested below). Three loads of `[a₀ b₀ c₀ a₁]`, `[b₁ c₁ a₂ b₂]`, `[c₂ a₃ b₃ c₃]`
 /// transpose into the components by seven blends and shuffles, and back.
 ///
-/// Why: the end game's triple-double rerun (hinf5, hinf7, hinf8) spends about a third of
-/// its time in `axpy`s of columns of order 5 and 6 (Schur columns, block products, the
-/// triangular solves of the step length): hinf8 about 3.2 M of its 35.8 M instructions
-/// (callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core KVM).
+/// Why: the `axpy`s of the triple-double rerun (Schur columns, block products, the
+/// triangular solves of the step length, on columns of order 5 and 6) cost hinf8 4.17 M of
+/// its 35.8 M instructions, 3.65 M with this (the one or two elements past the last four of
+/// a column stay scalar); the whole solve 35.78 M → 35.68 M, hinf7 34.01 M → 33.87 M
+/// (callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core KVM). The broadcasts of `a` are written
+/// out: `a.0.map(..)` left a call of `core::array::try_map` per `axpy`, and the solve took
+/// more instructions than the scalar loop's.
 ///
 /// # Safety
 ///
@@ -207,7 +210,6 @@ pub(super) unsafe fn axpy4(y: &mut [Triple], a: Triple, x: &[Triple]) {
     }
     let n = y.len().min(x.len());
     let full = n / 4 * 4;
-    // (Not `a.0.map(..)`: that closure was not inlined, a call per `axpy`.)
     let (a0, a1, a2) = (
         _mm256_set1_pd(a.0[0]),
         _mm256_set1_pd(a.0[1]),
