@@ -1683,7 +1683,7 @@ fn finish(
         iterations,
         solve_seconds,
         dimacs,
-        rel_gap: dimacs[4].abs().max(dimacs[5]),
+        rel_gap: dimacs[4].abs().max(dimacs[5].abs()),
         rel_primal_infeasibility: dimacs[0],
         rel_dual_infeasibility: dimacs[2],
         mu: meas.mu * ctx.sc.gamma * ctx.sc.beta,

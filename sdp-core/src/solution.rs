@@ -497,13 +497,19 @@ pub struct Info {
     /// standard form `min ⟨C,Y⟩, 𝒜(Y) = b` (`C = −F₀`, `b = c`, dual slack `X`):
     /// 1. `‖𝒜(Y) − c‖₂ / (1 + ‖c‖∞)`, 2. `max(0, −λmin(Y)) / (1 + ‖c‖∞)`,
     /// 3. `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖max)`, 4. `max(0, −λmin(X)) / (1 + ‖F₀‖max)`,
-    /// 5. `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)`, 6. `⟨X,Y⟩ / (1 + |cᵀx| + |⟨F₀,Y⟩|)`.
+    /// 5. `(cᵀx − ⟨F₀,Y⟩) / (1 + |cᵀx| + |⟨F₀,Y⟩|)` (signed), 6. `⟨X,Y⟩ / (1 + |cᵀx| +
+    /// |⟨F₀,Y⟩|)`. Each is measured on the `x`, `X` and `Y` the solution returns, on the
+    /// data as given, with the inner products summed as if in twice the working precision;
+    /// `optimal` means 1, 3, |5| and |6| within their tolerances and 2 and 4 within 1e-8.
     pub dimacs: [f64; 6],
-    /// Relative duality gap `|cᵀx − ⟨F₀,Y⟩| / (1 + |cᵀx| + |⟨F₀,Y⟩|)` in the user's units.
+    /// Relative duality gap: the larger of DIMACS errors 5 and 6 in magnitude,
+    /// `max(|cᵀx − ⟨F₀,Y⟩|, |⟨X,Y⟩|) / (1 + |cᵀx| + |⟨F₀,Y⟩|)`, of the answer returned.
     pub rel_gap: f64,
-    /// Relative primal infeasibility `‖𝒜(Y) − c‖₂ / (1 + ‖c‖₂)`.
+    /// Relative primal infeasibility (SDPA dual side), DIMACS error 1:
+    /// `‖𝒜(Y) − c‖₂ / (1 + ‖c‖∞)` of the `Y` returned.
     pub rel_primal_infeasibility: f64,
-    /// Relative dual infeasibility `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖_F)`.
+    /// Relative dual infeasibility (SDPA primal side), DIMACS error 3:
+    /// `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖max)` of the `x` and `X` returned (the rounding of `X`).
     pub rel_dual_infeasibility: f64,
     /// Final barrier parameter `⟨X,Y⟩ / n`.
     pub mu: f64,
