@@ -948,8 +948,9 @@ fn every_claim_on_ill_posed_problems_holds_when_checked_here() {
             // The case as an SDPA file and the answer, to reproduce it with `lmi solve`.
             let (e, _) = dimacs(&case, &sol);
             eprintln!(
-                "{}\nstatus {}, DIMACS here {e:?}, claimed {:?}",
+                "{}\n{:?} (tolerance {tol:e})\nstatus {}, DIMACS here {e:?}, claimed {:?}",
                 sdp_core::sdpa::write_string(&problem),
+                case.story,
                 sol.status,
                 sol.info.dimacs
             );
