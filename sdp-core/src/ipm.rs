@@ -248,8 +248,8 @@ struct Context<'a> {
     user_c_inf: f64,
     user_f0_max: f64,
     n: f64,
-    /// The settings' gap, dual-infeasibility and reduced-accuracy tolerances (for
-    /// `finish`'s final checks).
+    /// The settings' gap, primal- and dual-infeasibility and reduced-accuracy tolerances
+    /// (for `finish`'s final checks).
     tol_gap: f64,
     tol_primal: f64,
     tol_dual: f64,
