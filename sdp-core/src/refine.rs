@@ -271,6 +271,70 @@ fn to_f64<T: Real>(a: &[DBlock<T>]) -> Vec<BlockValue> {
         .collect()
 }
 
+/// `out ←` [`to_f64`]`(a)`, its allocations kept when it has the structure of `a`.
+#[inline(always)]
+fn to_f64_into<T: Real>(a: &[DBlock<T>], out: &mut Vec<BlockValue>) {
+    let same = out.len() == a.len()
+        && out.iter().zip(a).all(|(o, b)| match (o, b) {
+            (BlockValue::Dense(m), DBlock::Dense(g)) => {
+                m.nrows() == g.nrows() && m.ncols() == g.ncols()
+            }
+            (BlockValue::Diag(v), DBlock::Diag(d)) => v.len() == d.len(),
+            _ => false,
+        });
+    if !same {
+        *out = to_f64(a);
+        return;
+    }
+    for (o, b) in out.iter_mut().zip(a) {
+        match (o, b) {
+            (BlockValue::Dense(m), DBlock::Dense(g)) => {
+                for j in 0..g.ncols() {
+                    for i in 0..g.nrows() {
+                        m[(i, j)] = g[(i, j)].hi();
+                    }
+                }
+            }
+            (BlockValue::Diag(v), DBlock::Diag(d)) => {
+                for (v, d) in v.iter_mut().zip(d) {
+                    *v = d.hi();
+                }
+            }
+            _ => unreachable!("same structure"),
+        }
+    }
+}
+
+/// `dst ← src` for rounded iterates, `dst`'s allocations kept when it has `src`'s
+/// structure.
+fn copy_rounded(src: &Rounded, dst: &mut Rounded) {
+    let copy = |s: &[BlockValue], d: &mut Vec<BlockValue>| {
+        let same = d.len() == s.len()
+            && d.iter().zip(s).all(|(p, q)| match (p, q) {
+                (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                    p.nrows() == q.nrows() && p.ncols() == q.ncols()
+                }
+                (BlockValue::Diag(p), BlockValue::Diag(q)) => p.len() == q.len(),
+                _ => false,
+            });
+        if !same {
+            *d = s.to_vec();
+            return;
+        }
+        for (p, q) in d.iter_mut().zip(s) {
+            match (p, q) {
+                (BlockValue::Dense(p), BlockValue::Dense(q)) => p.copy_from(q),
+                (BlockValue::Diag(p), BlockValue::Diag(q)) => p.copy_from_slice(q),
+                _ => unreachable!("same structure"),
+            }
+        }
+    };
+    copy(&src.0, &mut dst.0);
+    dst.1.clear();
+    dst.1.extend_from_slice(&src.1);
+    copy(&src.2, &mut dst.2);
+}
+
 #[inline(always)]
 fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
     sf.blocks
@@ -286,11 +350,11 @@ fn zeros<T: Real>(sf: &StdForm) -> DBlocks<T> {
         .collect()
 }
 
-/// `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
+/// `out ← 𝒜(H)`, `𝒜(H)ᵢ = ⟨Aᵢ, H⟩` (symmetric part of `H`).
 #[inline(always)]
-fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
+fn op_a_into<T: Real>(sf: &StdForm, h: &[DBlock<T>], out: &mut Vec<T>) {
     // Loops, not iterator adaptors: those are not always inlined into `with_fma`.
-    let mut out = Vec::with_capacity(sf.m);
+    out.clear();
     for i in 0..sf.m {
         out.push({
             let mut s = T::ZERO;
@@ -317,7 +381,6 @@ fn op_a<T: Real>(sf: &StdForm, h: &[DBlock<T>]) -> Vec<T> {
             s
         });
     }
-    out
 }
 
 #[inline(always)]
@@ -340,10 +403,48 @@ fn add_sparse<T: Real>(target: &mut DBlock<T>, upper: &[(usize, usize, f64)], al
     }
 }
 
-/// `𝒜*(y) = Σ yᵢ Aᵢ`.
+/// `out` given the block structure of `a` (the same kinds and orders), its allocations kept
+/// when it has it already: the `_into` functions below write every entry, so what `out`
+/// held is never read. Buffers an iteration writes into this way ([`Work`]) are allocated
+/// once per phase instead of once per iteration.
 #[inline(always)]
-fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
-    let mut out = zeros(sf);
+fn shape_like<T: Real>(out: &mut DBlocks<T>, a: &[DBlock<T>]) {
+    let same = out.len() == a.len()
+        && out.iter().zip(a).all(|(o, b)| match (o, b) {
+            (DBlock::Dense(p), DBlock::Dense(q)) => p.nrows() == q.nrows(),
+            (DBlock::Diag(p), DBlock::Diag(q)) => p.len() == q.len(),
+            _ => false,
+        });
+    if !same {
+        *out = a.to_vec();
+    }
+}
+
+/// `out ← 0` in the block structure of `sf` ([`zeros`], its allocations kept when it has
+/// that structure already).
+#[inline(always)]
+fn zeros_into<T: Real>(sf: &StdForm, out: &mut DBlocks<T>) {
+    let same = out.len() == sf.blocks.len()
+        && out.iter().zip(&sf.blocks).all(|(o, bd)| {
+            let n = bd.block.dim();
+            match o {
+                DBlock::Dense(g) => !bd.block.is_diag() && g.nrows() == n,
+                DBlock::Diag(v) => bd.block.is_diag() && v.len() == n,
+            }
+        });
+    if !same {
+        *out = zeros(sf);
+        return;
+    }
+    for o in out.iter_mut() {
+        o.elems_mut().fill(T::ZERO);
+    }
+}
+
+/// `out ← 𝒜*(y) = Σ yᵢ Aᵢ`.
+#[inline(always)]
+fn op_at_into<T: Real>(sf: &StdForm, y: &[T], out: &mut DBlocks<T>) {
+    zeros_into(sf, out);
     for (blk, bd) in sf.blocks.iter().enumerate() {
         for cb in &bd.cons {
             let yi = y[cb.var];
@@ -352,37 +453,49 @@ fn op_at<T: Real>(sf: &StdForm, y: &[T]) -> DBlocks<T> {
             }
         }
     }
-    out
 }
 
-/// `a + α b`.
+/// `out ← a + α b` (`a` copied, then `α b` added entry by entry).
 #[inline(always)]
-fn axpy<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>]) -> DBlocks<T> {
-    let mut out = a.to_vec();
-    for (o, y) in out.iter_mut().zip(b) {
+fn axpy_into<T: Real>(a: &[DBlock<T>], alpha: T, b: &[DBlock<T>], out: &mut DBlocks<T>) {
+    shape_like(out, a);
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        let o = o.elems_mut();
+        o.copy_from_slice(x.elems());
+        for (p, q) in o.iter_mut().zip(y.elems()) {
+            *p += alpha * *q;
+        }
+    }
+}
+
+/// `a ← a + α b` (what [`axpy_into`] forms, in place).
+#[inline(always)]
+fn axpy_in_place<T: Real>(a: &mut [DBlock<T>], alpha: T, b: &[DBlock<T>]) {
+    for (o, y) in a.iter_mut().zip(b) {
         for (p, q) in o.elems_mut().iter_mut().zip(y.elems()) {
             *p += alpha * *q;
         }
     }
-    out
 }
 
-/// `(a + α b) + β c`, as two [`axpy`]s would form it, in one pass.
+/// `out ← (a + α b) + β c`, as two [`axpy_into`]s would form it, in one pass.
 #[inline(always)]
-fn axpy2<T: Real>(
+fn axpy2_into<T: Real>(
     a: &[DBlock<T>],
     alpha: T,
     b: &[DBlock<T>],
     beta: T,
     c: &[DBlock<T>],
-) -> DBlocks<T> {
-    let mut out = a.to_vec();
-    for ((o, y), v) in out.iter_mut().zip(b).zip(c) {
-        for ((p, q), r) in o.elems_mut().iter_mut().zip(y.elems()).zip(v.elems()) {
+    out: &mut DBlocks<T>,
+) {
+    shape_like(out, a);
+    for (((o, x), y), v) in out.iter_mut().zip(a).zip(b).zip(c) {
+        let o = o.elems_mut();
+        o.copy_from_slice(x.elems());
+        for ((p, q), r) in o.iter_mut().zip(y.elems()).zip(v.elems()) {
             *p = (*p + alpha * *q) + beta * *r;
         }
     }
-    out
 }
 
 /// `Σ aᵢⱼ bᵢⱼ` over all blocks, in entry order.
@@ -397,8 +510,8 @@ fn inner<T: Real>(a: &[DBlock<T>], b: &[DBlock<T>]) -> T {
     s
 }
 
-/// `⟨X + α ΔX, Z + β ΔZ⟩` without forming either sum (the same operations as [`axpy`]
-/// then [`inner`]).
+/// `⟨X + α ΔX, Z + β ΔZ⟩` without forming either sum (the same operations as
+/// [`axpy_into`] then [`inner`]).
 #[inline(always)]
 fn inner_of_steps<T: Real>(
     x: &[DBlock<T>],
@@ -423,40 +536,43 @@ fn inner_of_steps<T: Real>(
     s
 }
 
-/// [`triple()`] block by block; `tmp` holds `Q R` of a dense block.
+/// `out ←` [`triple_into`] block by block; `tmp` holds `Q R` of a dense block.
 #[inline(always)]
-fn triples<T: Real>(
+fn triples_into<T: Real>(
     p: &[DBlock<T>],
     q: &[DBlock<T>],
     r: &[DBlock<T>],
     tmp: &mut Vec<T>,
-) -> DBlocks<T> {
-    let mut out = Vec::with_capacity(p.len());
-    for ((a, b), c) in p.iter().zip(q).zip(r) {
-        out.push(triple(a, b, c, tmp));
+    out: &mut DBlocks<T>,
+) {
+    shape_like(out, p);
+    for (((a, b), c), o) in p.iter().zip(q).zip(r).zip(out.iter_mut()) {
+        triple_into(a, b, c, tmp, o);
     }
-    out
 }
 
-/// `P Q R` (dense) or elementwise (diagonal).
+/// `out ← P Q R` (dense) or elementwise (diagonal); `out` has the structure of `P`.
 #[inline(always)]
-fn triple<T: Real>(p: &DBlock<T>, q: &DBlock<T>, r: &DBlock<T>, tmp: &mut Vec<T>) -> DBlock<T> {
-    match (p, q, r) {
-        (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r)) => {
+fn triple_into<T: Real>(
+    p: &DBlock<T>,
+    q: &DBlock<T>,
+    r: &DBlock<T>,
+    tmp: &mut Vec<T>,
+    out: &mut DBlock<T>,
+) {
+    match (p, q, r, out) {
+        (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r), DBlock::Dense(out)) => {
             let n = p.nrows();
             tmp.clear();
             tmp.resize(n * n, T::ZERO);
             dd::matmul_into(tmp, &q.a, &r.a, n);
-            let mut out = dd::Sq::zeros(n);
+            out.a.fill(T::ZERO);
             dd::matmul_into(&mut out.a, &p.a, tmp, n);
-            DBlock::Dense(out)
         }
-        (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r)) => {
-            let mut out = Vec::with_capacity(p.len());
-            for ((a, b), c) in p.iter().zip(q).zip(r) {
-                out.push(*a * *b * *c);
+        (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r), DBlock::Diag(out)) => {
+            for (o, ((a, b), c)) in out.iter_mut().zip(p.iter().zip(q).zip(r)) {
+                *o = *a * *b * *c;
             }
-            DBlock::Diag(out)
         }
         _ => unreachable!("same structure"),
     }
@@ -481,34 +597,41 @@ fn sym_in_place<T: Real>(a: &mut [DBlock<T>]) {
     }
 }
 
-/// Cholesky factors (dense blocks) of a block matrix, `None` if not positive definite.
+/// Cholesky factors (dense blocks, `None` for diagonal ones) of a block matrix into `out`,
+/// whose factors' buffers are reused; `false` if it is not positive definite (`out` then
+/// holds partial factors).
 #[inline(always)]
-fn cholesky<T: Real>(a: &[DBlock<T>]) -> Option<Vec<Option<dd::Llt<T>>>> {
-    let mut out = Vec::with_capacity(a.len());
-    for b in a {
+fn cholesky_into<T: Real>(a: &[DBlock<T>], out: &mut Vec<Option<dd::Llt<T>>>) -> bool {
+    out.truncate(a.len());
+    out.resize_with(a.len(), || None);
+    for (b, f) in a.iter().zip(out.iter_mut()) {
         match b {
-            DBlock::Dense(g) => out.push(Some(dd::cholesky(g)?)),
+            DBlock::Dense(g) => {
+                if !dd::cholesky_into(g, false, f.get_or_insert_with(dd::Llt::empty)) {
+                    return false;
+                }
+            }
             DBlock::Diag(v) => {
                 for x in v {
                     if !(x.hi() > 0.0 && x.hi().is_finite()) {
-                        return None;
+                        return false;
                     }
                 }
-                out.push(None);
+                *f = None;
             }
         }
     }
-    Some(out)
+    true
 }
 
-/// `A⁻¹` from the factors of [`cholesky`] (symmetrised).
+/// `out ← A⁻¹` from the factors of [`cholesky_into`] (symmetrised).
 #[inline(always)]
-fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
-    let mut out = Vec::with_capacity(a.len());
-    for (b, l) in a.iter().zip(l) {
-        out.push(match (b, l) {
-            (DBlock::Dense(_), Some(l)) => {
-                let mut inv = dd::spd_inverse(l);
+fn inverse_into<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>], out: &mut DBlocks<T>) {
+    shape_like(out, a);
+    for ((b, l), o) in a.iter().zip(l).zip(out.iter_mut()) {
+        match (b, l, o) {
+            (DBlock::Dense(_), Some(l), DBlock::Dense(inv)) => {
+                dd::spd_inverse_into(l, inv);
                 let n = inv.nrows();
                 let half = T::from_f64(0.5);
                 for j in 0..n {
@@ -518,19 +641,15 @@ fn inverse<T: Real>(a: &[DBlock<T>], l: &[Option<dd::Llt<T>>]) -> DBlocks<T> {
                         inv.a[i * n + j] = v;
                     }
                 }
-                DBlock::Dense(inv)
             }
-            (DBlock::Diag(v), _) => {
-                let mut d = Vec::with_capacity(v.len());
-                for x in v {
-                    d.push(T::ONE / *x);
+            (DBlock::Diag(v), _, DBlock::Diag(d)) => {
+                for (d, x) in d.iter_mut().zip(v) {
+                    *d = T::ONE / *x;
                 }
-                DBlock::Diag(d)
             }
-            (DBlock::Dense(_), None) => unreachable!("dense block has a factor"),
-        });
+            _ => unreachable!("dense block has a factor"),
+        }
     }
-    out
 }
 
 /// Scratch of [`max_step`] for one dense block of order `n`, kept across iterations: the
@@ -546,6 +665,9 @@ struct StepScratch<T> {
     l: Mat<f64>,
     householder: Mat<f64>,
     buf: faer::dyn_stack::MemBuffer,
+    /// The diagonal and subdiagonal of the tridiagonal matrix.
+    d: Vec<f64>,
+    e: Vec<f64>,
 }
 
 impl<T: Real> StepScratch<T> {
@@ -561,6 +683,8 @@ impl<T: Real> StepScratch<T> {
             l: Mat::zeros(n, n),
             householder: Mat::zeros(bs, n.saturating_sub(1)),
             buf: faer::dyn_stack::MemBuffer::new(req),
+            d: Vec::with_capacity(n),
+            e: Vec::with_capacity(n),
         }
     }
 
@@ -584,9 +708,11 @@ impl<T: Real> StepScratch<T> {
             faer::dyn_stack::MemStack::new(&mut self.buf),
             Default::default(),
         );
-        let d: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
-        let e: Vec<f64> = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
-        crate::linalg::tridiagonal_step_eigenvalue_below(&d, &e, threshold)
+        self.d.clear();
+        self.d.extend((0..n).map(|i| t[(i, i)]));
+        self.e.clear();
+        self.e.extend((0..n - 1).map(|i| t[(i + 1, i)]));
+        crate::linalg::tridiagonal_step_eigenvalue_below(&self.d, &self.e, threshold)
     }
 }
 
@@ -1176,26 +1302,29 @@ fn phase_body<T: Real>(
     let mut iterations = 0;
     let mut history: std::collections::VecDeque<Rounded> = std::collections::VecDeque::new();
     let mut restart: Option<Rounded> = None;
-    let mut work = Work {
-        sx: step_scratches(&x),
-        sz: step_scratches(&z),
-        tmp: Vec::new(),
-        regularised: false,
-        schur: dd::Sq::zeros(0),
-    };
+    let mut work = Work::new(&x, &z);
+    // The rounded iterate, written over each iteration (its buffers swapped with `best`'s
+    // when it is the best so far), and the buffers of its rounding.
+    let mut cur: Rounded = (Vec::new(), Vec::new(), Vec::new());
+    let (mut dy, mut aty, mut zs) = (Vec::new(), Vec::new(), Vec::new());
     let end = loop {
         // Round y first, then Z against the rounded y (Z + 𝒜*(y − ŷ) in extended
         // precision): with |y| large, rounding both independently would add ε|y|‖A‖ to R_d.
-        let yr: Vec<f64> = y.iter().map(|v| v.hi()).collect();
-        let mut dy = Vec::with_capacity(y.len());
-        for (a, b) in y.iter().zip(&yr) {
+        let (xr, yr, zr) = &mut cur;
+        yr.clear();
+        yr.extend(y.iter().map(|v| v.hi()));
+        dy.clear();
+        for (a, b) in y.iter().zip(yr.iter()) {
             dy.push(*a - T::from_f64(*b));
         }
-        let (xr, zr) = (to_f64(&x), to_f64(&axpy(&z, T::ONE, &op_at(sf, &dy))));
-        let worst = match judge(&xr, &yr, &zr) {
+        to_f64_into(&x, xr);
+        op_at_into(sf, &dy, &mut aty);
+        axpy_into(&z, T::ONE, &aty, &mut zs);
+        to_f64_into(&zs, zr);
+        let worst = match judge(xr, yr, zr) {
             Verdict::Accept => {
                 return Phase {
-                    rounded: (xr, yr, zr),
+                    rounded: cur,
                     worst: 0.0,
                     iterations,
                     end: End::Accepted,
@@ -1206,35 +1335,43 @@ fn phase_body<T: Real>(
             // returns it: it panicked at `best.expect` before, found by a probe of the time
             // limits, hinf3 with a 0.78 ms limit.)
             Verdict::Stop => {
-                best.get_or_insert((f64::INFINITY, (xr, yr, zr)));
+                best.get_or_insert((f64::INFINITY, cur));
                 break End::Stopped;
             }
             Verdict::Stall => {
-                best.get_or_insert((f64::INFINITY, (xr, yr, zr)));
+                best.get_or_insert((f64::INFINITY, cur));
                 break End::Stall;
             }
             Verdict::Continue(worst) => worst,
         };
         if keep_restart && restart.is_none() {
-            if history.len() > RESTART_BACKOFF {
-                history.pop_front();
-            }
-            history.push_back((xr.clone(), yr.clone(), zr.clone()));
+            // The oldest entry's buffers take the copy once the history is full.
+            let mut slot = if history.len() > RESTART_BACKOFF {
+                history.pop_front().expect("not empty")
+            } else {
+                (Vec::new(), Vec::new(), Vec::new())
+            };
+            copy_rounded(&cur, &mut slot);
+            history.push_back(slot);
         }
-        if best.as_ref().is_none_or(|bst| worst < bst.0) {
-            best = Some((worst, (xr, yr, zr)));
+        match &mut best {
+            Some((bw, br)) if worst < *bw => {
+                *bw = worst;
+                std::mem::swap(br, &mut cur);
+            }
+            Some(_) => {}
+            None => best = Some((worst, std::mem::take(&mut cur))),
         }
         if iterations >= max_iter {
             break End::Limit;
         }
         iterations += 1;
-        let Some(step) = iterate(eg, &c, &b, nn, &x, &y, &z, &mut work) else {
+        if iterate(eg, &c, &b, nn, &mut x, &mut y, &mut z, &mut work).is_none() {
             break End::Failed;
-        };
+        }
         if keep_restart && work.regularised && restart.is_none() {
             restart = history.pop_front();
         }
-        (x, y, z) = step;
     };
     let (worst, rounded) = best.expect("judged at least once");
     Phase {
@@ -1257,20 +1394,108 @@ fn phase_body<T: Real>(
 const RESTART_BACKOFF: usize = 10;
 
 /// Buffers an [`iterate`] reuses from one iteration to the next (measured 2026-12-17 on
-/// hinf1: allocation was a tenth of a double-double iteration).
+/// hinf1: allocation was a tenth of a double-double iteration). Every block matrix and
+/// vector of an iteration is one of these, written over by the `_into` functions with the
+/// same operations as when each was a new allocation, so the iterates are the same to the
+/// last bit; XXXMEASURED
 struct Work<T> {
     /// [`max_step`]'s scratch for `X` and for `Z`.
     sx: StepScratches<T>,
     sz: StepScratches<T>,
-    /// The inner product of [`triple()`].
+    /// The inner product of [`triple_into`].
     tmp: Vec<T>,
     /// Whether an iteration's Schur factor has needed the regularisation of [`iterate`].
     regularised: bool,
     /// The Schur complement ([`schur_into`]), kept for the next iteration.
     schur: dd::Sq<T>,
+    /// Its Cholesky factor.
+    llt: dd::Llt<T>,
+    /// The factors of `X` and `Z` ([`cholesky_into`]).
+    lx: Vec<Option<dd::Llt<T>>>,
+    lz: Vec<Option<dd::Llt<T>>>,
+    /// `W = Z⁻¹`, `𝒜*(y)`, `R_d`, `X R_d W`, `b − 𝒜(X)` and the second-order term.
+    w: DBlocks<T>,
+    aty: DBlocks<T>,
+    rd: DBlocks<T>,
+    xrdw: DBlocks<T>,
+    rp: Vec<T>,
+    corr: DBlocks<T>,
+    /// The predictor's and the corrector's directions.
+    pred: Direction<T>,
+    dir: Direction<T>,
+    /// The scratch of [`Newton::direction`].
+    scratch: DirectionScratch<T>,
 }
 
-/// One predictor-corrector step; `None` if a factorisation fails or the step vanishes.
+impl<T: Real> Work<T> {
+    /// The buffers for iterates shaped like `(x, z)` (the block matrices are shaped on
+    /// first use).
+    fn new(x: &[DBlock<T>], z: &[DBlock<T>]) -> Self {
+        Work {
+            sx: step_scratches(x),
+            sz: step_scratches(z),
+            tmp: Vec::new(),
+            regularised: false,
+            schur: dd::Sq::zeros(0),
+            llt: dd::Llt::empty(),
+            lx: Vec::new(),
+            lz: Vec::new(),
+            w: Vec::new(),
+            aty: Vec::new(),
+            rd: Vec::new(),
+            xrdw: Vec::new(),
+            rp: Vec::new(),
+            corr: Vec::new(),
+            pred: Direction::default(),
+            dir: Direction::default(),
+            scratch: DirectionScratch::default(),
+        }
+    }
+}
+
+/// A Newton direction `(ΔX, Δy, ΔZ)` ([`Newton::direction`]).
+struct Direction<T> {
+    dx: DBlocks<T>,
+    dy: Vec<T>,
+    dz: DBlocks<T>,
+}
+
+impl<T> Default for Direction<T> {
+    fn default() -> Self {
+        Direction {
+            dx: Vec::new(),
+            dy: Vec::new(),
+            dz: Vec::new(),
+        }
+    }
+}
+
+/// The intermediate results of [`Newton::direction`]: `H`, `𝒜(H)`, the Schur right-hand
+/// side, `𝒜*(Δy)`, `X ΔZ W` and the residual of the refinement ([`Newton::solve_into`]).
+struct DirectionScratch<T> {
+    h: DBlocks<T>,
+    ah: Vec<T>,
+    rhs: Vec<T>,
+    atdy: DBlocks<T>,
+    xdzw: DBlocks<T>,
+    r: Vec<T>,
+}
+
+impl<T> Default for DirectionScratch<T> {
+    fn default() -> Self {
+        DirectionScratch {
+            h: Vec::new(),
+            ah: Vec::new(),
+            rhs: Vec::new(),
+            atdy: Vec::new(),
+            xdzw: Vec::new(),
+            r: Vec::new(),
+        }
+    }
+}
+
+/// One predictor-corrector step, taken in place on `(x, y, z)`; `None` (the iterate left
+/// as it was) if a factorisation fails or the step vanishes.
 ///
 /// Everything in double-double, the Schur complement too: assembled and factored in `f64`
 /// it is no preconditioner at all once `cond(M) ε ≥ 1`, which is where the end game runs
@@ -1282,19 +1507,25 @@ fn iterate<T: Real>(
     c: &[DBlock<T>],
     b: &[T],
     nn: T,
-    x: &[DBlock<T>],
-    y: &[T],
-    z: &[DBlock<T>],
+    xm: &mut [DBlock<T>],
+    y: &mut [T],
+    zm: &mut [DBlock<T>],
     work: &mut Work<T>,
-) -> Option<(DBlocks<T>, Vec<T>, DBlocks<T>)> {
+) -> Option<()> {
     let (sf, red, keep) = (eg.sf, eg.red, eg.keep);
+    let (x, z) = (&*xm, &*zm);
     let mu = inner(x, z) / nn;
-    let rd = axpy2(c, -T::ONE, z, -T::ONE, &op_at(sf, y));
-    let (Some(lx), Some(lz)) = (cholesky(x), cholesky(z)) else {
+    op_at_into(sf, y, &mut work.aty);
+    axpy2_into(c, -T::ONE, z, -T::ONE, &work.aty, &mut work.rd);
+    let (okx, okz) = (
+        cholesky_into(x, &mut work.lx),
+        cholesky_into(z, &mut work.lz),
+    );
+    if !(okx && okz) {
         debug("X or Z not positive definite");
         return None;
-    };
-    let w = inverse(z, &lz);
+    }
+    inverse_into(z, &work.lz, &mut work.w);
     let t_iter = std::time::Instant::now();
     // (The cost first: asking rayon for its thread count starts its global pool.)
     let parallel =
@@ -1302,7 +1533,7 @@ fn iterate<T: Real>(
     if work.schur.nrows() != red.m {
         work.schur = dd::Sq::zeros(red.m);
     }
-    if schur_into(red, x, &w, eg.deadline, parallel, &mut work.schur).is_none() {
+    if schur_into(red, x, &work.w, eg.deadline, parallel, &mut work.schur).is_none() {
         debug("out of time");
         return None;
     }
@@ -1314,9 +1545,9 @@ fn iterate<T: Real>(
     let dmax = (0..mmat.nrows())
         .map(|i| mmat[(i, i)].hi().abs())
         .fold(0.0, f64::max);
-    let mut factor = dd::cholesky_in(mmat, parallel);
+    let mut factored = dd::cholesky_into(mmat, parallel, &mut work.llt);
     for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
-        if factor.is_some() {
+        if factored {
             break;
         }
         work.regularised = true;
@@ -1324,42 +1555,44 @@ fn iterate<T: Real>(
         for i in 0..reg.nrows() {
             reg[(i, i)] += T::from_f64(k * dmax.max(1e-300));
         }
-        factor = dd::cholesky_in(&reg, parallel);
+        factored = dd::cholesky_into(&reg, parallel, &mut work.llt);
     }
-    let Some(llt) = factor else {
+    if !factored {
         debug("Schur complement not positive definite");
         return None;
-    };
+    }
     let t_chol = t_iter.elapsed();
-    let tmp = &mut work.tmp;
-    let xrdw: DBlocks<T> = triples(x, &rd, &w, tmp);
+    triples_into(x, &work.rd, &work.w, &mut work.tmp, &mut work.xrdw);
     // b − 𝒜(X) on the independent constraints: a direction with `eta` > 0 keeps that
     // fraction of it (see the corrector below).
-    let ax = op_a(red, x);
-    let mut rp = Vec::with_capacity(b.len());
-    for (b, a) in b.iter().zip(&ax) {
-        rp.push(*b - *a);
+    let rp = &mut work.rp;
+    op_a_into(red, x, rp);
+    rp.truncate(b.len());
+    for (r, b) in rp.iter_mut().zip(b) {
+        *r = *b - *r;
     }
     let newton = Newton {
         red,
         b,
-        rp: &rp,
+        rp: &work.rp,
         x,
-        w: &w,
-        rd: &rd,
-        xrdw: &xrdw,
-        llt: &llt,
+        w: &work.w,
+        rd: &work.rd,
+        xrdw: &work.xrdw,
+        llt: &work.llt,
         mmat,
     };
-    let (dxa, _, dza) = newton.direction(T::ZERO, T::ZERO, None, tmp);
-    let ap = max_step(x, &lx, &dxa, 1.0, &mut work.sx);
-    let ad = max_step(z, &lz, &dza, 1.0, &mut work.sz);
-    let mu_aff = inner_of_steps(x, T::from_f64(ap), &dxa, z, T::from_f64(ad), &dza) / nn;
+    let (tmp, scratch) = (&mut work.tmp, &mut work.scratch);
+    newton.direction(T::ZERO, T::ZERO, None, tmp, scratch, &mut work.pred);
+    let (dxa, dza) = (&work.pred.dx, &work.pred.dz);
+    let ap = max_step(x, &work.lx, dxa, 1.0, &mut work.sx);
+    let ad = max_step(z, &work.lz, dza, 1.0, &mut work.sz);
+    let mu_aff = inner_of_steps(x, T::from_f64(ap), dxa, z, T::from_f64(ad), dza) / nn;
     let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
     let sigma = (mu_aff / mu).hi().max(0.0).powf(expon).min(1.0);
-    let tmp = &mut work.tmp;
     // The second-order term, weighted by CORRECTOR_WEIGHT.
-    let mut corr: DBlocks<T> = triples(&dxa, &dza, &w, tmp);
+    let corr = &mut work.corr;
+    triples_into(dxa, dza, &work.w, tmp, corr);
     let weight = T::from_f64(CORRECTOR_WEIGHT);
     for b in corr.iter_mut() {
         for v in b.elems_mut() {
@@ -1382,15 +1615,18 @@ fn iterate<T: Real>(
     // is removed in full: it is at rounding level in the end game (hinf5: ‖R_d‖/μ = 1e-8 at
     // its start), and keeping σ of it as well measured 27 of 31. The predictor still aims at
     // full feasibility (it only sets σ and the second-order term).
-    let (dx, dy, dz) = newton.direction(
+    newton.direction(
         T::from_f64(sigma) * mu,
         T::from_f64(sigma),
-        Some(&corr),
+        Some(corr),
         tmp,
+        scratch,
+        &mut work.dir,
     );
+    let Direction { dx, dy, dz } = &work.dir;
     let gamma = 0.9 + 0.09 * ap.min(ad);
-    let ap = (gamma * max_step(x, &lx, &dx, 1.0 / gamma, &mut work.sx)).min(1.0);
-    let ad = (gamma * max_step(z, &lz, &dz, 1.0 / gamma, &mut work.sz)).min(1.0);
+    let ap = (gamma * max_step(x, &work.lx, dx, 1.0 / gamma, &mut work.sx)).min(1.0);
+    let ad = (gamma * max_step(z, &work.lz, dz, 1.0 / gamma, &mut work.sz)).min(1.0);
     // One step length for both sides, as on the infeasible central path: with η = σ both
     // the primal residual and μ then shrink by about 1 − α(1 − σ), so ‖R_p‖/μ stays where
     // the end game started; with separate lengths it drifts with α_p/α_d. Measured on hinf5
@@ -1411,13 +1647,12 @@ fn iterate<T: Real>(
         debug("step vanished");
         return None;
     }
-    let xn = axpy(x, T::from_f64(ap), &dx);
-    let zn = axpy(z, T::from_f64(ad), &dz);
-    let mut yn = y.to_vec();
-    for (&i, v) in keep.iter().zip(&dy) {
-        yn[i] += T::from_f64(ad) * *v;
+    axpy_in_place(xm, T::from_f64(ap), dx);
+    axpy_in_place(zm, T::from_f64(ad), dz);
+    for (&i, v) in keep.iter().zip(dy) {
+        y[i] += T::from_f64(ad) * *v;
     }
-    Some((xn, yn, zn))
+    Some(())
 }
 
 /// The weight of the end game's second-order term `ΔXa ΔZa W` in the corrector (Mehrotra's
@@ -1451,34 +1686,36 @@ struct Newton<'a, T> {
 }
 
 impl<T: Real> Newton<'_, T> {
-    /// `M⁻¹ rhs` by the factor, refined against `M` itself.
+    /// `v ← M⁻¹ rhs` by the factor, refined against `M` itself (`r` the residual's buffer).
     #[inline(always)]
-    fn solve(&self, rhs: &[T]) -> Vec<T> {
+    fn solve_into(&self, rhs: &[T], v: &mut Vec<T>, r: &mut Vec<T>) {
         let (llt, mmat) = (self.llt, self.mmat);
-        let mut v = dd::llt_solve(llt, rhs);
+        v.clear();
+        v.extend_from_slice(rhs);
+        dd::llt_solve_in_place(llt, v);
         // Refinement on the Schur system (it also undoes a regularisation).
         let norm = rhs.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
         let mut last = f64::INFINITY;
         for _ in 0..4 {
             // r = rhs − M v, by columns of the symmetric M.
-            let mut r = Vec::with_capacity(rhs.len());
+            r.clear();
             for (i, ri) in rhs.iter().enumerate() {
-                r.push(*ri - T::dot(T::ZERO, mmat.col_as_slice(i), &v));
+                r.push(*ri - T::dot(T::ZERO, mmat.col_as_slice(i), v));
             }
             let rn = r.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
             if !(rn > 1e-30 * norm && rn < 0.5 * last) {
                 break;
             }
             last = rn;
-            for (a, b) in v.iter_mut().zip(dd::llt_solve(llt, &r)) {
-                *a += b;
+            dd::llt_solve_in_place(llt, r);
+            for (a, b) in v.iter_mut().zip(r.iter()) {
+                *a += *b;
             }
         }
-        v
     }
 
-    /// The direction `(ΔX, Δy, ΔZ)` for the target `σμ`, keeping the fraction `eta` of the
-    /// primal residual, with the second-order term `corr` if any.
+    /// `out ←` the direction `(ΔX, Δy, ΔZ)` for the target `σμ`, keeping the fraction `eta`
+    /// of the primal residual, with the second-order term `corr` if any.
     #[inline(always)]
     fn direction(
         &self,
@@ -1486,20 +1723,32 @@ impl<T: Real> Newton<'_, T> {
         eta: T,
         corr: Option<&DBlocks<T>>,
         tmp: &mut Vec<T>,
-    ) -> (DBlocks<T>, Vec<T>, DBlocks<T>) {
+        scratch: &mut DirectionScratch<T>,
+        out: &mut Direction<T>,
+    ) {
         let (red, b, rp, x, w, rd, xrdw) = (
             self.red, self.b, self.rp, self.x, self.w, self.rd, self.xrdw,
         );
         // H = σμ W − X R_d W − corr and the base σμ W − X − corr of ΔX, in one pass (the
         // operations of `axpy(scale(W, σμ), −1, ·)` and `axpy(·, −1, corr)`).
         let m1 = -T::ONE;
-        let mut h = w.to_vec();
-        let mut base = w.to_vec();
-        for (blk, (hb, bb)) in h.iter_mut().zip(base.iter_mut()).enumerate() {
-            let (xr, xe) = (xrdw[blk].elems(), x[blk].elems());
+        let DirectionScratch {
+            h,
+            ah,
+            rhs,
+            atdy,
+            xdzw,
+            r,
+        } = scratch;
+        // `base` is ΔX's buffer.
+        let Direction { dx, dy, dz } = out;
+        shape_like(h, w);
+        shape_like(dx, w);
+        for (blk, (hb, bb)) in h.iter_mut().zip(dx.iter_mut()).enumerate() {
+            let (we, xr, xe) = (w[blk].elems(), xrdw[blk].elems(), x[blk].elems());
             let cr = corr.map(|c| c[blk].elems());
             for (k, (hv, bv)) in hb.elems_mut().iter_mut().zip(bb.elems_mut()).enumerate() {
-                let sw = sigma_mu * *hv;
+                let sw = sigma_mu * we[k];
                 *hv = sw + m1 * xr[k];
                 *bv = sw + m1 * xe[k];
                 if let Some(cr) = cr {
@@ -1508,24 +1757,23 @@ impl<T: Real> Newton<'_, T> {
                 }
             }
         }
-        let ah = op_a(red, &h);
+        op_a_into(red, h, ah);
         // 𝒜(ΔX) = (1 − η)(b − 𝒜(X)).
-        let mut rhs = Vec::with_capacity(b.len());
-        for ((b, a), r) in b.iter().zip(&ah).zip(rp) {
+        rhs.clear();
+        for ((b, a), r) in b.iter().zip(ah.iter()).zip(rp) {
             rhs.push(*b - eta * *r - *a);
         }
-        let dyv = self.solve(&rhs);
-        let dz = axpy(rd, m1, &op_at(red, &dyv));
-        let xdzw: DBlocks<T> = triples(x, &dz, w, tmp);
+        self.solve_into(rhs, dy, r);
+        op_at_into(red, dy, atdy);
+        axpy_into(rd, m1, atdy, dz);
+        triples_into(x, dz, w, tmp, xdzw);
         // ΔX = sym(base − X ΔZ W), in place.
-        let mut dx = base;
-        for (d, t) in dx.iter_mut().zip(&xdzw) {
+        for (d, t) in dx.iter_mut().zip(xdzw.iter()) {
             for (p, q) in d.elems_mut().iter_mut().zip(t.elems()) {
                 *p += m1 * *q;
             }
         }
-        sym_in_place(&mut dx);
-        (dx, dyv, dz)
+        sym_in_place(dx);
     }
 }
 
@@ -2240,11 +2488,17 @@ mod dd {
         inv: Vec<T>,
     }
 
-    /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read); `None`
-    /// unless every pivot is positive and finite. Left-looking, on contiguous columns.
-    #[inline(always)]
-    pub fn cholesky<T: Real>(a: &Sq<T>) -> Option<Llt<T>> {
-        cholesky_in(a, false)
+    impl<T> Llt<T> {
+        /// The factor of order 0, a buffer for [`cholesky_into`] to fill.
+        pub fn empty() -> Self {
+            Llt {
+                l: Sq {
+                    n: 0,
+                    a: Vec::new(),
+                },
+                inv: Vec::new(),
+            }
+        }
     }
 
     /// Columns per panel of [`cholesky_in`] on threads: the updates inside a panel are
@@ -2265,17 +2519,32 @@ mod dd {
     /// the same to the last bit either way.
     const PAR_MIN_ORDER: usize = 400;
 
-    /// [`cholesky`], with `parallel` on rayon's threads (where `n ≥` [`PAR_MIN_ORDER`]): left-looking
+    /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read) into a new
+    /// factor; `None` unless every pivot is positive and finite ([`cholesky_into`]).
+    #[cfg(test)]
+    pub fn cholesky_in<T: Real>(a: &Sq<T>, parallel: bool) -> Option<Llt<T>> {
+        let mut f = Llt::empty();
+        cholesky_into(a, parallel, &mut f).then_some(f)
+    }
+
+    /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read) written into
+    /// `f`, whose buffers are reused (the end game factors matrices of the same orders every
+    /// iteration); `false` unless every pivot is positive and finite (`f` then holds a
+    /// partial factor). Left-looking, on contiguous columns; with `parallel` on rayon's
+    /// threads (where `n ≥` [`PAR_MIN_ORDER`]): left-looking
     /// by panels of [`PANEL`] columns, the update of a panel's columns by all the columns
     /// before it shared among the threads (each column its own task, [`panel_update`]), then
     /// the panel factored sequentially. Every entry `(i, j)` still receives
     /// `−L[j, k] L[i, k]` for `k = 0, 1, …, j − 1` in that order, by the same elementwise
     /// `axpy`, so the factor is the same to the last bit as the sequential one's.
     #[inline(always)]
-    pub fn cholesky_in<T: Real>(a: &Sq<T>, parallel: bool) -> Option<Llt<T>> {
+    pub fn cholesky_into<T: Real>(a: &Sq<T>, parallel: bool, f: &mut Llt<T>) -> bool {
         let n = a.nrows();
-        let mut buf: Vec<T> = Vec::with_capacity(n * n);
-        let mut recip = Vec::with_capacity(n);
+        f.l.n = n;
+        let buf = &mut f.l.a;
+        let recip = &mut f.inv;
+        buf.clear();
+        recip.clear();
         for j in 0..n {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
@@ -2305,7 +2574,7 @@ mod dd {
                 }
                 let djj = cj[0];
                 if !(djj.hi() > 0.0 && djj.hi().is_finite()) {
-                    return None;
+                    return false;
                 }
                 let ljj = djj.sqrt();
                 let inv = T::ONE / ljj;
@@ -2317,10 +2586,7 @@ mod dd {
             }
         }
         // The entries above the diagonal were never written: `buf` is `L`.
-        Some(Llt {
-            l: Sq { n, a: buf },
-            inv: recip,
-        })
+        true
     }
 
     /// `L[j.., j] −= Σ_{k<p0} L[j, k] L[j.., k]` on column `j` (`cj`, all `n` entries),
@@ -2433,7 +2699,7 @@ mod dd {
 
     /// `v ← (L Lᵀ)⁻¹ v`.
     #[inline(always)]
-    fn llt_solve_in_place<T: Real>(f: &Llt<T>, v: &mut [T]) {
+    pub fn llt_solve_in_place<T: Real>(f: &Llt<T>, v: &mut [T]) {
         let n = f.l.nrows();
         forward(f, v);
         for i in (0..n).rev() {
@@ -2443,25 +2709,17 @@ mod dd {
         }
     }
 
-    /// `(L Lᵀ)⁻¹ r`.
+    /// `inv ← (L Lᵀ)⁻¹` from the factor, column by column in place (`inv` of the factor's
+    /// order).
     #[inline(always)]
-    pub fn llt_solve<T: Real>(f: &Llt<T>, r: &[T]) -> Vec<T> {
-        let mut v = r.to_vec();
-        llt_solve_in_place(f, &mut v);
-        v
-    }
-
-    /// `(L Lᵀ)⁻¹` from the factor, column by column in place.
-    #[inline(always)]
-    pub fn spd_inverse<T: Real>(l: &Llt<T>) -> Sq<T> {
-        let n = l.l.nrows();
-        let mut inv = Sq::zeros(n);
-        for c in 0..n {
+    pub fn spd_inverse_into<T: Real>(l: &Llt<T>, inv: &mut Sq<T>) {
+        debug_assert_eq!(inv.nrows(), l.l.nrows());
+        inv.a.fill(T::ZERO);
+        for c in 0..inv.nrows() {
             let col = inv.col_as_slice_mut(c);
             col[c] = T::ONE;
             llt_solve_in_place(l, col);
         }
-        inv
     }
 }
 
