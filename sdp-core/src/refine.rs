@@ -290,8 +290,8 @@ fn to_f64_into<T: Real>(a: &[DBlock<T>], out: &mut Vec<BlockValue>) {
         match (o, b) {
             (BlockValue::Dense(m), DBlock::Dense(g)) => {
                 for j in 0..g.ncols() {
-                    for i in 0..g.nrows() {
-                        m[(i, j)] = g[(i, j)].hi();
+                    for (v, d) in m.col_as_slice_mut(j).iter_mut().zip(g.col_as_slice(j)) {
+                        *v = d.hi();
                     }
                 }
             }
@@ -323,7 +323,11 @@ fn copy_rounded(src: &Rounded, dst: &mut Rounded) {
         }
         for (p, q) in d.iter_mut().zip(s) {
             match (p, q) {
-                (BlockValue::Dense(p), BlockValue::Dense(q)) => p.copy_from(q),
+                (BlockValue::Dense(p), BlockValue::Dense(q)) => {
+                    for j in 0..q.ncols() {
+                        p.col_as_slice_mut(j).copy_from_slice(q.col_as_slice(j));
+                    }
+                }
                 (BlockValue::Diag(p), BlockValue::Diag(q)) => p.copy_from_slice(q),
                 _ => unreachable!("same structure"),
             }
