@@ -90,12 +90,21 @@ pub(crate) trait Real:
             *yi = Self::madd(*yi, a, *xi);
         }
     }
-    /// `s + Σ aᵢ bᵢ`.
+    /// `s + Σ aᵢ bᵢ`, in index order.
+    ///
+    /// A loop, not `zip().fold()`: the fold was compiled as a function of its own outside
+    /// [`with_fma`], where each `mul_add` is a call of the library's `fma` (hinf7, whose
+    /// triple-double rerun uses this default: 1.17 M of its 33.4 M instructions in that
+    /// fold and 57,000 `fma` calls; measured 2026-12-21, AMD EPYC Zen 3, 2-core KVM).
     #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
-        a.iter()
-            .zip(b)
-            .fold(s, |acc, (x, y)| Self::madd(acc, *x, *y))
+        let n = a.len().min(b.len());
+        let (a, b) = (&a[..n], &b[..n]);
+        let mut acc = s;
+        for i in 0..n {
+            acc = Self::madd(acc, a[i], b[i]);
+        }
+        acc
     }
     /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
     /// nonzeros `(a, b, v)`, `G` column-major of order `n`; with `SYMMETRISED`, `g` holds
