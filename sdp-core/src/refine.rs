@@ -2553,9 +2553,11 @@ mod dd {
     #[inline(always)]
     pub fn cholesky_into<T: Real>(a: &Sq<T>, parallel: bool, f: &mut Llt<T>) -> bool {
         let n = a.nrows();
-        f.l.n = n;
-        let buf = &mut f.l.a;
-        let recip = &mut f.inv;
+        // The buffers as locals (put back at the end, dropped on failure): factoring through
+        // `&mut f.l.a` and `&mut f.inv` cost qap6 (m = 229) 0.6 M more instructions on
+        // `done[k * n..]` alone.
+        let mut buf = std::mem::take(&mut f.l.a);
+        let mut recip = std::mem::take(&mut f.inv);
         buf.clear();
         recip.clear();
         for j in 0..n {
@@ -2599,6 +2601,8 @@ mod dd {
             }
         }
         // The entries above the diagonal were never written: `buf` is `L`.
+        f.l = Sq { n, a: buf };
+        f.inv = recip;
         true
     }
 
