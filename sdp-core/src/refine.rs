@@ -1410,7 +1410,15 @@ const RESTART_BACKOFF: usize = 10;
 /// hinf1: allocation was a tenth of a double-double iteration). Every block matrix and
 /// vector of an iteration is one of these, written over by the `_into` functions with the
 /// same operations as when each was a new allocation, so the iterates are the same to the
-/// last bit; XXXMEASURED
+/// last bit. Measured 2026-12-21 (AMD EPYC Zen 3, 2-core KVM), `lmi solve` instructions
+/// (callgrind), against the end game that allocated each of them anew (`axpy`, `op_at`,
+/// `triples`, `inverse`, `cholesky` and the Newton directions returning new blocks, a new
+/// iterate per step): hinf1's end game 9.30 M → 8.81 M (its allocator, `memcpy` and
+/// `memset` 1.13 M → 0.72 M over the whole solve), the solves hinf1 16.96 M → 16.52 M,
+/// hinf4 19.19 M → 19.00 M, hinf7 33.78 M → 32.44 M, hinf8 35.62 M → 34.19 M (hinf7 and
+/// hinf8 with [`Real::dot`]'s loop), qap6 1,503 M → 1,506 M (the `fill`s of its block of
+/// order 37 are `memset` calls by `rep stosb`, which callgrind counts an instruction a
+/// byte, where the new blocks were zeroed by inline stores); all 28 answers identical.
 struct Work<T> {
     /// [`max_step`]'s scratch for `X` and for `Z`.
     sx: StepScratches<T>,
