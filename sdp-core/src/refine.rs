@@ -890,7 +890,7 @@ const PAR_MIN_COST: f64 = 1e6;
 /// function. Those two are why the same loop once ran forty times slower than sequential.
 /// Measured 2026-12-17 (AMD EPYC, 2-core KVM), side by side, best of 7, ms per
 /// double-double iteration, Schur complement and whole iteration, sequential → threads
-/// (with [`dd::cholesky_in`] on threads and [`kernel`]'s `gather_add`): control5 (m = 351)
+/// (with [`dd::cholesky_into`] on threads and [`kernel`]'s `gather_add`): control5 (m = 351)
 /// 58.6 → 29.4 and 73.4 → 42.5, control3 (m = 136)
 /// 5.9 → 3.2 and 8.1 → 5.5, qap6 (m = 229) 4.1 → 1.9 and 8.6 → 5.8. When the other core is
 /// busy the threads gain nothing but lose little (control5 61.3 against 61.8 ms).
@@ -2522,14 +2522,14 @@ mod dd {
         }
     }
 
-    /// Columns per panel of [`cholesky_in`] on threads: the updates inside a panel are
+    /// Columns per panel of [`cholesky_into`] on threads: the updates inside a panel are
     /// sequential, about `1.5 PANEL / n` of the work (a tenth at control5's n = 351), and
     /// each panel costs one wake-up of the pool. Measured 2026-12-17 (AMD EPYC, 2-core KVM,
     /// side by side, best of 7): control5's factor 8.4 → 6.0 ms, qap6's 2.5 → 1.8 ms (since
     /// the eight-lane `axpy`, only from [`PAR_MIN_ORDER`] on).
     const PANEL: usize = 16;
 
-    /// Smallest order for which [`cholesky_in`] shares its panels' updates among the
+    /// Smallest order for which [`cholesky_into`] shares its panels' updates among the
     /// threads. Since the eight-lane `axpy` (`kernel::axpy_avx512`) the sequential factor
     /// is about three times faster than when the panels were measured, and the pool's
     /// wake-ups per panel no longer pay below this order. Measured 2026-12-20 (AMD EPYC
