@@ -1998,8 +1998,9 @@ mod kernel {
         unsafe { axpy4(y, a, x) }
     }
 
-    /// The body of [`axpy_avx2`], `#[inline(always)]` without target features of its own so
-    /// that it is compiled inside its caller: in the end game ([`super::with_fma`]) the
+    /// The four-lane double-double `axpy` (the body of the tests' `axpy_avx2`),
+    /// `#[inline(always)]` without target features of its own so that it is compiled
+    /// inside its caller: in the end game ([`super::with_fma`]) the
     /// dispatch of [`axpy`] and this loop are then inline, where they were two calls. On
     /// hinf1 (columns of order 4–6) the 25,659 calls of a solve cost about 99 instructions
     /// each, 28 of them in the dispatcher (callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core
@@ -2069,7 +2070,7 @@ mod kernel {
         (h, _mm512_sub_pd(t, _mm512_sub_pd(h, s)))
     }
 
-    /// [`axpy_avx2`] eight elements at a time (AVX-512F), the rest by [`axpy_avx2`]. An
+    /// [`axpy4`] eight elements at a time (AVX-512F), the rest by [`axpy4`]. An
     /// `axpy` is elementwise, so every element gets the same operations as there and the
     /// result is the same to the last bit. `unpacklo`/`unpackhi` work within 128-bit lanes:
     /// the high parts come out in the order 0 4 1 5 2 6 3 7, the same for `y` and `x`, and
@@ -2122,9 +2123,9 @@ mod kernel {
         unsafe { dot4(s, a, b) }
     }
 
-    /// The body of [`dot_avx2`], inlined into its caller as [`axpy4`] is (hinf1: 3,356
-    /// calls a solve at about 180 instructions each, callgrind, 2026-12-21, AMD EPYC Zen 3,
-    /// 2-core KVM).
+    /// The four-lane double-double `dot` (the body of the tests' `dot_avx2`), inlined into
+    /// its caller as [`axpy4`] is (hinf1: 3,356 calls a solve at about 180 instructions
+    /// each, callgrind, 2026-12-21, AMD EPYC Zen 3, 2-core KVM).
     ///
     /// # Safety
     ///

@@ -498,9 +498,11 @@ pub struct Info {
     /// 1. `‖𝒜(Y) − c‖₂ / (1 + ‖c‖∞)`, 2. `max(0, −λmin(Y)) / (1 + ‖c‖∞)`,
     /// 3. `‖Σxᵢ Fᵢ − F₀ − X‖_F / (1 + ‖F₀‖max)`, 4. `max(0, −λmin(X)) / (1 + ‖F₀‖max)`,
     /// 5. `(cᵀx − ⟨F₀,Y⟩) / (1 + |cᵀx| + |⟨F₀,Y⟩|)` (signed), 6. `⟨X,Y⟩ / (1 + |cᵀx| +
-    /// |⟨F₀,Y⟩|)`. Each is measured on the `x`, `X` and `Y` the solution returns, on the
-    /// data as given, with the inner products summed as if in twice the working precision;
-    /// `optimal` means 1, 3, |5| and |6| within their tolerances and 2 and 4 within 1e-8.
+    /// |⟨F₀,Y⟩|)`.
+    ///
+    /// Each is measured on the `x`, `X` and `Y` the solution returns, on the data as given,
+    /// with the inner products summed as if in twice the working precision. `optimal` means
+    /// errors 1, 3, |5| and |6| within their tolerances and 2 and 4 within 1e-8.
     pub dimacs: [f64; 6],
     /// Relative duality gap: the larger of DIMACS errors 5 and 6 in magnitude,
     /// `max(|cᵀx − ⟨F₀,Y⟩|, |⟨X,Y⟩|) / (1 + |cᵀx| + |⟨F₀,Y⟩|)`, of the answer returned.
