@@ -34,7 +34,8 @@
 //! * `reduced_accuracy`: all six measures, recomputed so, within `tol_reduced` (what the
 //!   status says);
 //! * `primal_infeasible` / `dual_infeasible`: the certificate present and of that kind, its
-//!   residuals recomputed here within `tol_infeasible`. (A problem without an interior is
+//!   residuals recomputed here within `tol_infeasible` (its eigenvalue beyond the rounding
+//!   of the eigenvalue computation itself). (A problem without an interior is
 //!   within rounding of infeasible, so a certificate that checks out is an honest answer
 //!   even where the construction had a feasible point.)
 //! * every other status claims nothing, but the returned point must have the problem's
@@ -775,7 +776,11 @@ fn certificate_residual(case: &Case, cert: &Certificate) -> f64 {
             if !(t > 0.0) {
                 return f64::INFINITY;
             }
-            let mut worst = (-min_eig(&y) / t).max(0.0);
+            // The eigenvalue counts beyond what its own rounding can resolve
+            // (`eigen_rounding`): a `Y` of 1e12 against `⟨F₀,Y⟩ = 1` (seed 8,163,975) has a
+            // smallest eigenvalue of −2.4e-5 by faer's and ≈ 0 by the solver's computation,
+            // both within the 3e-4 that `f64` can tell apart there.
+            let mut worst = ((-min_eig(&y) - eigen_rounding(case, &y)) / t).max(0.0);
             for fi in &case.f[1..] {
                 let nf = norm_fro(fi).max(f64::MIN_POSITIVE);
                 worst = worst.max((inner(fi, &y) / t).abs() / nf);
@@ -800,9 +805,16 @@ fn certificate_residual(case: &Case, cert: &Certificate) -> f64 {
                 .map(|(a, f)| a.abs() * norm_fro(f))
                 .sum::<f64>()
                 .max(f64::MIN_POSITIVE);
-            (-min_eig(&s) / scale).max(0.0)
+            ((-min_eig(&s) - eigen_rounding(case, &s)) / scale).max(0.0)
         }
     }
+}
+
+/// What rounding alone can put on a computed eigenvalue of `a`: `(4n + 8) ε ‖a‖_F` with `n`
+/// the total order (the allowance of [`dimacs`]'s cone measures).
+fn eigen_rounding(case: &Case, a: &Dense) -> f64 {
+    let n_total: usize = case.blocks.iter().map(|b| b.dim()).sum();
+    f64::EPSILON * (4.0 * n_total as f64 + 8.0) * norm_fro(a)
 }
 
 /// Everything wrong with one answer, empty if it is honest.
