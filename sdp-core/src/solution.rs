@@ -399,8 +399,9 @@ pub enum Certificate {
 impl Certificate {
     /// How far the certificate is from exact, relative to the data (`+∞` when it does not
     /// have the problem's sizes): for a primal
-    /// certificate `max(maxᵢ |⟨Fᵢ,Y⟩| / ‖Fᵢ‖, max(0, −λmin(Y)))` after normalising
-    /// `⟨F₀,Y⟩ = 1`; for a dual one `max(0, −λmin(Σ xᵢFᵢ)) / Σ|xᵢ|‖Fᵢ‖` after normalising
+    /// certificate `max(maxᵢ |⟨Fᵢ,Y⟩| / ‖Fᵢ‖, max(0, −λmin(Y)) + r)` after normalising
+    /// `⟨F₀,Y⟩ = 1`, with `r` the rounding of the computed eigenvalue
+    /// ([`EIGENVALUE_ROUNDING`]); for a dual one `max(0, −λmin(Σ xᵢFᵢ)) / Σ|xᵢ|‖Fᵢ‖` after normalising
     /// `cᵀx = −1`.
     ///
     /// Infinite when the normalising value `⟨F₀,Y⟩` (or `−cᵀx`) is not positive, or not
@@ -427,7 +428,16 @@ impl Certificate {
                 if !sign_determined(t, magnitude, terms.len()) {
                     return f64::INFINITY;
                 }
-                let mut worst = (-y.min_eigenvalue() / t).max(0.0);
+                // The cone term with the rounding of its own eigenvalue: a `Y` far larger
+                // than `⟨F₀,Y⟩` has a computed λmin that `f64` cannot tell from 0 to the
+                // tolerance (the honesty fuzz, 2026-12-21: `Y` entries of 1e12 against
+                // `⟨F₀,Y⟩ = 1`, λmin −2.4e-5 by one computation and ≈ 0 by another, both
+                // within the 3e-4 rounding leaves there), and such a certificate is not one
+                // the caller can check. SDPLIB's infp1: ‖Y‖_F / ⟨F₀,Y⟩ = 0.19, a term of 5e-15.
+                let order: usize = problem.blocks().iter().map(|b| b.dim()).sum();
+                let rounding =
+                    EIGENVALUE_ROUNDING * (order as f64 + 2.0) * f64::EPSILON * y.norm_fro();
+                let mut worst = ((-y.min_eigenvalue()).max(0.0) + rounding) / t;
                 for i in 1..=problem.num_vars() {
                     let norm = entry_norm(problem, i).max(f64::MIN_POSITIVE);
                     worst = worst.max((y.inner_with(problem, i) / t).abs() / norm);
@@ -458,6 +468,10 @@ impl Certificate {
         }
     }
 }
+
+/// The rounding [`Certificate::violation`] allows a computed smallest eigenvalue of `Y`:
+/// `EIGENVALUE_ROUNDING · (n + 2) · ε · ‖Y‖_F` for total order `n`, added to the cone term.
+pub const EIGENVALUE_ROUNDING: f64 = 4.0;
 
 /// See [`Certificate::violation`]: a certificate's normalising value must exceed this many
 /// times `k · ε` times the magnitude of its `k` terms (the rounding of a sum of `k` terms is
