@@ -693,7 +693,9 @@ fn a_certificate_whose_sign_is_rounding_is_refused() {
     assert!(b.mul_add(y2, 1e16) + 0.5 < -0.3);
     let cert = Certificate::PrimalInfeasible { y };
     assert_eq!(cert.violation(&with_f0(1e16, b)), f64::INFINITY);
-    assert!(cert.violation(&with_f0(1.0, -1.0)) <= 1e-15);
+    // Exact there: only the eigenvalue's rounding allowance remains,
+    // 4 (n + 2) ε ‖Y‖_F / ⟨F₀,Y⟩ = 4 · 5 · ε · 1.5 / 0.5 ≈ 1.3e-14.
+    assert!(cert.violation(&with_f0(1.0, -1.0)) <= 2e-14);
 }
 
 /// A feasible problem with one variable and no interior, with `F₀` entries up to 6.8e10
