@@ -315,7 +315,7 @@ fn to_f64_into<T: Real>(a: &[DBlock<T>], out: &mut Vec<BlockValue>) {
 }
 
 /// `dst ← src` for rounded iterates, `dst`'s allocations kept when it has `src`'s
-/// structure.
+/// structure ([`crate::work::copy_blocks`]).
 fn copy_rounded(src: &Rounded, dst: &mut Rounded) {
     let copy = |s: &[BlockValue], d: &mut Vec<BlockValue>| {
         let same = d.len() == s.len()
@@ -326,20 +326,10 @@ fn copy_rounded(src: &Rounded, dst: &mut Rounded) {
                 (BlockValue::Diag(p), BlockValue::Diag(q)) => p.len() == q.len(),
                 _ => false,
             });
-        if !same {
+        if same {
+            crate::work::copy_blocks(d, s);
+        } else {
             *d = s.to_vec();
-            return;
-        }
-        for (p, q) in d.iter_mut().zip(s) {
-            match (p, q) {
-                (BlockValue::Dense(p), BlockValue::Dense(q)) => {
-                    for j in 0..q.ncols() {
-                        p.col_as_slice_mut(j).copy_from_slice(q.col_as_slice(j));
-                    }
-                }
-                (BlockValue::Diag(p), BlockValue::Diag(q)) => p.copy_from_slice(q),
-                _ => unreachable!("same structure"),
-            }
         }
     };
     copy(&src.0, &mut dst.0);

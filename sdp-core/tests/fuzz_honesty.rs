@@ -53,43 +53,15 @@
 // NaN-safe comparisons `!(a <= b)` are used on purpose: a NaN must fail.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use faer::{Mat, Side};
-use sdp_core::{
-    solve, Block, BlockMatrix, BlockValue, Certificate, Problem, ProblemBuilder, Settings,
-    Solution, Status,
-};
+use faer::Mat;
+use sdp_core::{solve, Block, Certificate, Problem, ProblemBuilder, Settings, Solution, Status};
 
-/// SplitMix64: a case is reproducible from its seed.
-struct Rng(u64);
+mod common;
+use common::{min_eig, to_dense, Rng};
 
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [lo, hi).
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    /// Uniform integer in lo..=hi.
-    fn int(&mut self, lo: usize, hi: usize) -> usize {
-        lo + (self.next_u64() % (hi - lo + 1) as u64) as usize
-    }
-    /// True with probability `p`.
-    fn chance(&mut self, p: f64) -> bool {
-        self.unit() < p
-    }
-    /// `10^u`, `u` uniform in [−e, e].
-    fn power(&mut self, e: f64) -> f64 {
-        10f64.powf(self.uniform(-e, e))
-    }
+/// `10^u`, `u` uniform in [−e, e].
+fn power(rng: &mut Rng, e: f64) -> f64 {
+    10f64.powf(rng.uniform(-e, e))
 }
 
 /// Dense block-diagonal data, diagonal blocks stored as dense diagonal matrices.
@@ -257,22 +229,6 @@ fn project_out(a: &Dense, e: &Dense, blocks: &[Block]) -> Dense {
     combine(&[(1.0, a), (-t, e)], blocks)
 }
 
-fn min_eig(a: &Dense) -> f64 {
-    a.iter()
-        .map(|m| {
-            if m.nrows() == 0 {
-                return f64::INFINITY;
-            }
-            m.self_adjoint_eigenvalues(Side::Lower)
-                .map(|ev| ev[0])
-                .unwrap_or(f64::NAN)
-        })
-        .fold(
-            f64::INFINITY,
-            |acc, v| if v.is_nan() { v } else { acc.min(v) },
-        )
-}
-
 fn norm_fro(a: &Dense) -> f64 {
     inner(a, a).max(0.0).sqrt()
 }
@@ -364,6 +320,25 @@ impl Split {
     }
 }
 
+/// Random coefficients `d` (the last one 1) and `F_m` set so that `Σᵢ dᵢFᵢ = target`
+/// (`f[0]` is `F₀`, untouched); returns `d`.
+fn combination_is(f: &mut [Dense], target: &Dense, blocks: &[Block], rng: &mut Rng) -> Vec<f64> {
+    let m = f.len() - 1;
+    let d: Vec<f64> = (0..m)
+        .map(|i| {
+            if i + 1 == m {
+                1.0
+            } else {
+                rng.uniform(-1.0, 1.0)
+            }
+        })
+        .collect();
+    let mut terms: Vec<(f64, &Dense)> = vec![(1.0, target)];
+    terms.extend((1..m).map(|i| (-d[i - 1], &f[i])));
+    f[m] = combine(&terms, blocks);
+    d
+}
+
 fn positive(rng: &mut Rng) -> f64 {
     rng.uniform(0.2, 2.0)
 }
@@ -423,18 +398,7 @@ fn build(kind: Kind, rng: &mut Rng) -> Case {
                 }
             }
             if dual_face {
-                let d: Vec<f64> = (0..m)
-                    .map(|i| {
-                        if i + 1 == m {
-                            1.0
-                        } else {
-                            rng.uniform(-1.0, 1.0)
-                        }
-                    })
-                    .collect();
-                let mut terms: Vec<(f64, &Dense)> = vec![(1.0, &e2)];
-                terms.extend((1..m).map(|i| (-d[i - 1], &f[i])));
-                f[m] = combine(&terms, &blocks);
+                combination_is(&mut f, &e2, &blocks, rng);
             }
             // X₀ in the primal face (⊥ E₁), positive elsewhere; Y₀ in the dual face (⊥ E₂).
             let x_slack = s.matrix(rng, |r, p| {
@@ -451,9 +415,8 @@ fn build(kind: Kind, rng: &mut Rng) -> Case {
                     positive(r)
                 }
             });
-            let mut terms: Vec<(f64, &Dense)> = vec![(-1.0, &x_slack)];
-            terms.extend(x0.iter().zip(&f[1..]).map(|(xi, fi)| (*xi, fi)));
-            f[0] = combine(&terms, &blocks);
+            f[0] = x_slack;
+            f[0] = slack(&f, &x0, &blocks);
             case.c = (1..=m).map(|i| inner(&f[i], &y0)).collect();
             case.x0 = Some(x0);
             case.y0 = Some(y0);
@@ -476,25 +439,13 @@ fn build(kind: Kind, rng: &mut Rng) -> Case {
             // x꜀ with Σ x꜀ᵢFᵢ = P ⪰ 0 and cᵀx꜀ = −1.
             let s = split(&blocks, true, false, rng);
             let p = s.matrix(rng, |r, part| if part == 1 { positive(r) } else { 0.0 });
-            let xc: Vec<f64> = (0..m)
-                .map(|i| {
-                    if i + 1 == m {
-                        1.0
-                    } else {
-                        rng.uniform(-1.0, 1.0)
-                    }
-                })
-                .collect();
-            let mut terms: Vec<(f64, &Dense)> = vec![(1.0, &p)];
-            terms.extend((1..m).map(|i| (-xc[i - 1], &f[i])));
-            f[m] = combine(&terms, &blocks);
+            let xc = combination_is(&mut f, &p, &blocks, rng);
             let mut c: Vec<f64> = (0..m).map(|_| rng.uniform(-1.0, 1.0)).collect();
             let partial: f64 = (0..m - 1).map(|i| c[i] * xc[i]).sum();
             c[m - 1] = -1.0 - partial;
             let x_slack = pd(rng, &blocks);
-            let mut terms: Vec<(f64, &Dense)> = vec![(-1.0, &x_slack)];
-            terms.extend(x0.iter().zip(&f[1..]).map(|(xi, fi)| (*xi, fi)));
-            f[0] = combine(&terms, &blocks);
+            f[0] = x_slack;
+            f[0] = slack(&f, &x0, &blocks);
             case.c = c;
             case.x0 = Some(x0);
             case.dual_infeasible = true;
@@ -587,7 +538,7 @@ fn modify(case: &mut Case, rng: &mut Rng) {
     if rng.chance(0.4) {
         for i in 1..case.f.len() {
             if rng.chance(0.5) {
-                let s = rng.power(6.0);
+                let s = power(rng, 6.0);
                 case.f[i] = scaled(&case.f[i], s);
                 case.c[i - 1] *= s;
                 if let Some(x0) = &mut case.x0 {
@@ -602,7 +553,7 @@ fn modify(case: &mut Case, rng: &mut Rng) {
     if rng.chance(0.4) {
         for b in 0..blocks.len() {
             if rng.chance(0.5) {
-                let t = rng.power(6.0);
+                let t = power(rng, 6.0);
                 for fi in case.f.iter_mut() {
                     fi[b] = &fi[b] * faer::Scale(t);
                 }
@@ -615,7 +566,7 @@ fn modify(case: &mut Case, rng: &mut Rng) {
     }
     // The objective scaled: c ← s c, Y₀ ← s Y₀.
     if rng.chance(0.3) {
-        let s = rng.power(6.0);
+        let s = power(rng, 6.0);
         case.c.iter_mut().for_each(|v| *v *= s);
         if let Some(y0) = &mut case.y0 {
             *y0 = scaled(y0, s);
@@ -702,18 +653,6 @@ impl Case {
         });
         (lower, upper)
     }
-}
-
-fn to_dense(m: &BlockMatrix) -> Dense {
-    m.blocks
-        .iter()
-        .map(|b| match b {
-            BlockValue::Dense(a) => a.clone(),
-            BlockValue::Diag(d) => {
-                Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
-            }
-        })
-        .collect()
 }
 
 /// The six DIMACS measures of `(x, X, Y)`, computed here (see `sdp_core::Info::dimacs`),

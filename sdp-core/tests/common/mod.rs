@@ -8,6 +8,36 @@
 use faer::{Mat, Side};
 use sdp_core::{BlockMatrix, BlockValue, Problem, Solution};
 
+/// SplitMix64: a small deterministic generator, so a random case is reproducible from its
+/// seed (known_optimum.rs, fuzz_honesty.rs).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+    /// Uniform integer in lo..=hi.
+    pub fn int(&mut self, lo: usize, hi: usize) -> usize {
+        lo + (self.next_u64() % (hi - lo + 1) as u64) as usize
+    }
+    /// True with probability `p`.
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+}
+
 /// The SDPLIB problem `name` (e.g. `"control3.dat-s"`) from `../shared/sdplib` beside the
 /// checkout; panics with the path if it cannot be read (the tests must not skip).
 pub fn sdplib(name: &str) -> Problem {
