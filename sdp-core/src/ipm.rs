@@ -462,11 +462,12 @@ pub(crate) fn run(
     let red = ctx.red();
     let keep = &ctx.keep;
     let m = sf.m;
-    // Threads pay only when the Schur complement is big enough to amortise waking them.
-    // Measured on the 2-core KVM machine (process wall time, 2026-12-15): sequential is
-    // faster on every SDPLIB problem here, up to theta2 (work 5e6: 0.128 s against 0.184 s)
-    // and arch0 (4.5e6: 0.30 against 0.37 s); the threads pay from Theorem 1 with n = 32
-    // and N = 4 on (1.9e7: 5.3 against 6.8 s).
+    // Threads pay only when an iteration is big enough to amortise waking them. Measured on
+    // the 2-core KVM machine (process wall time, 2026-12-15): sequential was faster on every
+    // SDPLIB problem here, up to theta2 (work 5e6: 0.128 s against 0.184 s) and arch0
+    // (4.5e6: 0.30 against 0.37 s); the threads paid from Theorem 1 with n = 32 and N = 4 on
+    // (1.9e7: 5.3 against 6.8 s). Since then the Schur assembly and the block kernels have
+    // changed; see [`PAR_MIN_SCHUR_FLOPS`] for the second test.
     let schur_work: f64 = red
         .blocks
         .iter()
@@ -475,8 +476,19 @@ pub(crate) fn run(
             bd.cons.len() as f64 * if bd.block.is_diag() { n } else { n * n }
         })
         .sum();
-    // (`schur_work` first: asking rayon for its thread count starts its global pool.)
-    let parallel = settings.threads != 1 && schur_work > 1e7 && rayon::current_num_threads() > 1;
+    let assembly_flops = red.assembly_flops();
+    let chol_flops = (red.m as f64).powi(3) / 3.0;
+    let block_flops: f64 = red
+        .blocks
+        .iter()
+        .filter(|bd| !bd.block.is_diag())
+        .map(|bd| (bd.block.dim() as f64).powi(3))
+        .sum();
+    let iteration_flops = assembly_flops + chol_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
+    // (The sizes first: asking rayon for its thread count starts its global pool.)
+    let parallel = settings.threads != 1
+        && (schur_work > 1e7 || assembly_flops + chol_flops >= PAR_MIN_SCHUR_FLOPS)
+        && rayon::current_num_threads() > 1;
 
     // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block, with
     // ξ = max(10, √n, maxₖ √n (1 + |bₖ|) / (1 + ‖Aₖ‖)) and η = max(10, √n, maxₖ ‖Aₖ‖, ‖C‖)
@@ -660,8 +672,6 @@ pub(crate) fn run(
     let mut meas = Measures::new(&ctx);
     // Buffers of the iterations, allocated once.
     let t_buffers = Instant::now();
-    let assembly_flops = red.assembly_flops();
-    let chol_flops = (red.m as f64).powi(3) / 3.0;
     let mut ws = Workspace::new(&x, red.m, parallel);
     let mut fx = Factor::new(&x);
     let mut fz = Factor::new(&z);
@@ -683,20 +693,14 @@ pub(crate) fn run(
     // whichever is larger. (The buffers alone said 0.05 s where the first iteration of a
     // problem with m = 1,500 and a block of order 300 took 1.2 s, and a 0.1 s limit ended
     // after 1.28 s.)
-    let block_flops: f64 = x
-        .iter()
-        .map(|b| match b {
-            BlockValue::Dense(g) => (g.nrows() as f64).powi(3),
-            BlockValue::Diag(_) => 0.0,
-        })
-        .sum();
-    let first_iteration_flops =
-        assembly_flops + chol_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
+    let first_iteration_flops = iteration_flops;
     let mut last_iteration = (FIRST_ITERATION_BUFFERS * t_buffers.elapsed().as_secs_f64())
         .max(FIRST_ITERATION_SECONDS_PER_FLOP * first_iteration_flops);
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
-            "sdp-core: first iteration estimated at {last_iteration:.3e} s ({first_iteration_flops:.3e} flops)"
+            "sdp-core: first iteration estimated at {last_iteration:.3e} s ({first_iteration_flops:.3e} flops, {:.3e} of them the Schur complement's); {}",
+            assembly_flops + chol_flops,
+            if parallel { "on rayon's threads" } else { "on one thread" }
         );
     }
     phases.setup_seconds = start.elapsed().as_secs_f64();
@@ -1224,6 +1228,7 @@ pub(crate) fn run(
     );
     sol.info.warm_started = warm_started;
     sol.info.extended_iterations = extended_iterations;
+    sol.info.parallel = parallel;
     // The test costs an eigenvalue per dense block: not when that would pass the time limit.
     let test_fits = settings.time_limit.is_none_or(|t| {
         start.elapsed().as_secs_f64() + crate::recession::seconds_bound(problem) <= t
@@ -1437,6 +1442,22 @@ const FIRST_ITERATION_SECONDS_PER_FLOP: f64 = 8e-11;
 /// The block work of an iteration in flops per `n³` of each dense block (factorisations of
 /// `X` and `Z`, `Z⁻¹`, the products of the directions and the step lengths).
 const BLOCK_FLOPS_PER_ITERATION: f64 = 10.0;
+
+/// The double phase also uses rayon's threads (with `Settings::threads` ≠ 1) when an
+/// iteration's Schur complement is estimated at this many flops or more (its assembly,
+/// `StdForm::assembly_flops`, and its Cholesky `m³/3`). Measured 2026-12-21 on the 2-core
+/// Zen 3 KVM (process wall time of `lmi solve`, threads on against off, alternated runs; the
+/// host's other tenants move a file's median by ±10 % between runs of a minute): where the
+/// Schur complement dominates the iteration, the second core pays in every run: control5
+/// (5.3e7 Schur flops, 40 % of its time in the assembly) 0.94, 0.93, 0.94, 0.90 in runs of 9,
+/// 15, 41 and 41 rounds; Theorem 1 with n = 24 and N = 1 (5.8e7) 0.84, 0.86, 0.85. Where the
+/// blocks' work is a large share it does not: theta2 (4.2e7 Schur flops and blocks of order
+/// 100) 0.84–0.97 in the first runs, then 1.11, 1.02 and 1.03 (41 rounds); arch0 (1.4e7,
+/// a block of order 161) 0.87–0.98, then 1.08, 1.02, 0.98; and below, the threads cost time:
+/// gpp100 (6.4e6 Schur flops, 1e7 in its block) 1.05–1.28, mcp100 (3.5e5) 0.93–1.38,
+/// control3 (5.4e6) 1.15–1.21, control4 (1.9e7) 0.96–1.23, Theorem 1 with n = 16 and N = 4
+/// (2.3e7) 0.97–1.06 (README, "Both cores where they pay").
+const PAR_MIN_SCHUR_FLOPS: f64 = 5e7;
 
 /// See [`end_game_budget`].
 const EXTENDED_FREE_SECONDS: f64 = 0.25;
@@ -1691,6 +1712,7 @@ fn finish(
         phases,
         warm_started: false,
         extended_iterations: 0,
+        parallel: false,
         recession: None,
     };
     Solution {

@@ -545,6 +545,14 @@ pub struct Info {
     /// tolerances or the end game did not start.
     #[serde(default)]
     pub extended_iterations: usize,
+    /// Whether the double-precision iterations ran on rayon's threads: with
+    /// [`crate::Settings::threads`] ≠ 1 on a machine of more than one core, when an
+    /// iteration's Schur complement is estimated at 5e7 flops or more (its assembly and its
+    /// Cholesky) or its Schur work (constraints × order² per block) passes 1e7. Below that,
+    /// waking the threads costs more than they save. The double-double end
+    /// game decides for itself (from 1e6 multiply-adds an iteration). Results are
+    /// bit-identical for the same input and thread count either way.
+    pub parallel: bool,
     /// For an `optimal` or `reduced_accuracy` answer: evidence that the iterates ran off
     /// along a ray of `x` (`‖x‖` growing as the gap closed, along a `d` with
     /// `Σ dᵢ Fᵢ ⪰ 0` and `cᵀd = 0`), so that the dual has no strictly feasible `Y` and the

@@ -1,26 +1,11 @@
 //! Results are bit-identical for the same input and the same thread count, on problems large
-//! enough for the parallel Schur assembly (statuses.rs covers `threads(1)` on small ones).
+//! enough for the parallel double phase (`Info::parallel`; statuses.rs covers `threads(1)` on
+//! small ones).
 
 mod common;
 
 use common::sdplib;
-use sdp_core::{solve, BlockMatrix, BlockValue, Problem, Settings, Solution};
-
-/// The solver's measure of Schur work (ipm.rs): Σ over blocks of (constraints touching the
-/// block) × n² (× n for a diagonal block); above 1e6 it assembles in parallel.
-fn schur_work(p: &Problem) -> f64 {
-    p.blocks()
-        .iter()
-        .enumerate()
-        .map(|(k, b)| {
-            let touching = (1..=p.num_vars())
-                .filter(|&i| p.entries(i).iter().any(|e| e.block == k))
-                .count() as f64;
-            let n = b.dim() as f64;
-            touching * if b.is_diag() { n } else { n * n }
-        })
-        .sum()
-}
+use sdp_core::{solve, BlockMatrix, BlockValue, Settings, Solution};
 
 fn bits(m: &BlockMatrix) -> Vec<u64> {
     m.blocks
@@ -57,35 +42,38 @@ fn assert_bit_identical(name: &str, a: &Solution, b: &Solution) {
     assert_eq!(a.info.schur_fallbacks, b.info.schur_fallbacks, "{name}");
 }
 
-/// theta2 (Schur work ≈ 5e6) and arch0 (≈ 5e6), three solves each with two threads.
+/// control5 (its Schur complement ≈ 5.3e7 flops an iteration, so the double phase runs on the
+/// threads; theta2 and arch0, used before, now run on one thread), three solves with two
+/// threads.
 #[test]
 fn two_thread_solves_are_bit_identical() {
     let s = Settings::builder().threads(2).build().unwrap();
-    for name in ["theta2.dat-s", "arch0.dat-s"] {
-        let p = sdplib(name);
-        let w = schur_work(&p);
+    let name = "control5.dat-s";
+    let p = sdplib(name);
+    let a = solve(&p, &s).unwrap();
+    if std::thread::available_parallelism().map_or(1, |n| n.get()) > 1 {
         assert!(
-            w > 1e6,
-            "{name}: Schur work {w:e} would not use the parallel path"
+            a.info.parallel,
+            "{name}: the double phase must run on the threads"
         );
-        let a = solve(&p, &s).unwrap();
-        for _ in 0..2 {
-            let b = solve(&p, &s).unwrap();
-            assert_bit_identical(name, &a, &b);
-        }
+    }
+    for _ in 0..2 {
+        let b = solve(&p, &s).unwrap();
+        assert_bit_identical(name, &a, &b);
     }
 }
 
 /// The double-double end game on two threads (its Schur columns shared among them) gives the
 /// answer of one thread to the last bit: control3 (its end game's iteration cost ≈ 3e6
-/// multiply-adds, above the threads' 1e6) and control5 (≈ 3e7), which end in 3 and 2
-/// double-double iterations in the files' ordering (control4, used before, now ends without
-/// the end game).
+/// multiply-adds, above the threads' 1e6) and qap6 (≈ 6e6), which end in 3 and 21
+/// double-double iterations, and whose double phases run on one thread either way
+/// (`Info::parallel`; control5, used before, now runs its double phase on the threads, whose
+/// sums round differently).
 #[test]
 fn end_game_on_two_threads_is_the_sequential_one() {
     let one = Settings::builder().threads(1).build().unwrap();
     let two = Settings::builder().threads(2).build().unwrap();
-    for name in ["control3.dat-s", "control5.dat-s"] {
+    for name in ["control3.dat-s", "qap6.dat-s"] {
         let p = sdplib(name);
         let a = solve(&p, &one).unwrap();
         assert!(
@@ -93,6 +81,10 @@ fn end_game_on_two_threads_is_the_sequential_one() {
             "{name}: the end game must run for this test to mean anything"
         );
         let b = solve(&p, &two).unwrap();
+        assert!(
+            !b.info.parallel,
+            "{name}: the double phase must be sequential for the end games to be compared"
+        );
         assert_bit_identical(name, &a, &b);
     }
 }
