@@ -484,10 +484,11 @@ pub(crate) fn run(
         .filter(|bd| !bd.block.is_diag())
         .map(|bd| (bd.block.dim() as f64).powi(3))
         .sum();
-    let iteration_flops = assembly_flops + chol_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
+    let schur_flops = assembly_flops + chol_flops;
+    let iteration_flops = schur_flops + BLOCK_FLOPS_PER_ITERATION * block_flops;
     // (The sizes first: asking rayon for its thread count starts its global pool.)
     let parallel = settings.threads != 1
-        && (schur_work > 1e7 || assembly_flops + chol_flops >= PAR_MIN_SCHUR_FLOPS)
+        && (schur_work > 1e7 || schur_flops >= PAR_MIN_SCHUR_FLOPS)
         && rayon::current_num_threads() > 1;
 
     // Starting point (after SDPT3's infeaspt): X = ξ I, Z = η I per block, with
@@ -693,13 +694,11 @@ pub(crate) fn run(
     // whichever is larger. (The buffers alone said 0.05 s where the first iteration of a
     // problem with m = 1,500 and a block of order 300 took 1.2 s, and a 0.1 s limit ended
     // after 1.28 s.)
-    let first_iteration_flops = iteration_flops;
     let mut last_iteration = (FIRST_ITERATION_BUFFERS * t_buffers.elapsed().as_secs_f64())
-        .max(FIRST_ITERATION_SECONDS_PER_FLOP * first_iteration_flops);
+        .max(FIRST_ITERATION_SECONDS_PER_FLOP * iteration_flops);
     if std::env::var_os("SDP_CORE_DEBUG").is_some() {
         eprintln!(
-            "sdp-core: first iteration estimated at {last_iteration:.3e} s ({first_iteration_flops:.3e} flops, {:.3e} of them the Schur complement's); {}",
-            assembly_flops + chol_flops,
+            "sdp-core: first iteration estimated at {last_iteration:.3e} s ({iteration_flops:.3e} flops, {schur_flops:.3e} of them the Schur complement's); {}",
             if parallel { "on rayon's threads" } else { "on one thread" }
         );
     }

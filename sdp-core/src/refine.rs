@@ -2246,18 +2246,25 @@ mod kernel {
         axpy_body(y, a, x)
     }
 
+    /// Random double-double numbers for the kernel tests: the `k`-th has a magnitude of
+    /// 1e-4 to 1e4 (by `k mod 9`) and a low part of up to 1e-16 of it, normalised.
+    #[cfg(test)]
+    fn test_draw() -> impl FnMut(usize) -> D {
+        let mut next = crate::testing::uniform();
+        move |k: usize| {
+            let h = next() * 10f64.powi((k % 9) as i32 - 4);
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            qd_pair(s, l - (s - h))
+        }
+    }
+
     /// The AVX-512 and AVX2 `axpy` give the scalar loop's result bit for bit, on every
     /// length from 0 to 40 (full vectors and every tail), with cancellation and zeros.
     #[cfg(test)]
     #[test]
     fn vector_axpys_are_the_scalar_one_to_the_last_bit() {
-        let mut next = crate::testing::uniform();
-        let mut draw = |k: usize| {
-            let h = next() * 10f64.powi((k % 9) as i32 - 4);
-            let l = h * next() * 1e-16;
-            let s = h + l;
-            qd_pair(s, l - (s - h))
-        };
+        let mut draw = test_draw();
         let bits = |v: &[D]| -> Vec<(u64, u64)> {
             v.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
         };
@@ -2303,13 +2310,7 @@ mod kernel {
     #[cfg(test)]
     #[test]
     fn vector_dots_are_the_four_lane_order_to_the_last_bit() {
-        let mut next = crate::testing::uniform();
-        let mut draw = |k: usize| {
-            let h = next() * 10f64.powi((k % 9) as i32 - 4);
-            let l = h * next() * 1e-16;
-            let s = h + l;
-            qd_pair(s, l - (s - h))
-        };
+        let mut draw = test_draw();
         let bits = |d: D| (d.0.to_bits(), d.1.to_bits());
         for n in 0..=40 {
             let a: Vec<D> = (0..n).map(&mut draw).collect();

@@ -552,6 +552,7 @@ pub struct Info {
     /// waking the threads costs more than they save. The double-double end
     /// game decides for itself (from 1e6 multiply-adds an iteration). Results are
     /// bit-identical for the same input and thread count either way.
+    #[serde(default)]
     pub parallel: bool,
     /// For an `optimal` or `reduced_accuracy` answer: evidence that the iterates ran off
     /// along a ray of `x` (`‖x‖` growing as the gap closed, along a `d` with
