@@ -3,7 +3,12 @@
 //! ```text
 //! cargo bench -p benchmarks --bench reference_suite                        # every problem
 //! SDPLIB_FILTER=control cargo bench -p benchmarks --bench reference_suite  # names containing "control"
+//! cargo bench -p benchmarks --bench reference_suite -- sdplib_read          # reading the files only
 //! ```
+//!
+//! The group `sdplib_read` times `sdp_core::sdpa::read_file` alone (the file's text, its
+//! tokens and numbers, the entries' sort): a share of `lmi solve`'s process time on the
+//! files with many entries and short solves (infp1, infd1: about a sixth).
 //!
 //! The data are read at run time; when the folder is missing the benchmark prints a
 //! message and measures nothing. `infp1` and `infd1` are included (they time the
@@ -37,6 +42,14 @@ fn problem_files(dir: &Path, filter: &str) -> Vec<PathBuf> {
     files
 }
 
+/// The file's name without its extension (the benchmark's parameter).
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("?")
+        .to_owned()
+}
+
 fn bench_sdplib(c: &mut Criterion) {
     let dir = sdplib_dir();
     if !dir.is_dir() {
@@ -62,11 +75,7 @@ fn bench_sdplib(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
     for path in &files {
-        let name = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("?")
-            .to_owned();
+        let name = stem(path);
         let problem = match sdp_core::sdpa::read_file(path) {
             Ok(p) => p,
             Err(e) => {
@@ -84,5 +93,25 @@ fn bench_sdplib(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_sdplib);
+fn bench_read(c: &mut Criterion) {
+    let dir = sdplib_dir();
+    let filter = std::env::var("SDPLIB_FILTER").unwrap_or_default();
+    let files = problem_files(&dir, &filter);
+    if files.is_empty() {
+        eprintln!("sdplib_read bench: no SDPLIB file in {}", dir.display());
+        return;
+    }
+    let mut group = c.benchmark_group("sdplib_read");
+    group.sample_size(20);
+    group.measurement_time(Duration::from_millis(500));
+    for path in &files {
+        let name = stem(path);
+        group.bench_with_input(BenchmarkId::from_parameter(&name), path, |b, p| {
+            b.iter(|| sdp_core::sdpa::read_file(p).expect("read failed"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_sdplib, bench_read);
 criterion_main!(benches);

@@ -427,12 +427,11 @@ fn canonicalize(list: &mut Vec<Entry>, blocks: usize, clock: &mut Clock) -> Opti
                 if clock.passed() {
                     return None;
                 }
-                let run = &mut sorted[start[k]..start[k + 1]];
-                if !run.is_sorted_by_key(|e| (e.row, e.col)) {
-                    run.sort_by_key(|e| (e.row, e.col));
-                }
+                sort_by_position(&mut sorted[start[k]..start[k + 1]]);
             }
             *list = sorted;
+        } else if list.iter().all(|e| e.block == list[0].block) {
+            sort_by_position(list);
         } else {
             list.sort_by_key(key);
         }
@@ -449,6 +448,43 @@ fn canonicalize(list: &mut Vec<Entry>, blocks: usize, clock: &mut Clock) -> Opti
     list.retain(|e| e.value != 0.0);
     Some(())
 }
+
+/// Entries of one block sorted by `(row, col)`, stably (a stable sort by that key).
+///
+/// SDPA files often list a block's upper triangle by columns, `(1,1), (1,2), (2,2), (1,3),
+/// …`; such a run (sorted by `(col, row)`) takes a stable counting sort by row, linear,
+/// which gives the same order: within a row the entries come in the order of their columns,
+/// and equal positions in the order added. SDPLIB's infp1 (11 lists of 465 entries so
+/// ordered): the comparison sort took 1.39 M of its reading's 9.2 M instructions.
+fn sort_by_position(run: &mut [Entry]) {
+    if run.is_sorted_by_key(|e| (e.row, e.col)) {
+        return;
+    }
+    if run.len() >= ROW_COUNTING_MIN && run.is_sorted_by_key(|e| (e.col, e.row)) {
+        let rows = run.iter().map(|e| e.row).max().map_or(0, |r| r + 1);
+        // (Rows bounded by the run's length, so that the counts cost no more than it.)
+        if rows <= run.len() {
+            let mut start = vec![0usize; rows + 1];
+            for e in run.iter() {
+                start[e.row + 1] += 1;
+            }
+            for r in 0..rows {
+                start[r + 1] += start[r];
+            }
+            let copy = run.to_vec();
+            for e in copy {
+                run[start[e.row]] = e;
+                start[e.row] += 1;
+            }
+            return;
+        }
+    }
+    run.sort_by_key(|e| (e.row, e.col));
+}
+
+/// Runs of at least this many entries, listed by columns, take [`sort_by_position`]'s
+/// counting sort.
+const ROW_COUNTING_MIN: usize = 32;
 
 #[cfg(test)]
 mod tests {
@@ -479,15 +515,16 @@ mod tests {
         #[test]
         fn canonical_order_is_that_of_one_stable_sort(
             raw in proptest::collection::vec(
-                (0usize..40, 0usize..4, 0usize..4, -3i32..4, 0u32..1000),
+                (0usize..40, 0usize..12, 0usize..12, -3i32..4, 0u32..1000),
                 0..2000,
             ),
-            presorted in proptest::bool::ANY,
+            blocks in 1usize..=40,
+            order in 0u8..3,
         ) {
             let mut list: Vec<Entry> = raw
                 .iter()
                 .map(|&(block, i, j, v, w)| Entry {
-                    block,
+                    block: block % blocks,
                     row: i.min(j),
                     col: i.max(j),
                     // Small integers (exact sums, cancellations) and fractions (sums whose
@@ -495,11 +532,15 @@ mod tests {
                     value: if w % 2 == 0 { f64::from(v) } else { f64::from(w) / 7.0 - 70.0 },
                 })
                 .collect();
-            if presorted {
-                list.sort_by_key(|e| (e.block, e.row, e.col));
+            // In no order, in the canonical one, or by columns within each block (as SDPA
+            // files often list a block's upper triangle: `sort_by_position`'s counting sort).
+            match order {
+                1 => list.sort_by_key(|e| (e.block, e.row, e.col)),
+                2 => list.sort_by_key(|e| (e.block, e.col, e.row)),
+                _ => {}
             }
             let reference = canonical_by_one_sort(&list);
-            canonicalize(&mut list, 40, &mut Clock::none()).unwrap();
+            canonicalize(&mut list, blocks, &mut Clock::none()).unwrap();
             proptest::prop_assert_eq!(list.len(), reference.len());
             for (a, b) in list.iter().zip(&reference) {
                 proptest::prop_assert_eq!((a.block, a.row, a.col), (b.block, b.row, b.col));

@@ -189,7 +189,12 @@ fn read_text(
                 None => (e.valid_up_to(), None),
             },
         };
-        let nul = fresh[..valid].iter().position(|&b| b == 0);
+        // (`contains` is `memchr`; the position only when there is one.)
+        let nul = if fresh[..valid].contains(&0) {
+            fresh[..valid].iter().position(|&b| b == 0)
+        } else {
+            None
+        };
         let (valid, bad) = match nul {
             Some(k) => (k, Some("a NUL byte")),
             None => (valid, bad),
@@ -359,7 +364,9 @@ fn next_token_chars<'a>(rest: &mut &'a str) -> Option<&'a str> {
 /// A lazy tokenizer over the lines of the input (no allocation proportional to the input).
 struct Reader<'a> {
     text: &'a str,
-    lines: std::str::Split<'a, char>,
+    /// Where the next line starts in `text` (`text.len() + 1` once the last line, the
+    /// piece after the last line feed, has been read: as `str::split('\n')`).
+    next: usize,
     /// 1-based number of the current line (0 before the first).
     line: usize,
     /// The unread rest of the current line (its comment, if any, included: [`next_token`]
@@ -373,7 +380,7 @@ impl<'a> Reader<'a> {
     fn new(text: &'a str) -> Self {
         Reader {
             text,
-            lines: text.split('\n'),
+            next: 0,
             line: 0,
             rest: "",
             deadline: None,
@@ -386,15 +393,33 @@ impl<'a> Reader<'a> {
             if let Some(t) = next_token(&mut self.rest) {
                 return Some((self.line, t));
             }
-            let l = self.lines.next()?;
+            let l = self.raw_line()?;
             self.line += 1;
             self.rest = l;
         }
     }
 
+    /// The next line's text (the pieces of `str::split('\n')`), found by a byte loop: for
+    /// the short lines of SDPA files it costs a third of `split`'s searcher (infp1: 1.1 M of
+    /// the reading's 9.2 M instructions before).
+    #[inline]
+    fn raw_line(&mut self) -> Option<&'a str> {
+        let start = self.next;
+        if start > self.text.len() {
+            return None;
+        }
+        let len = self.text.as_bytes()[start..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .unwrap_or(self.text.len() - start);
+        self.next = start + len + 1;
+        // A line feed is a character boundary.
+        Some(&self.text[start..start + len])
+    }
+
     /// Moves to the next line and returns its number and text (comment included).
     fn next_line(&mut self) -> Option<(usize, &'a str)> {
-        let l = self.lines.next()?;
+        let l = self.raw_line()?;
         self.line += 1;
         self.rest = "";
         Some((self.line, l))
@@ -506,6 +531,11 @@ impl<'a> Reader<'a> {
         while let Some((line, mut rest)) = self.next_line() {
             self.clock(k, line, "the entries")?;
             k += 1;
+            if let Some((ints, value)) = plain_entry(rest) {
+                let value = parse_f64(value, line, "value")?;
+                Self::entry_values(&mut builder, &blocks, line, ints, value)?;
+                continue;
+            }
             let mut fields = [""; 5];
             let mut count = 0usize;
             while let Some(t) = next_token(&mut rest) {
@@ -549,6 +579,17 @@ impl<'a> Reader<'a> {
         let i = parse_int(fields[2], line, "i")?;
         let j = parse_int(fields[3], line, "j")?;
         let value = parse_f64(fields[4], line, "value")?;
+        Self::entry_values(builder, blocks, line, [matno, blkno, i, j], value)
+    }
+
+    /// [`Reader::entry`] once its fields are read: `[matno, blkno, i, j]` and the value.
+    fn entry_values(
+        builder: &mut ProblemBuilder,
+        blocks: &[Block],
+        line: usize,
+        [matno, blkno, i, j]: [i64; 4],
+        value: f64,
+    ) -> Result<(), SdpaError> {
         let m = builder.num_vars();
         if matno < 0 || matno as u64 > m as u64 {
             return Err(SdpaError::OutOfRange {
@@ -588,6 +629,60 @@ impl<'a> Reader<'a> {
             .map_err(|source| SdpaError::Problem { line, source })
     }
 }
+
+/// The common entry line, read in one pass: four unsigned decimal integers of at most
+/// [`PLAIN_DIGITS`] digits and a fifth token, separated by ASCII separators, nothing else
+/// (no comment, no sign, no non-ASCII byte); `None` for any other line, which the general
+/// tokenizer ([`next_token`]) then reads. What it returns is what the general path would
+/// find: `str::parse::<i64>` of those digits and the fifth token itself (parsed by the same
+/// [`parse_f64`]).
+///
+/// With it, the byte loop of [`Reader::raw_line`] and the counting sort of columnwise lists
+/// (`problem::sort_by_position`), reading the 26 SDPLIB files took 9.9 ms instead of 16.0
+/// (criterion `reference_suite -- sdplib_read`, 2026-12-21, AMD EPYC Zen 3, 2-core KVM):
+/// infp1 (181 kB, 5,115 entry lines) 0.64 instead of 1.11 ms, control5 3.5 instead of 5.8;
+/// `lmi solve` on infp1 0.89 and on infd1 0.93 of its process time. Its largest cost is
+/// now `str::parse::<f64>` of the values (about 370 instructions for SDPLIB's 19 digits).
+#[inline]
+fn plain_entry(line: &str) -> Option<([i64; 4], &str)> {
+    let b = line.as_bytes();
+    let mut at = 0usize;
+    let mut ints = [0i64; 4];
+    for v in &mut ints {
+        while at < b.len() && CLASS[b[at] as usize] == SEPARATOR {
+            at += 1;
+        }
+        let start = at;
+        let mut n = 0i64;
+        while at < b.len() && b[at].is_ascii_digit() {
+            n = 10 * n + i64::from(b[at] - b'0');
+            at += 1;
+        }
+        // A digit run ends at a separator (not at the line's end: a fifth token follows).
+        if at == start || at - start > PLAIN_DIGITS || at == b.len() {
+            return None;
+        }
+        if CLASS[b[at] as usize] != SEPARATOR {
+            return None;
+        }
+        *v = n;
+    }
+    while at < b.len() && CLASS[b[at] as usize] == SEPARATOR {
+        at += 1;
+    }
+    let start = at;
+    while at < b.len() && CLASS[b[at] as usize] == TOKEN {
+        at += 1;
+    }
+    let value = &line[start..at];
+    while at < b.len() && CLASS[b[at] as usize] == SEPARATOR {
+        at += 1;
+    }
+    (!value.is_empty() && at == b.len()).then_some((ints, value))
+}
+
+/// The most digits [`plain_entry`] reads as an integer (far below `i64`'s 18).
+const PLAIN_DIGITS: usize = 15;
 
 /// `value` as a count ≥ `min`, capped at [`MAX_DECLARED`].
 fn check_count(value: i64, line: usize, what: &str, min: i64) -> Result<usize, SdpaError> {
@@ -757,6 +852,73 @@ mod tests {
         assert_eq!(next_token(&mut r), Some("2"));
         assert_eq!(next_token(&mut r), Some("3"));
         assert_eq!(next_token(&mut r), None);
+    }
+
+    proptest::proptest! {
+        /// Where [`plain_entry`] reads a line, the general tokenizer finds the same five
+        /// fields: four whose `parse_int` is its integers and the fifth itself. Lines drawn
+        /// from digits, signs, number and exponent letters, every kind of separator, comment
+        /// characters and a non-ASCII space, with plain entry lines among them.
+        #[test]
+        fn the_plain_entry_path_reads_what_the_tokenizer_reads(
+            parts in proptest::collection::vec(
+                proptest::sample::select(vec![
+                    "0", "1", "7", "12", "0007", "123456789012345", "1234567890123456",
+                    " ", "  ", "\t", "\r", ",", "{", ")", "+", "-", ".", "e", "E", "d",
+                    "1.5", "-2.5e-3", "1D-3", "nan", "inf", "*", "\"", "=", "\u{a0}", "é", "x",
+                ]),
+                0..14,
+            ),
+            plain in proptest::bool::ANY,
+        ) {
+            let line = if plain {
+                // A plain entry line, with the drawn parts as its value.
+                format!("3 1 {} 2 {}", parts.len() + 1, parts.concat())
+            } else {
+                parts.concat()
+            };
+            if let Some((ints, value)) = plain_entry(&line) {
+                let mut rest = line.as_str();
+                let mut fields = Vec::new();
+                while let Some(t) = next_token(&mut rest) {
+                    fields.push(t);
+                }
+                proptest::prop_assert_eq!(fields.len(), 5, "{:?}", line);
+                for k in 0..4 {
+                    proptest::prop_assert_eq!(parse_int(fields[k], 1, "i").ok(), Some(ints[k]));
+                }
+                proptest::prop_assert_eq!(fields[4], value);
+            }
+        }
+    }
+
+    /// [`plain_entry`] on the lines it must read and on those it leaves to the tokenizer.
+    #[test]
+    fn plain_entry_lines() {
+        assert_eq!(
+            plain_entry("0 1 1 1 -5.736017335639224252e-02 "),
+            Some(([0, 1, 1, 1], "-5.736017335639224252e-02"))
+        );
+        assert_eq!(
+            plain_entry("\t12  3\t4 5 1D-3\r"),
+            Some(([12, 3, 4, 5], "1D-3"))
+        );
+        assert_eq!(plain_entry("{1, 2, 3, 4, 5}"), Some(([1, 2, 3, 4], "5")));
+        for line in [
+            "",
+            "0 1 1 1",
+            "0 1 1 1 2 3",
+            "+1 1 1 1 1",
+            "1 1 2e0 2 1",
+            "1.0 1 1 1 1",
+            "0 1 1 1 1 \"a comment",
+            "0 1 1 1 1*",
+            "0 1 1 1\u{a0}1",
+            "0 1 1 1 é",
+            "1234567890123456 1 1 1 1",
+        ] {
+            assert_eq!(plain_entry(line), None, "{line:?}");
+        }
     }
 
     #[test]
