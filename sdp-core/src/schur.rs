@@ -471,6 +471,13 @@ fn psd_column(
 /// constraints `i ≤ idx` of the block (their nonzeros `bd.flat`), for the terms
 /// `(X[:, c], W[:, d], u)` of `Aⱼ`; `N` is their number when it is fixed (so that the inner
 /// sum is unrolled), 0 otherwise.
+///
+/// Each constraint's run of nonzeros is split off the rest of `bd.flat` (not indexed by its
+/// start and end), and the columns are cut to the block's order so that one test per
+/// nonzero covers its reads: theta2's assemblies (m = 498, two nonzeros per constraint)
+/// 209 M → 168 M instructions, 92 a pair → 52, the same operations in the same order
+/// (all 28 answers identical); `lmi solve` process time, alternated 15 times, theta2 0.945,
+/// theta1 0.956, qap5 0.965 (2026-12-21, AMD EPYC Zen 3, 2-core KVM).
 #[inline(always)]
 fn sparse_pairs<const N: usize>(
     terms: &[(&[f64], &[f64], f64)],
@@ -479,12 +486,34 @@ fn sparse_pairs<const N: usize>(
     col: &mut [f64],
 ) {
     let terms: &[(&[f64], &[f64], f64)] = if N > 0 { &terms[..N] } else { terms };
-    let (flat, start) = (&bd.flat, &bd.flat_start);
-    for (k, &vi) in bd.flat_var[..=idx].iter().enumerate() {
+    let n = bd.block.dim();
+    // The block's columns cut to its order, so that one test of an entry's indices
+    // against `n` covers every term's reads.
+    let mut cut: [(&[f64], &[f64], f64); SPARSE_SHORT] = [(&[], &[], 0.0); SPARSE_SHORT];
+    let short = terms.len() <= SPARSE_SHORT;
+    if short {
+        for (c, &(xc, wd, u)) in cut.iter_mut().zip(terms) {
+            *c = (&xc[..n], &wd[..n], u);
+        }
+    }
+    let terms: &[(&[f64], &[f64], f64)] = if short { &cut[..terms.len()] } else { terms };
+    // Constraint k's nonzeros, one run after the other: each run is split off the rest.
+    let mut rest = &bd.flat[..bd.flat_start[idx + 1]];
+    for (bounds, &vi) in bd.flat_start[..=idx + 1]
+        .windows(2)
+        .zip(&bd.flat_var[..=idx])
+    {
+        let (run, tail) = rest.split_at(bounds[1] - bounds[0]);
+        rest = tail;
         let mut s = 0.0;
-        for &(a, b, v) in &flat[start[k]..start[k + 1]] {
+        for &(a, b, v) in run {
             // The terms and their order of the general F3 loop (X and W are exactly
-            // symmetric), so the sum is the same to the last bit.
+            // symmetric), so the sum is the same to the last bit. (The indices are the
+            // block's by construction; the test lets the reads go unchecked.)
+            assert!(
+                a < n && b < n,
+                "entry ({a}, {b}) outside a block of order {n}"
+            );
             for &(xc, wd, u) in terms {
                 s += v * u * xc[b] * wd[a];
             }
