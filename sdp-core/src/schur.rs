@@ -26,7 +26,7 @@ pub(crate) fn assemble(
     scratch: &mut Scratch,
 ) {
     let m = sf.m;
-    let column = |j: usize, col: &mut [f64], tt: &mut Mat<f64>| column_into(sf, x, w, j, col, tt);
+    let column = |j: usize, col: &mut [f64], tt: &mut F2Scratch| column_into(sf, x, w, j, col, tt);
     // The `Tᵀ` of F2 columns (`n×r` at most).
     let (tt_rows, tt_cols) = sf
         .blocks
@@ -44,7 +44,7 @@ pub(crate) fn assemble(
             .par_col_chunks_mut(1)
             .enumerate()
             .for_each_init(
-                || Mat::zeros(tt_rows, tt_cols),
+                || F2Scratch::new(tt_rows, tt_cols),
                 |tt, (j, mut c)| {
                     let col = c
                         .rb_mut()
@@ -59,8 +59,8 @@ pub(crate) fn assemble(
             );
     } else {
         let tt = match &mut scratch.tt {
-            Some(t) if (t.nrows(), t.ncols()) == (tt_rows, tt_cols) => t,
-            slot => slot.insert(Mat::zeros(tt_rows, tt_cols)),
+            Some(t) if (t.tt.nrows(), t.tt.ncols()) == (tt_rows, tt_cols) => t,
+            slot => slot.insert(F2Scratch::new(tt_rows, tt_cols)),
         };
         linalg::vectorized(
             #[inline(always)]
@@ -109,7 +109,7 @@ fn column_into(
     w: &[BlockValue],
     j: usize,
     col: &mut [f64],
-    tt: &mut Mat<f64>,
+    tt: &mut F2Scratch,
 ) {
     col.fill(0.0);
     for &(blk, idx) in &sf.var_blocks[j] {
@@ -287,8 +287,32 @@ pub(crate) struct Scratch {
     f1: Vec<Option<F1Scratch>>,
     /// Per block assembled whole ([`add_kron`]).
     kron: Vec<Option<KronScratch>>,
-    /// `Tᵀ` of an F2 column (sequential assembly).
-    tt: Option<Mat<f64>>,
+    /// The buffers of an F2 column (sequential assembly).
+    tt: Option<F2Scratch>,
+}
+
+/// The buffers of an F2 column ([`psd_column`]): `Tᵀ` (`n×r` at most) and, for the inner
+/// products, `X[R, :]` and `T` with each column's `r` entries contiguous.
+///
+/// Before, each product `X[a, R_kk] Tᵀ[b, kk]` was read through `MatRef` indexing (a bounds
+/// test and a stride per entry) and `G_ab`, `G_ba` were summed one after the other: arch0
+/// (162 F2 columns of 4–6 rows, 13–21 nonzeros per constraint) took 729 M instructions in
+/// its 21 assemblies, now 493 M (the whole `lmi solve` 1,646 M → 1,410 M), with the same
+/// products summed in the same order: all 28 answers identical (2026-12-21).
+pub(crate) struct F2Scratch {
+    tt: Mat<f64>,
+    xr: Vec<f64>,
+    t: Vec<f64>,
+}
+
+impl F2Scratch {
+    fn new(n: usize, r: usize) -> Self {
+        F2Scratch {
+            tt: Mat::zeros(n, r),
+            xr: vec![0.0; n * r],
+            t: vec![0.0; n * r],
+        }
+    }
 }
 
 /// The buffers of [`add_f1_batched`] for one block: `[s_j …]`, the product `Âᵀ [s_j …]`
@@ -396,10 +420,10 @@ fn psd_column(
     idx: usize,
     xm: &Mat<f64>,
     wm: &Mat<f64>,
-    tt_buf: &mut Mat<f64>,
+    tt_buf: &mut F2Scratch,
     col: &mut [f64],
 ) {
-    let (x, w) = (xm.as_ref(), wm.as_ref());
+    let w = wm.as_ref();
     let cj = &bd.cons[idx];
     let earlier = &bd.cons[..=idx];
     match cj.formula {
@@ -438,30 +462,56 @@ fn psd_column(
         Formula::Dense | Formula::Kronecker => {}
         Formula::RowSparse => {
             // (X T)_ab = Σ_kk X[a, R_kk] T[kk, b], only where Aᵢ has a nonzero.
-            let mut tt = tt_buf
-                .as_mut()
-                .submatrix_mut(0, 0, w.nrows(), cj.rows.len());
+            let (n, r) = (w.nrows(), cj.rows.len());
+            let F2Scratch { tt: tt_mat, xr, t } = tt_buf;
+            let mut tt = tt_mat.as_mut().submatrix_mut(0, 0, n, r);
             rows_times_into(cj, w, tt.rb_mut());
-            let tt = tt.rb();
-            {
-                for ci in earlier {
-                    let mut s = 0.0;
-                    for &(a, b, v) in &ci.upper {
-                        let mut gab = 0.0;
-                        for (kk, &k) in cj.rows.iter().enumerate() {
-                            gab += x[(a, k)] * tt[(b, kk)];
-                        }
-                        if a != b {
-                            let mut gba = 0.0;
-                            for (kk, &k) in cj.rows.iter().enumerate() {
-                                gba += x[(b, k)] * tt[(a, kk)];
-                            }
-                            gab += gba;
-                        }
-                        s += v * gab;
-                    }
-                    col[ci.var] += s;
+            // The factors of each inner product as contiguous runs of `r`: `xr[a]` holds
+            // X[R, a] (= X[a, R], X exactly symmetric) and `t[b]` holds T[:, b] (column b
+            // of `Tᵀ`'s rows), so the sums below read slices instead of indexing `X` and
+            // `Tᵀ` entry by entry (the same products in the same order: the same bits).
+            let (xr, t) = (&mut xr[..n * r], &mut t[..n * r]);
+            for (a, xa) in xr.chunks_exact_mut(r).enumerate() {
+                let xc = xm.col_as_slice(a);
+                for (v, &k) in xa.iter_mut().zip(&cj.rows) {
+                    *v = xc[k];
                 }
+            }
+            for (kk, tk) in (0..r).map(|kk| col_slice(tt.rb(), kk)).enumerate() {
+                for (b, &v) in tk.iter().enumerate() {
+                    t[b * r + kk] = v;
+                }
+            }
+            let (xr, t): (&[f64], &[f64]) = (xr, t);
+            fn run(v: &[f64], a: usize, r: usize) -> &[f64] {
+                &v[a * r..(a + 1) * r]
+            }
+            for ci in earlier {
+                let mut s = 0.0;
+                for &(a, b, v) in &ci.upper {
+                    let (xa, tb) = (run(xr, a, r), run(t, b, r));
+                    let tb = &tb[..xa.len()];
+                    let mut gab = 0.0;
+                    if a != b {
+                        // G_ab and G_ba as two chains of additions in one loop (each in
+                        // its own order; the two interleave instead of waiting on each
+                        // other's latency).
+                        let (xb, ta) = (run(xr, b, r), run(t, a, r));
+                        let (xb, ta) = (&xb[..xa.len()], &ta[..xa.len()]);
+                        let mut gba = 0.0;
+                        for kk in 0..xa.len() {
+                            gab += xa[kk] * tb[kk];
+                            gba += xb[kk] * ta[kk];
+                        }
+                        gab += gba;
+                    } else {
+                        for kk in 0..xa.len() {
+                            gab += xa[kk] * tb[kk];
+                        }
+                    }
+                    s += v * gab;
+                }
+                col[ci.var] += s;
             }
         }
     }
