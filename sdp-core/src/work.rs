@@ -322,6 +322,18 @@ pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
     crate::linalg::vectorized(
         #[inline(always)]
         || {
+            // As in `op_a_into`: the blocks' orders checked once, so that the entries are
+            // written without a bounds check each (infp1: 3.95 M of its solve's 27 M
+            // instructions went to this function with faer's checked indexing).
+            assert!(
+                out.len() == sf.blocks.len()
+                    && out.iter().zip(&sf.blocks).all(|(g, bd)| match g {
+                        BlockValue::Dense(g) =>
+                            g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
+                        BlockValue::Diag(d) => d.len() == bd.block.dim(),
+                    }),
+                "op_at_into: blocks of the wrong order"
+            );
             for (blk, bd) in sf.blocks.iter().enumerate() {
                 let target = &mut out[blk];
                 match target {
@@ -335,10 +347,14 @@ pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
                     }
                     match target {
                         BlockValue::Dense(g) => {
+                            let mut g = g.as_mut();
                             for &(a, b, v) in &cb.upper {
-                                g[(a, b)] += yi * v;
-                                if a != b {
-                                    g[(b, a)] += yi * v;
+                                // SAFETY: a, b < the block's order = g's (asserted above).
+                                unsafe {
+                                    *g.rb_mut().get_mut_unchecked(a, b) += yi * v;
+                                    if a != b {
+                                        *g.rb_mut().get_mut_unchecked(b, a) += yi * v;
+                                    }
                                 }
                             }
                         }
