@@ -15,8 +15,8 @@ use crate::solution::{
 use crate::stdform::{Prepared, StdForm};
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
-    sub_into, sym_in_place, triple_blocks, zeros_like, Factor, OrderScratch, SchurFactor,
-    SolveBufs, StepUse, Workspace,
+    sub_into, sym_in_place, triple_blocks, triple_pattern_blocks, x_dz_w_blocks, zeros_like,
+    Factor, OrderScratch, SchurFactor, SolveBufs, StepUse, Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -1973,7 +1973,17 @@ impl Direction<'_> {
         let rp_norm = norm2(self.rp_red);
         op_at_into(red, &dy, &mut b.aty);
         sub_into(dz, self.rd, &b.aty);
-        triple_blocks(&mut b.tmp, self.x, dz, self.w, &mut b.tmp2, self.parallel);
+        x_dz_w_blocks(
+            &mut b.tmp,
+            red,
+            self.x,
+            dz,
+            &b.aty,
+            self.xrdw,
+            self.w,
+            &mut b.tmp2,
+            self.parallel,
+        );
         sub_into(dx, &b.base, &b.tmp);
         // Refinement through the operators themselves: the residual r = R_p − 𝒜(ΔX) is
         // what becomes primal infeasibility. It is removed by preconditioned conjugate
@@ -2005,8 +2015,9 @@ impl Direction<'_> {
             for _ in 0..self.passes {
                 // q = M p; the images of p kept for the update.
                 op_at_into(red, &p, &mut b.aty);
-                triple_blocks(
+                triple_pattern_blocks(
                     &mut b.tmp,
+                    red,
                     self.x,
                     &b.aty,
                     self.w,

@@ -169,6 +169,54 @@ pub(crate) struct BlockData {
     pub flat_start: Vec<usize>,
     /// `cons[k].var`.
     pub flat_var: Vec<usize>,
+    /// Dense blocks whose constraints together touch few positions: the rows of each column
+    /// of that aggregate pattern, where `𝒜*(y)` can be nonzero (see [`Pattern`]); rebuilt
+    /// by [`classify`].
+    pub pattern: Option<Pattern>,
+}
+
+/// The positions of a dense block that some constraint touches, by columns (both
+/// triangles): column `k`'s rows are `rows[start[k]..start[k + 1]]`, increasing. Kept only
+/// where they are at most a [`SPARSE_PATTERN_DENSITY`] of the block, so that a product
+/// `X 𝒜*(y)` taken by these columns (`work::times_pattern_into`) costs a fraction of a dense
+/// one. The Newton directions' `X ΔZ W` then take one dense product instead of two
+/// (`work::x_dz_w_blocks`, with `X R_d W` from the iteration): `lmi solve` instructions
+/// (2026-12-21, callgrind) arch0 1,406 M → 1,298 M, mcp100 135 M → 124 M, theta1 and
+/// theta2 −2 %; those four answers change in their last digits (the same statuses and
+/// iterations, DIMACS errors within 1e-12 of each other's), the other 24 are identical.
+#[derive(Clone, Debug)]
+pub(crate) struct Pattern {
+    pub start: Vec<usize>,
+    pub rows: Vec<usize>,
+}
+
+/// See [`Pattern`].
+const SPARSE_PATTERN_DENSITY: f64 = 0.25;
+
+impl Pattern {
+    /// The aggregate pattern of a dense block's constraints, if sparse enough.
+    fn of(bd: &BlockData) -> Option<Pattern> {
+        let n = bd.block.dim();
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for cb in &bd.cons {
+            for &(a, b, _) in &cb.full {
+                cols[b].push(a);
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut rows = Vec::new();
+        start.push(0);
+        for col in &mut cols {
+            col.sort_unstable();
+            col.dedup();
+            rows.extend_from_slice(col);
+            start.push(rows.len());
+            if rows.len() as f64 > SPARSE_PATTERN_DENSITY * (n * n) as f64 {
+                return None;
+            }
+        }
+        Some(Pattern { start, rows })
+    }
 }
 
 /// F1 batched: with `s_j` the vector of `G_j = X Aⱼ Z⁻¹` at the block's nonzero positions
@@ -250,6 +298,7 @@ impl StdForm {
                 flat: Vec::new(),
                 flat_start: Vec::new(),
                 flat_var: Vec::new(),
+                pattern: None,
             });
         }
         for e in problem.entries(0) {
@@ -398,6 +447,7 @@ impl StdForm {
                     flat: Vec::new(),
                     flat_start: Vec::new(),
                     flat_var: Vec::new(),
+                    pattern: None,
                 };
                 order_for_assembly(&mut out);
                 classify(&mut out);
@@ -773,6 +823,7 @@ fn classify(bd: &mut BlockData) {
         bd.flat_var.push(cb.var);
     }
     bd.flat_start.push(bd.flat.len());
+    bd.pattern = Pattern::of(bd);
     let n = bd.block.dim() as f64;
     // F1 columns are batched (`add_f1_batched`): each costs one column of the product
     // `Âᵀ s_j`, (distinct positions) × (constraints) multiply-adds at matmul speed, not

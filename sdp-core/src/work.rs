@@ -260,6 +260,124 @@ pub(crate) fn triple_into(
     }
 }
 
+/// `out = (P S) R` for a dense block whose `S` is zero outside `pattern` (`𝒜*(y)` of the
+/// block's constraints): `P S` by the pattern's columns, `(P S)[:, k] = Σ_a S[a, k] P[:, a]`
+/// (`nnz · n` multiply-adds), then one dense product, where [`triple_into`]'s `P (S R)`
+/// takes two.
+fn times_pattern_into(
+    out: &mut Mat<f64>,
+    p: &Mat<f64>,
+    s: &Mat<f64>,
+    pattern: &crate::stdform::Pattern,
+    r: &Mat<f64>,
+    tmp: &mut Mat<f64>,
+    parallel: bool,
+) {
+    let n = p.nrows();
+    assert!(
+        pattern.start.len() == n + 1 && pattern.rows.iter().all(|&a| a < n),
+        "times_pattern_into: a pattern of another order"
+    );
+    crate::linalg::vectorized(
+        #[inline(always)]
+        || {
+            for k in 0..n {
+                let col = tmp.col_as_slice_mut(k);
+                col.fill(0.0);
+                let sk = s.col_as_slice(k);
+                for &a in &pattern.rows[pattern.start[k]..pattern.start[k + 1]] {
+                    let v = sk[a];
+                    if v != 0.0 {
+                        crate::linalg::axpy(col, v, p.col_as_slice(a));
+                    }
+                }
+            }
+        },
+    );
+    matmul(
+        out.as_mut(),
+        Accum::Replace,
+        tmp.as_ref(),
+        r.as_ref(),
+        1.0,
+        block_par(n, parallel),
+    );
+}
+
+/// `out[k] = P[k] S[k] R[k]` for every block, `S = 𝒜*(y)` of `sf`'s constraints: by
+/// [`times_pattern_into`] where the block keeps a sparse pattern, else [`triple_into`].
+pub(crate) fn triple_pattern_blocks(
+    out: &mut [BlockValue],
+    sf: &StdForm,
+    p: &[BlockValue],
+    s: &[BlockValue],
+    r: &[BlockValue],
+    tmp: &mut OrderScratch,
+    parallel: bool,
+) {
+    for (k, (((o, p), s), r)) in out.iter_mut().zip(p).zip(s).zip(r).enumerate() {
+        match (&sf.blocks[k].pattern, &mut *o, p, s, r) {
+            (
+                Some(pat),
+                BlockValue::Dense(o),
+                BlockValue::Dense(p),
+                BlockValue::Dense(s),
+                BlockValue::Dense(r),
+            ) => times_pattern_into(o, p, s, pat, r, tmp.for_block(k), parallel),
+            _ => triple_into(o, p, s, r, tmp.for_block(k), parallel),
+        }
+    }
+}
+
+/// `out[k] = X[k] ΔZ[k] W[k]` for `ΔZ = R_d − A` (`A = 𝒜*(Δy)` of `sf`'s constraints),
+/// given `xrdw = X R_d W`: where the block keeps a sparse pattern, `X R_d W − (X A) W`
+/// ([`times_pattern_into`]), else `X (ΔZ W)` ([`triple_into`]).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn x_dz_w_blocks(
+    out: &mut [BlockValue],
+    sf: &StdForm,
+    x: &[BlockValue],
+    dz: &[BlockValue],
+    a: &[BlockValue],
+    xrdw: &[BlockValue],
+    w: &[BlockValue],
+    tmp: &mut OrderScratch,
+    parallel: bool,
+) {
+    for (k, o) in out.iter_mut().enumerate() {
+        match (
+            &sf.blocks[k].pattern,
+            &mut *o,
+            &x[k],
+            &a[k],
+            &xrdw[k],
+            &w[k],
+        ) {
+            (
+                Some(pat),
+                BlockValue::Dense(o),
+                BlockValue::Dense(x),
+                BlockValue::Dense(a),
+                BlockValue::Dense(xr),
+                BlockValue::Dense(w),
+            ) => {
+                times_pattern_into(o, x, a, pat, w, tmp.for_block(k), parallel);
+                crate::linalg::vectorized(
+                    #[inline(always)]
+                    || {
+                        for j in 0..o.ncols() {
+                            for (v, r) in o.col_as_slice_mut(j).iter_mut().zip(xr.col_as_slice(j)) {
+                                *v = r - *v;
+                            }
+                        }
+                    },
+                );
+            }
+            _ => triple_into(o, &x[k], &dz[k], &w[k], tmp.for_block(k), parallel),
+        }
+    }
+}
+
 /// `out[k] = P[k] Q[k] R[k]` for every block.
 pub(crate) fn triple_blocks(
     out: &mut [BlockValue],
@@ -1050,6 +1168,49 @@ mod tests {
 
     fn lam_min(a: &Mat<f64>) -> f64 {
         a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap()[0]
+    }
+
+    /// [`times_pattern_into`]'s `(P S) R` against faer's dense `P S R`, for symmetric `S`
+    /// zero outside a pattern (a band, a diagonal, scattered entries, a pattern with empty
+    /// columns), and `S` with zeros inside its pattern: within a few roundings of the
+    /// products' size.
+    #[test]
+    fn the_pattern_product_is_the_dense_one() {
+        for (n, kind) in [(1usize, 0u8), (7, 0), (9, 1), (16, 2), (33, 2), (40, 3)] {
+            let on = |a: usize, b: usize| match kind {
+                0 => a.abs_diff(b) <= 1,
+                1 => a == b,
+                2 => (a * 7 + b * 7 + a * b).is_multiple_of(5),
+                _ => a.min(b).is_multiple_of(3) && (a + b) % 4 != 1,
+            };
+            let mut cols = Vec::new();
+            let mut start = vec![0];
+            for k in 0..n {
+                cols.extend((0..n).filter(|&a| on(a, k)));
+                start.push(cols.len());
+            }
+            let pattern = crate::stdform::Pattern { start, rows: cols };
+            let s = Mat::<f64>::from_fn(n, n, |i, j| {
+                let v = ((i * 3 + j * 3 + i * j) % 7) as f64 - 3.0;
+                if on(i, j) {
+                    v
+                } else {
+                    0.0
+                }
+            });
+            let p = Mat::<f64>::from_fn(n, n, |i, j| ((i * 5 + j * 2) % 11) as f64 / 4.0 - 1.0);
+            let r = Mat::<f64>::from_fn(n, n, |i, j| ((i + j * 3) % 7) as f64 / 3.0 - 1.0);
+            let r = &r + r.transpose();
+            let (mut out, mut tmp) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+            times_pattern_into(&mut out, &p, &s, &pattern, &r, &mut tmp, false);
+            let dense = &p * &s * &r;
+            let scale = (p.norm_max() * s.norm_max() * r.norm_max() * (n * n) as f64).max(1.0);
+            assert!(
+                (&out - &dense).norm_max() <= 1e-14 * scale,
+                "n = {n}, kind {kind}: {:e}",
+                (&out - &dense).norm_max()
+            );
+        }
     }
 
     /// The predictor's step (Lanczos with a loose tolerance from order 16 on) against the
