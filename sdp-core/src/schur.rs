@@ -471,7 +471,9 @@ fn psd_column(
             // of `Tᵀ`'s rows), so the sums below read slices instead of indexing `X` and
             // `Tᵀ` entry by entry (the same products in the same order: the same bits).
             let (xr, t) = (&mut xr[..n * r], &mut t[..n * r]);
-            for (a, xa) in xr.chunks_exact_mut(r).enumerate() {
+            // (`max(1)`: a column without rows has empty runs, and `chunks_exact_mut(0)`
+            // would panic.)
+            for (a, xa) in xr.chunks_exact_mut(r.max(1)).enumerate() {
                 let xc = xm.col_as_slice(a);
                 for (v, &k) in xa.iter_mut().zip(&cj.rows) {
                     *v = xc[k];
