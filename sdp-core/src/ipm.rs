@@ -16,7 +16,7 @@ use crate::stdform::{Prepared, StdForm};
 use crate::work::{
     axpy_in_place, axpy_into, copy_blocks, max_step, op_a_into, op_at_into, scale_sub_into,
     sub_into, sym_in_place, triple_blocks, triple_pattern_blocks, x_dz_w_blocks, zeros_like,
-    Factor, OrderScratch, SchurFactor, SolveBufs, StepUse, Workspace,
+    Factor, OrderScratch, PatternOf, SchurFactor, SolveBufs, StepUse, Workspace,
 };
 use crate::SetupCache;
 use faer::{Mat, Side};
@@ -891,7 +891,16 @@ pub(crate) fn run(
             break;
         }
         // X Rd Z⁻¹
-        triple_blocks(&mut xrdw, &x, &meas.rd, &w, &mut bufs.tmp2, parallel);
+        triple_pattern_blocks(
+            &mut xrdw,
+            red,
+            &x,
+            &meas.rd,
+            &w,
+            PatternOf::WithC,
+            &mut bufs.tmp2,
+            parallel,
+        );
         let dir = Direction {
             red,
             x: &x,
@@ -968,7 +977,16 @@ pub(crate) fn run(
             let expon = 1.0f64.max(3.0 * ap.min(ad).powi(2));
             let sigma = (mu_aff / meas.mu).max(0.0).powf(expon).min(1.0);
             // Corrector.
-            triple_blocks(&mut corr, &dx, &dz, &w, &mut bufs.tmp2, parallel);
+            triple_pattern_blocks(
+                &mut corr,
+                red,
+                &dx,
+                &dz,
+                &w,
+                PatternOf::WithC,
+                &mut bufs.tmp2,
+                parallel,
+            );
             let dy = dir.solve(sigma * meas.mu, Some(&corr), &mut bufs, &mut dx, &mut dz);
             (dy, step_fraction(ap.min(ad)))
         };
@@ -2021,6 +2039,7 @@ impl Direction<'_> {
                     self.x,
                     &b.aty,
                     self.w,
+                    PatternOf::Constraints,
                     &mut b.tmp2,
                     self.parallel,
                 );

@@ -173,6 +173,13 @@ pub(crate) struct BlockData {
     /// of that aggregate pattern, where `𝒜*(y)` can be nonzero (see [`Pattern`]); rebuilt
     /// by [`classify`].
     pub pattern: Option<Pattern>,
+    /// The same with `C`'s positions and the diagonal added: where `R_d = C − Z − 𝒜*(y)` and
+    /// the directions' `ΔZ` can be nonzero once `Z` starts diagonal (checked at each use,
+    /// `work::triple_pattern_blocks`); kept under the same density bound. `X R_d W` and the
+    /// corrector's `ΔXa ΔZa W` then take one dense product: `lmi solve` instructions
+    /// (2026-12-21) arch0 1,298 M → 1,249 M, mcp100 124 M → 117 M (C is the constraints'
+    /// pattern or a sparse Laplacian there; theta's all-ones C makes it dense).
+    pub pattern_c: Option<Pattern>,
 }
 
 /// The positions of a dense block that some constraint touches, by columns (both
@@ -194,13 +201,23 @@ pub(crate) struct Pattern {
 const SPARSE_PATTERN_DENSITY: f64 = 0.25;
 
 impl Pattern {
-    /// The aggregate pattern of a dense block's constraints, if sparse enough.
-    fn of(bd: &BlockData) -> Option<Pattern> {
+    /// The aggregate pattern of a dense block's constraints (with `C` and the diagonal:
+    /// `with_c`), if sparse enough.
+    fn of(bd: &BlockData, with_c: bool) -> Option<Pattern> {
         let n = bd.block.dim();
         let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
         for cb in &bd.cons {
             for &(a, b, _) in &cb.full {
                 cols[b].push(a);
+            }
+        }
+        if with_c {
+            for &(a, b, _) in &bd.c {
+                cols[b].push(a);
+                cols[a].push(b);
+            }
+            for (k, col) in cols.iter_mut().enumerate() {
+                col.push(k);
             }
         }
         let mut start = Vec::with_capacity(n + 1);
@@ -299,6 +316,7 @@ impl StdForm {
                 flat_start: Vec::new(),
                 flat_var: Vec::new(),
                 pattern: None,
+                pattern_c: None,
             });
         }
         for e in problem.entries(0) {
@@ -448,6 +466,7 @@ impl StdForm {
                     flat_start: Vec::new(),
                     flat_var: Vec::new(),
                     pattern: None,
+                    pattern_c: None,
                 };
                 order_for_assembly(&mut out);
                 classify(&mut out);
@@ -823,7 +842,8 @@ fn classify(bd: &mut BlockData) {
         bd.flat_var.push(cb.var);
     }
     bd.flat_start.push(bd.flat.len());
-    bd.pattern = Pattern::of(bd);
+    bd.pattern = Pattern::of(bd, false);
+    bd.pattern_c = Pattern::of(bd, true);
     let n = bd.block.dim() as f64;
     // F1 columns are batched (`add_f1_batched`): each costs one column of the product
     // `Âᵀ s_j`, (distinct positions) × (constraints) multiply-adds at matmul speed, not

@@ -304,26 +304,68 @@ fn times_pattern_into(
     );
 }
 
-/// `out[k] = P[k] S[k] R[k]` for every block, `S = 𝒜*(y)` of `sf`'s constraints: by
-/// [`times_pattern_into`] where the block keeps a sparse pattern, else [`triple_into`].
+/// Whether the dense block `s` is zero outside `pattern` (a pass over its entries, against
+/// the `n³` a product takes).
+fn within_pattern(s: &Mat<f64>, pattern: &crate::stdform::Pattern) -> bool {
+    let n = s.nrows();
+    if pattern.start.len() != n + 1 {
+        return false;
+    }
+    (0..n).all(|k| {
+        let mut rows = pattern.rows[pattern.start[k]..pattern.start[k + 1]]
+            .iter()
+            .peekable();
+        s.col_as_slice(k).iter().enumerate().all(|(a, &v)| {
+            if rows.peek() == Some(&&a) {
+                rows.next();
+                true
+            } else {
+                v == 0.0
+            }
+        })
+    })
+}
+
+/// Which sparse pattern of a dense block a product may use ([`triple_pattern_blocks`]).
+#[derive(Clone, Copy, PartialEq)]
+pub(crate) enum PatternOf {
+    /// `S = 𝒜*(y)` of the standard form's constraints: within `pattern` by construction.
+    Constraints,
+    /// `S = R_d` or a direction `ΔZ`: within `pattern_c` (the constraints' positions, `C`'s
+    /// and the diagonal) once `Z` starts diagonal, checked at each use ([`within_pattern`]:
+    /// an iterate that did not, a warm start's, takes the dense product).
+    WithC,
+}
+
+/// `out[k] = P[k] S[k] R[k]` for every block: by [`times_pattern_into`] where the block
+/// keeps the pattern `which` names (and, for [`PatternOf::WithC`], `S` lies within it),
+/// else [`triple_into`].
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn triple_pattern_blocks(
     out: &mut [BlockValue],
     sf: &StdForm,
     p: &[BlockValue],
     s: &[BlockValue],
     r: &[BlockValue],
+    which: PatternOf,
     tmp: &mut OrderScratch,
     parallel: bool,
 ) {
     for (k, (((o, p), s), r)) in out.iter_mut().zip(p).zip(s).zip(r).enumerate() {
-        match (&sf.blocks[k].pattern, &mut *o, p, s, r) {
+        let pattern = match which {
+            PatternOf::Constraints => &sf.blocks[k].pattern,
+            PatternOf::WithC => &sf.blocks[k].pattern_c,
+        };
+        match (pattern, &mut *o, p, s, r) {
             (
                 Some(pat),
                 BlockValue::Dense(o),
                 BlockValue::Dense(p),
                 BlockValue::Dense(s),
                 BlockValue::Dense(r),
-            ) => times_pattern_into(o, p, s, pat, r, tmp.for_block(k), parallel),
+            ) if which == PatternOf::Constraints || within_pattern(s, pat) => {
+                times_pattern_into(o, p, s, pat, r, tmp.for_block(k), parallel)
+            }
             _ => triple_into(o, p, s, r, tmp.for_block(k), parallel),
         }
     }
@@ -1202,6 +1244,13 @@ mod tests {
             let r = Mat::<f64>::from_fn(n, n, |i, j| ((i + j * 3) % 7) as f64 / 3.0 - 1.0);
             let r = &r + r.transpose();
             let (mut out, mut tmp) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
+            assert!(within_pattern(&s, &pattern), "n = {n}, kind {kind}");
+            // One entry outside the pattern (where it has room for one) is seen.
+            if let Some((i, j)) = (0..n * n).map(|t| (t % n, t / n)).find(|&(i, j)| !on(i, j)) {
+                let mut outside = s.clone();
+                outside[(i, j)] = 1e-300;
+                assert!(!within_pattern(&outside, &pattern), "n = {n}, kind {kind}");
+            }
             times_pattern_into(&mut out, &p, &s, &pattern, &r, &mut tmp, false);
             let dense = &p * &s * &r;
             let scale = (p.norm_max() * s.norm_max() * r.norm_max() * (n * n) as f64).max(1.0);
