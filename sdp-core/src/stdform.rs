@@ -407,6 +407,7 @@ impl StdForm {
             }
             order_for_assembly(bd);
             classify(bd);
+            set_patterns(bd);
         }
         if clock.passed_now() {
             drop_later(blocks, problem.blocks().len());
@@ -470,6 +471,7 @@ impl StdForm {
                 };
                 order_for_assembly(&mut out);
                 classify(&mut out);
+                set_patterns(&mut out);
                 out
             })
             .collect();
@@ -724,6 +726,11 @@ impl Prepared {
             }
             bd.svec = None;
             classify(bd);
+            // The constraints' positions are the kept ones (`fits`), so their pattern is
+            // too; `C`'s may differ.
+            if !bd.block.is_diag() {
+                bd.pattern_c = Pattern::of(bd, true);
+            }
         }
         for ((b, c), s) in sf.b.iter_mut().zip(problem.c()).zip(&sc.s) {
             *b = c * s / sc.gamma;
@@ -826,6 +833,16 @@ const F1_INSTRUCTIONS: f64 = 5.0;
 /// See [`GATHER_INSTRUCTIONS`].
 const KRON_INSTRUCTIONS: f64 = 7.5;
 
+/// The sparse patterns of a dense block ([`BlockData::pattern`], [`BlockData::pattern_c`]),
+/// from its constraints' positions and `C`'s: when the standard form is built, not on a
+/// [`Prepared::refill`] (whose constraints keep their positions).
+fn set_patterns(bd: &mut BlockData) {
+    if !bd.block.is_diag() {
+        bd.pattern = Pattern::of(bd, false);
+        bd.pattern_c = Pattern::of(bd, true);
+    }
+}
+
 /// Chooses the Schur formula of every (constraint, block) pair of a dense block by its
 /// operation count (Fujisawa, Kojima and Nakata 1997), or the whole block's
 /// ([`Svec::kron`]) when that is cheaper than the sum of the best columns'.
@@ -842,8 +859,6 @@ fn classify(bd: &mut BlockData) {
         bd.flat_var.push(cb.var);
     }
     bd.flat_start.push(bd.flat.len());
-    bd.pattern = Pattern::of(bd, false);
-    bd.pattern_c = Pattern::of(bd, true);
     let n = bd.block.dim() as f64;
     // F1 columns are batched (`add_f1_batched`): each costs one column of the product
     // `Âᵀ s_j`, (distinct positions) × (constraints) multiply-adds at matmul speed, not

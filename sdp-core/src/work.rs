@@ -477,6 +477,16 @@ impl OrderScratch {
     }
 }
 
+/// Whether `blocks` has the standard form's blocks, each of its order: what lets
+/// [`op_at_into`] and [`op_a_into`] index the entries of the constraints unchecked.
+fn has_orders_of(blocks: &[BlockValue], sf: &StdForm) -> bool {
+    blocks.len() == sf.blocks.len()
+        && blocks.iter().zip(&sf.blocks).all(|(g, bd)| match g {
+            BlockValue::Dense(g) => g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
+            BlockValue::Diag(d) => d.len() == bd.block.dim(),
+        })
+}
+
 /// `out = 𝒜*(y) = Σ yᵢ Aᵢ`.
 pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
     crate::linalg::vectorized(
@@ -486,12 +496,7 @@ pub(crate) fn op_at_into(sf: &StdForm, y: &[f64], out: &mut [BlockValue]) {
             // written without a bounds check each (infp1: 3.95 M of its solve's 27 M
             // instructions went to this function with faer's checked indexing).
             assert!(
-                out.len() == sf.blocks.len()
-                    && out.iter().zip(&sf.blocks).all(|(g, bd)| match g {
-                        BlockValue::Dense(g) =>
-                            g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
-                        BlockValue::Diag(d) => d.len() == bd.block.dim(),
-                    }),
+                has_orders_of(out, sf),
                 "op_at_into: blocks of the wrong order"
             );
             for (blk, bd) in sf.blocks.iter().enumerate() {
@@ -538,15 +543,7 @@ pub(crate) fn op_a_into(sf: &StdForm, h: &[BlockValue], out: &mut [f64]) {
             // Every entry (a, b) of a constraint's block lies inside the block (checked when the
             // problem was built); the blocks of `h` must have the standard form's orders, checked
             // here once so that the sums can read the entries without a bounds check each.
-            assert!(
-                h.len() == sf.blocks.len()
-                    && h.iter().zip(&sf.blocks).all(|(g, bd)| match g {
-                        BlockValue::Dense(g) =>
-                            g.nrows() == bd.block.dim() && g.ncols() == bd.block.dim(),
-                        BlockValue::Diag(d) => d.len() == bd.block.dim(),
-                    }),
-                "op_a_into: blocks of the wrong order"
-            );
+            assert!(has_orders_of(h, sf), "op_a_into: blocks of the wrong order");
             for (i, o) in out.iter_mut().enumerate().take(sf.m) {
                 *o = sf.var_blocks[i]
                     .iter()
