@@ -106,6 +106,21 @@ pub(crate) trait Real:
         }
         acc
     }
+    /// The sequential Cholesky factor of [`dd::cholesky_into`] by this type's own kernel
+    /// (`buf` the lower triangle of `A` in column-major order `n`, zeros above; written
+    /// over with the factor, `recip` with its reciprocal pivots; `hi` and `lo` scratch):
+    /// `Some(positive definite)`, or `None` where the type has none and the generic loop
+    /// runs. It must give the generic loop's factor to the last bit.
+    #[inline(always)]
+    fn factor_lower(
+        _buf: &mut [Self],
+        _recip: &mut Vec<Self>,
+        _hi: &mut Vec<f64>,
+        _lo: &mut Vec<f64>,
+        _n: usize,
+    ) -> Option<bool> {
+        None
+    }
     /// `⟨Aᵢ, G⟩ = Σ v (G_ab + G_ba)` (the diagonal once) over `Aᵢ`'s upper-triangle
     /// nonzeros `(a, b, v)`, `G` column-major of order `n`; with `SYMMETRISED`, `g` holds
     /// `G_ab + G_ba` above the diagonal ([`symmetrize_upper`]) and each nonzero reads that
@@ -176,6 +191,21 @@ impl Real for D {
     #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
         kernel::dot(s, a, b)
+    }
+    /// The blocked kernel from order [`dd::BLOCKED_MIN_ORDER`] on
+    /// ([`kernel::cholesky_blocked`]).
+    #[inline(always)]
+    fn factor_lower(
+        buf: &mut [Self],
+        recip: &mut Vec<Self>,
+        hi: &mut Vec<f64>,
+        lo: &mut Vec<f64>,
+        n: usize,
+    ) -> Option<bool> {
+        if n < dd::BLOCKED_MIN_ORDER {
+            return None;
+        }
+        kernel::cholesky_blocked(buf, recip, hi, lo, n)
     }
     #[inline(always)]
     fn gather<const SYMMETRISED: bool>(
@@ -2379,6 +2409,227 @@ mod kernel {
         }
         gather_body::<SYMMETRISED>(upper, g, n)
     }
+
+    /// Columns [`cholesky_blocked`] updates together from each column before them.
+    const COLUMN_BLOCK: usize = 4;
+
+    /// [`super::Real::factor_lower`] for double-doubles: the left-looking Cholesky factor
+    /// of [`super::dd::cholesky_into`] (`buf` the lower triangle of `A`, column-major, order
+    /// `n`, zeros above the diagonal; the factor written over it; `recip` the reciprocal
+    /// pivots), with high and low parts in the separate arrays `hi` and `lo` (scratch kept
+    /// by the caller) and [`COLUMN_BLOCK`] columns at a time. The columns `j0..j0 + 4` take
+    /// the update of each earlier column `k` in one sweep: its entries are loaded and split
+    /// into high and low lanes once for the four columns, where the column-by-column loop
+    /// loaded the whole earlier factor again for every column (qap6: 839 kB at m = 229,
+    /// beyond this Zen 3's 512 kB L2) and split each of its entries again for every `axpy`.
+    /// Entry `(i, j)` still receives `madd(·, −L[j, k], L[i, k])` for `k = 0, 1, …, j − 1` in
+    /// that order, with the four-lane [`madd4`] or the scalar [`madd`] (the same bits), and
+    /// a column `k` with `L[j, k] = 0` is skipped for column `j` as before: the factor is the
+    /// same to the last bit (`blocked_cholesky_is_the_column_one_to_the_last_bit`).
+    /// `None` where the CPU lacks AVX2 or has AVX-512 (whose eight-lane [`axpy`] the
+    /// column loop then keeps, not measured against this on such a machine).
+    #[inline(always)]
+    pub fn cholesky_blocked(
+        buf: &mut [D],
+        recip: &mut Vec<D>,
+        hi: &mut Vec<f64>,
+        lo: &mut Vec<f64>,
+        n: usize,
+    ) -> Option<bool> {
+        #[cfg(target_arch = "x86_64")]
+        if level() == AVX2 {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return Some(unsafe { cholesky_soa(buf, recip, hi, lo, n) });
+        }
+        let _ = (buf, recip, hi, lo, n);
+        None
+    }
+
+    /// `Y[r, j] ← madd(Y[r, j], −(a_h + a_l), Y[r, k])` for the rows `r` of `rows` (a
+    /// range of whole groups of four) of column `j`, `Y` held as high parts at `hp` and low
+    /// parts at `lp` with columns `s` apart ([`cholesky_soa`]).
+    ///
+    /// # Safety
+    ///
+    /// The rows lie within the arrays; AVX2 and FMA, as for [`axpy4`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn update_column(
+        (hp, lp, s): (*mut f64, *mut f64, usize),
+        j: usize,
+        k: usize,
+        (ah, al): (f64, f64),
+        rows: std::ops::Range<usize>,
+    ) {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract.
+        unsafe {
+            let (ah, al) = (_mm256_set1_pd(-ah), _mm256_set1_pd(-al));
+            for i in rows.step_by(4) {
+                let (x, y) = (k * s + i, j * s + i);
+                let (yh, yl) = madd4(
+                    _mm256_loadu_pd(hp.add(y)),
+                    _mm256_loadu_pd(lp.add(y)),
+                    ah,
+                    al,
+                    _mm256_loadu_pd(hp.add(x)),
+                    _mm256_loadu_pd(lp.add(x)),
+                );
+                _mm256_storeu_pd(hp.add(y), yh);
+                _mm256_storeu_pd(lp.add(y), yl);
+            }
+        }
+    }
+
+    /// [`update_column`] on the four columns `j0..j0 + 4` from column `k`, whose entries
+    /// are loaded once for the four, with the coefficients `Y[j0 + t, k]`.
+    ///
+    /// # Safety
+    ///
+    /// As for [`update_column`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn update_four_columns(
+        (hp, lp, s): (*mut f64, *mut f64, usize),
+        j0: usize,
+        k: usize,
+        rows: std::ops::Range<usize>,
+    ) {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract.
+        unsafe {
+            let c = k * s + j0;
+            // (Written out: a closure is compiled on its own, without the target features.)
+            let coef = [
+                (_mm256_set1_pd(-*hp.add(c)), _mm256_set1_pd(-*lp.add(c))),
+                (
+                    _mm256_set1_pd(-*hp.add(c + 1)),
+                    _mm256_set1_pd(-*lp.add(c + 1)),
+                ),
+                (
+                    _mm256_set1_pd(-*hp.add(c + 2)),
+                    _mm256_set1_pd(-*lp.add(c + 2)),
+                ),
+                (
+                    _mm256_set1_pd(-*hp.add(c + 3)),
+                    _mm256_set1_pd(-*lp.add(c + 3)),
+                ),
+            ];
+            for i in rows.step_by(4) {
+                let xh = _mm256_loadu_pd(hp.add(k * s + i));
+                let xl = _mm256_loadu_pd(lp.add(k * s + i));
+                for (t, &(ah, al)) in coef.iter().enumerate() {
+                    let y = (j0 + t) * s + i;
+                    let (yh, yl) = madd4(
+                        _mm256_loadu_pd(hp.add(y)),
+                        _mm256_loadu_pd(lp.add(y)),
+                        ah,
+                        al,
+                        xh,
+                        xl,
+                    );
+                    _mm256_storeu_pd(hp.add(y), yh);
+                    _mm256_storeu_pd(lp.add(y), yl);
+                }
+            }
+        }
+    }
+
+    /// The body of [`cholesky_blocked`]. The high and low parts are stored with columns `s`
+    /// apart, `n` rounded up to a multiple of four, so that every update runs over whole
+    /// groups of four rows from the first row of its block of columns: the entries above the
+    /// diagonal and the rows past `n` it also writes are never read (a coefficient
+    /// `L[j, k]` has `j > k`, an entry of column `j` is read from row `j` on) and the factor
+    /// is copied out with zeros above its diagonal.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 and FMA; inlined into code compiled with them (the end game,
+    /// [`super::with_fma`]), as [`axpy4`] is.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn cholesky_soa(
+        buf: &mut [D],
+        recip: &mut Vec<D>,
+        hi: &mut Vec<f64>,
+        lo: &mut Vec<f64>,
+        n: usize,
+    ) -> bool {
+        assert_eq!(buf.len(), n * n, "a square buffer");
+        let s = n.div_ceil(4) * 4;
+        hi.clear();
+        lo.clear();
+        hi.resize(s * n, 0.0);
+        lo.resize(s * n, 0.0);
+        for j in 0..n {
+            for i in j..n {
+                let v = buf[j * n + i];
+                hi[j * s + i] = v.0;
+                lo[j * s + i] = v.1;
+            }
+        }
+        let (h, l) = (&mut hi[..], &mut lo[..]);
+        let mut j0 = 0;
+        while j0 < n {
+            let j1 = (j0 + COLUMN_BLOCK).min(n);
+            // Rows `j0..s` of the block's columns, in whole groups of four (`j0` is a multiple
+            // of four).
+            let m = (h.as_mut_ptr(), l.as_mut_ptr(), s);
+            for k in 0..j0 {
+                let c = k * s;
+                let all = j1 - j0 == COLUMN_BLOCK && (j0..j1).all(|j| h[c + j] != 0.0);
+                // SAFETY: columns `k < j1` and `j0..j1 ≤ n`, rows `j0..s`, all within the
+                // `s × n` arrays; AVX2 and FMA (the contract).
+                unsafe {
+                    if all {
+                        update_four_columns(m, j0, k, j0..s);
+                    } else {
+                        for j in j0..j1 {
+                            if h[c + j] != 0.0 {
+                                update_column(m, j, k, (h[c + j], l[c + j]), j0..s);
+                            }
+                        }
+                    }
+                }
+            }
+            // The block's own columns, one after the other.
+            for j in j0..j1 {
+                for k in j0..j {
+                    let c = k * s + j;
+                    if h[c] != 0.0 {
+                        let a = (h[c], l[c]);
+                        // SAFETY: as above.
+                        unsafe { update_column(m, j, k, a, j0..s) };
+                    }
+                }
+                let djj = qd_pair(h[j * s + j], l[j * s + j]);
+                if !(djj.0 > 0.0 && djj.0.is_finite()) {
+                    return false;
+                }
+                let ljj = djj.sqrt();
+                let inv = D::ONE / ljj;
+                h[j * s + j] = ljj.0;
+                l[j * s + j] = ljj.1;
+                for i in j + 1..n {
+                    let v = qd_pair(h[j * s + i], l[j * s + i]) * inv;
+                    h[j * s + i] = v.0;
+                    l[j * s + i] = v.1;
+                }
+                recip.push(inv);
+            }
+            j0 = j1;
+        }
+        for j in 0..n {
+            for i in 0..n {
+                buf[j * n + i] = if i >= j {
+                    qd_pair(h[j * s + i], l[j * s + i])
+                } else {
+                    D::ZERO
+                };
+            }
+        }
+        true
+    }
 }
 
 /// The few dense kernels the end game needs, in double-double.
@@ -2499,6 +2750,9 @@ mod dd {
     pub struct Llt<T> {
         pub l: Sq<T>,
         inv: Vec<T>,
+        /// Scratch of a type's own factorisation ([`Real::factor_lower`]).
+        hi: Vec<f64>,
+        lo: Vec<f64>,
     }
 
     impl<T> Llt<T> {
@@ -2510,6 +2764,8 @@ mod dd {
                     a: Vec::new(),
                 },
                 inv: Vec::new(),
+                hi: Vec::new(),
+                lo: Vec::new(),
             }
         }
     }
@@ -2531,6 +2787,10 @@ mod dd {
     /// end game (101) 0.50 against 0.11, control5 (351) 2.44 against 2.48–2.59. The factor is
     /// the same to the last bit either way.
     const PAR_MIN_ORDER: usize = 400;
+
+    /// Smallest order factored by a type's own kernel ([`Real::factor_lower`]) when not on
+    /// threads.
+    pub const BLOCKED_MIN_ORDER: usize = 32;
 
     /// Lower Cholesky factor of a symmetric matrix (its lower triangle is read) into a new
     /// factor; `None` unless every pivot is positive and finite ([`cholesky_into`]).
@@ -2564,11 +2824,31 @@ mod dd {
             let col = a.col_as_slice(j);
             buf.extend((0..n).map(|i| if i >= j { col[i] } else { T::ZERO }));
         }
-        let panel = if parallel && n >= PAR_MIN_ORDER {
-            PANEL
+        let ok = if parallel && n >= PAR_MIN_ORDER {
+            factor_columns(&mut buf, &mut recip, n, PANEL)
+        } else if let Some(ok) = T::factor_lower(&mut buf, &mut recip, &mut f.hi, &mut f.lo, n) {
+            ok
         } else {
-            n.max(1)
+            factor_columns(&mut buf, &mut recip, n, n.max(1))
         };
+        if ok {
+            // The entries above the diagonal were never written: `buf` is `L`.
+            f.l = Sq { n, a: buf };
+            f.inv = recip;
+        }
+        ok
+    }
+
+    /// The column loop of [`cholesky_into`] on `buf` (the lower triangle of `A`, zeros
+    /// above), by panels of `panel` columns whose updates by the earlier columns are shared
+    /// among rayon's threads (`panel < n`) or one panel (`panel = n`, sequential).
+    #[inline(always)]
+    pub(super) fn factor_columns<T: Real>(
+        buf: &mut [T],
+        recip: &mut Vec<T>,
+        n: usize,
+        panel: usize,
+    ) -> bool {
         for p0 in (0..n).step_by(panel) {
             let p1 = (p0 + panel).min(n);
             if p0 > 0 {
@@ -2600,9 +2880,6 @@ mod dd {
                 recip.push(inv);
             }
         }
-        // The entries above the diagonal were never written: `buf` is `L`.
-        f.l = Sq { n, a: buf };
-        f.inv = recip;
         true
     }
 
@@ -2690,6 +2967,15 @@ mod dd {
             recip.push(T::madd(r, r, T::madd(T::ONE, -djj, r)));
         }
         true
+    }
+
+    /// The bits of the factor's reciprocal pivots (for the tests).
+    #[cfg(test)]
+    pub fn recip_bits(f: &Llt<super::D>) -> Vec<(u64, u64)> {
+        f.inv
+            .iter()
+            .map(|d| (d.0.to_bits(), d.1.to_bits()))
+            .collect()
     }
 
     /// `v ← L⁻¹ v` for lower-triangular `L` (column-oriented).
@@ -2953,6 +3239,75 @@ mod tests {
             }
         }
         assert!(worst < 1e-28, "‖L Lᵀ − A‖ = {worst:e}");
+    }
+
+    /// The blocked double-double Cholesky factor ([`kernel::cholesky_blocked`], used from
+    /// order [`dd::BLOCKED_MIN_ORDER`] on) is the column loop's to the last bit: dense
+    /// matrices with nonzero low parts of every order from 32 to 41 (every remainder of the
+    /// four-column blocks and four-row vectors) and 101, one with structural zeros in its
+    /// factor (the columns with `L[j, k] = 0` skipped, one block's four columns taking
+    /// different paths), and an indefinite one, refused by both.
+    #[test]
+    fn blocked_cholesky_is_the_column_one_to_the_last_bit() {
+        let mut next = crate::testing::uniform();
+        let mut draw = move || {
+            let h = next();
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            double::Double(s, l - (s - h))
+        };
+        // The factor's bits and its reciprocal pivots' bits.
+        type Factor = (Vec<(u64, u64)>, Vec<(u64, u64)>);
+        let column_loop = |a: &dd::Sq<D>| -> Option<Factor> {
+            let n = a.nrows();
+            let mut buf: Vec<D> = (0..n * n)
+                .map(|k| if k % n >= k / n { a.a[k] } else { D::ZERO })
+                .collect();
+            let mut recip = Vec::new();
+            dd::factor_columns(&mut buf, &mut recip, n, n.max(1)).then(|| {
+                let b = |v: &[D]| v.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect();
+                (b(&buf), b(&recip))
+            })
+        };
+        let blocked = |a: &dd::Sq<D>| -> Option<Factor> {
+            let f = dd::cholesky_in(a, false)?;
+            Some((bits(&f.l), dd::recip_bits(&f)))
+        };
+        let mut cases = Vec::new();
+        for n in (32..=41).chain([101]) {
+            let b = dd::Sq::<D>::from_fn(n, |_, _| draw());
+            cases.push(dd::Sq::<D>::from_fn(n, |i, j| {
+                let v = b[(i.max(j), i.min(j))];
+                if i == j {
+                    v + D::from_f64(0.5 * n as f64)
+                } else {
+                    v
+                }
+            }));
+        }
+        // Zeros: entry (i, j) nonzero only when i ≡ j (mod 3) or either index is below 5,
+        // so the factor has zeros inside the four-column blocks.
+        let n = 46;
+        let b = dd::Sq::<D>::from_fn(n, |_, _| draw());
+        cases.push(dd::Sq::<D>::from_fn(n, |i, j| {
+            let v = b[(i.max(j), i.min(j))];
+            if i == j {
+                v + D::from_f64(n as f64)
+            } else if (i + 3 - j % 3) % 3 == 0 || i.min(j) < 5 {
+                v
+            } else {
+                D::ZERO
+            }
+        }));
+        for a in &cases {
+            let want = column_loop(a).expect("positive definite");
+            assert_eq!(blocked(a), Some(want), "order {}", a.nrows());
+        }
+        // Indefinite: a negative diagonal entry at (30, 30) of the order-38 matrix.
+        let mut a = cases[6].clone();
+        a[(30, 30)] = D::from_f64(-1.0);
+        assert!(column_loop(&a).is_none());
+        assert!(blocked(&a).is_none());
     }
 
     /// A judge that stops (or calls a stall) at the first iterate gets that iterate back:
