@@ -1587,11 +1587,13 @@ fn iterate<T: Real>(
         .map(|i| mmat[(i, i)].hi().abs())
         .fold(0.0, f64::max);
     let mut factored = dd::cholesky_into(mmat, parallel, &mut work.llt);
+    let mut regularised = false;
     for k in [1e-30, 1e-26, 1e-22, 1e-18, 1e-14] {
         if factored {
             break;
         }
         work.regularised = true;
+        regularised = true;
         let mut reg = mmat.clone();
         for i in 0..reg.nrows() {
             reg[(i, i)] += T::from_f64(k * dmax.max(1e-300));
@@ -1622,6 +1624,7 @@ fn iterate<T: Real>(
         xrdw: &work.xrdw,
         llt: &work.llt,
         mmat,
+        regularised,
     };
     let (tmp, scratch) = (&mut work.tmp, &mut work.scratch);
     newton.direction(T::ZERO, T::ZERO, None, tmp, scratch, &mut work.pred);
@@ -1724,17 +1727,37 @@ struct Newton<'a, T> {
     xrdw: &'a [DBlock<T>],
     llt: &'a dd::Llt<T>,
     mmat: &'a dd::Sq<T>,
+    /// Whether `llt` is the factor of a regularised `M` (then refined against `M`).
+    regularised: bool,
 }
 
 impl<T: Real> Newton<'_, T> {
-    /// `v ← M⁻¹ rhs` by the factor, refined against `M` itself (`r` the residual's buffer).
+    /// `v ← M⁻¹ rhs` by the factor, refined against `M` itself where the factor is a
+    /// regularised `M`'s (`r` the residual's buffer).
+    ///
+    /// Only then: refinement in the factor's own precision does not lower the residual of a
+    /// backward-stable Cholesky solve, whose `‖rhs − M v‖` is already at the rounding level
+    /// of computing it. Measured 2026-12-22 (AMD EPYC Zen 3, 2-core KVM): over qap6's and
+    /// hinf2's end games the residual after a refinement step was 0.3–2 times the one
+    /// before (qap6: 6.5e-22, 3.1e-22, 4.4e-22 of `‖rhs‖`, then the loop's "halved" test
+    /// stopped it), 2.3 residuals and 1.3 solves more per direction. Without it, over each
+    /// file and 40 renumberings of its constraints (`optimal` of 41, mean iterations with
+    /// those in the end game): at 1e-8 hinf1 41 → 41, 39.8 → 39.8; hinf3 41 → 41, 39.2 →
+    /// 39.3; hinf5 0 → 0, 42.5 → 42.7; hinf7 5 → 3, 46.5 → 47.1; hinf8 35 → 35, 44.5 →
+    /// 44.7; at 1e-7 hinf5 38 → 39, hinf7 41 → 41, hinf8 41 → 41; over 12 renumberings
+    /// hinf2, hinf4, hinf6, qap5, qap6, control3 and control4 with the same statuses and mean
+    /// iterations (qap6 37.4 → 37.5). Mean solve time over those orderings: hinf1 2.27 →
+    /// 2.15 ms, hinf3 2.85 → 2.71 ms, qap6 152 → 146 ms.
     #[inline(always)]
     fn solve_into(&self, rhs: &[T], v: &mut Vec<T>, r: &mut Vec<T>) {
         let (llt, mmat) = (self.llt, self.mmat);
         v.clear();
         v.extend_from_slice(rhs);
         dd::llt_solve_in_place(llt, v);
-        // Refinement on the Schur system (it also undoes a regularisation).
+        if !self.regularised {
+            return;
+        }
+        // Refinement on the Schur system, which undoes the regularisation.
         let norm = rhs.iter().map(|v| v.hi().abs()).fold(0.0, f64::max);
         let mut last = f64::INFINITY;
         for _ in 0..4 {
