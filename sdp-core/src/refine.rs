@@ -106,6 +106,12 @@ pub(crate) trait Real:
         }
         acc
     }
+    /// `G ← X[:, R] T + (X B) W[R, :]` of [`schur_column`], every entry of `g` written
+    /// ([`schur_g_axpys`]); a type's own kernel must give the same bits.
+    #[inline(always)]
+    fn schur_g(g: &mut [Self], terms: GTerms<'_, Self>) {
+        schur_g_axpys(g, terms);
+    }
     /// The sequential Cholesky factor of [`dd::cholesky_into`] by this type's own kernel
     /// (`buf` the lower triangle of `A` in column-major order `n`, zeros above; written
     /// over with the factor, `recip` with its reciprocal pivots; `hi` and `lo` scratch):
@@ -156,6 +162,47 @@ pub(crate) trait Real:
 /// Zen 5, 2-core KVM).
 const SYMMETRIC_GATHER_MIN_ORDER: usize = 16;
 
+/// The operands of `G = X[:, R] T + (X B) W[R, :]` in [`schur_column`]: `X` and `W` of
+/// order `n` (column-major), the rows `R`, the rows of `T = (Aⱼ W)[R, :]` (`t`, `|R| × n`,
+/// row `k` at `k n`) and `X B` (`xbm`, `|R|` columns of length `n`, empty where the term
+/// vanishes).
+#[derive(Clone, Copy)]
+pub(crate) struct GTerms<'a, T> {
+    x: &'a [T],
+    w: &'a [T],
+    rows: &'a [usize],
+    t: &'a [T],
+    xbm: &'a [T],
+    n: usize,
+}
+
+/// `G ← X[:, R] T + (X B) W[R, :]` ([`GTerms`]; every entry of `g`, order `n`,
+/// column-major, written): `G[:, c] = Σ_k T[k, c] X[:, R[k]]`, then `+ Σ_k W[R[k], c] (X
+/// B)[:, k]` when `X B` is not empty, each column from zero by `axpy`s in the order of `k`.
+#[inline(always)]
+fn schur_g_axpys<T: Real>(g: &mut [T], terms: GTerms<'_, T>) {
+    let GTerms {
+        x,
+        w,
+        rows,
+        t,
+        xbm,
+        n,
+    } = terms;
+    g.fill(T::ZERO);
+    for (c, gc) in g.chunks_mut(n).enumerate() {
+        for (k, &r) in rows.iter().enumerate() {
+            T::axpy(gc, t[k * n + c], &x[r * n..(r + 1) * n]);
+        }
+        if !xbm.is_empty() {
+            let wc = &w[c * n..(c + 1) * n];
+            for (k, &r) in rows.iter().enumerate() {
+                T::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
+            }
+        }
+    }
+}
+
 /// `G[a, b] ← G[a, b] + G[b, a]` for `a < b` (column-major, order `n`): the upper triangle
 /// then holds what [`Real::gather`] reads when symmetrised, one product per nonzero instead
 /// of two.
@@ -191,6 +238,14 @@ impl Real for D {
     #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
         kernel::dot(s, a, b)
+    }
+    /// Four rows by four columns of `G` at a time in registers
+    /// ([`kernel::schur_g_blocked`]).
+    #[inline(always)]
+    fn schur_g(g: &mut [Self], terms: GTerms<'_, Self>) {
+        if !kernel::schur_g_blocked(g, terms) {
+            schur_g_axpys(g, terms);
+        }
     }
     /// The blocked kernel from order [`dd::BLOCKED_MIN_ORDER`] on
     /// ([`kernel::cholesky_blocked`]).
@@ -1029,19 +1084,18 @@ fn schur_column<T: Real>(
                         xb.col_as_slice(a),
                     );
                 }
-                // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k].
-                zeroed(g, n * n);
-                for (c, gc) in g.chunks_mut(n).enumerate() {
-                    for (k, &r) in rows.iter().enumerate() {
-                        T::axpy(gc, t[k * n + c], xb.col_as_slice(r));
-                    }
-                    if !xbm.is_empty() {
-                        let wc = wb.col_as_slice(c);
-                        for (k, &r) in rows.iter().enumerate() {
-                            T::axpy(gc, wc[r], &xbm[k * n..(k + 1) * n]);
-                        }
-                    }
-                }
+                // G[:, c] = Σ_k T[k, c] X[:, R[k]] + Σ_k W[R[k], c] (X B)[:, k], every entry
+                // written (no zeros needed first: 22 kB a column at qap6's order 37).
+                g.resize(n * n, T::ZERO);
+                let terms = GTerms {
+                    x: &xb.a,
+                    w: &wb.a,
+                    rows,
+                    t,
+                    xbm,
+                    n,
+                };
+                T::schur_g(g, terms);
                 // `⟨Aᵢ, G⟩` for the later constraints: from `G` as it is (two products per
                 // off-diagonal nonzero), or, in blocks of order ≥ SYMMETRIC_GATHER_MIN_ORDER
                 // where they have more nonzeros than `G` has entries above its diagonal, from
@@ -2433,6 +2487,194 @@ mod kernel {
         gather_body::<SYMMETRISED>(upper, g, n)
     }
 
+    /// [`super::Real::schur_g`] for double-doubles with AVX2 (`false` without, or with
+    /// AVX-512, as [`cholesky_blocked`]; the caller then runs the `axpy` loop). Each group of
+    /// four rows and four columns of `G` is summed in registers over all `k` and stored once,
+    /// where the `axpy`s loaded and stored a column of `G` and split the loaded entries into
+    /// high and low lanes for every `k`; the columns of `X` (and `X B`) are loaded once for
+    /// four columns of `G`. Every entry gets the `axpy`s' operations in their order (`madd`
+    /// from zero over `k`, then over `k` again for the `X B` term), so `G` is the same to the
+    /// last bit; rows past the last group of four and columns past the last four are summed
+    /// one entry at a time with the scalar [`madd`] (`schur_g_is_the_axpy_loop_to_the_last_bit`).
+    #[inline(always)]
+    pub fn schur_g_blocked(g: &mut [D], terms: super::GTerms<'_, D>) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if level() == AVX2 {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { schur_g_avx2(g, terms) };
+            return true;
+        }
+        let _ = (g, terms);
+        false
+    }
+
+    /// Entry `(i, c)` of [`schur_g_blocked`]'s `G`, one `madd` at a time.
+    #[inline(always)]
+    fn schur_g_entry(terms: super::GTerms<'_, D>, (i, c): (usize, usize)) -> D {
+        let super::GTerms {
+            x,
+            w,
+            rows,
+            t,
+            xbm,
+            n,
+        } = terms;
+        let mut acc = D::ZERO;
+        for (k, &r) in rows.iter().enumerate() {
+            acc = madd(acc, t[k * n + c], x[r * n + i]);
+        }
+        if !xbm.is_empty() {
+            for (k, &r) in rows.iter().enumerate() {
+                acc = madd(acc, w[c * n + r], xbm[k * n + i]);
+            }
+        }
+        acc
+    }
+
+    /// The body of [`schur_g_blocked`].
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 and FMA; inlined into code compiled with them, as [`axpy4`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn schur_g_avx2(g: &mut [D], terms: super::GTerms<'_, D>) {
+        use std::arch::x86_64::*;
+        let super::GTerms {
+            x,
+            w,
+            rows,
+            t,
+            xbm,
+            n,
+        } = terms;
+        let nk = rows.len();
+        assert!(
+            g.len() == n * n && x.len() == n * n && w.len() == n * n,
+            "blocks of order n"
+        );
+        assert!(t.len() >= nk * n, "T has |R| rows");
+        assert!(xbm.is_empty() || xbm.len() >= nk * n, "X B has |R| columns");
+        assert!(rows.iter().all(|&r| r < n), "rows within the block");
+        let (r4, c4) = (n / 4 * 4, n / 4 * 4);
+        let xp = x.as_ptr() as *const f64;
+        let bp = xbm.as_ptr() as *const f64;
+        let gp = g.as_mut_ptr() as *mut f64;
+        // Four entries of a column starting at `o` (a `D` offset) as high and low lanes.
+        #[inline(always)]
+        unsafe fn load(p: *const f64, o: usize) -> (__m256d, __m256d) {
+            // SAFETY: the caller's four `D` at `o`.
+            unsafe {
+                let (a, b) = (
+                    _mm256_loadu_pd(p.add(2 * o)),
+                    _mm256_loadu_pd(p.add(2 * o + 4)),
+                );
+                (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+            }
+        }
+        #[inline(always)]
+        unsafe fn splat(v: D) -> (__m256d, __m256d) {
+            // SAFETY: plain register operations (AVX, the caller's contract).
+            unsafe { (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1)) }
+        }
+        // SAFETY: every offset below is an entry of `x`, `xbm` (when not empty), `t`, `w` or
+        // `g` (rows `< r4 ≤ n`, columns `< c4 ≤ n`, `r < n`, `k < |R|`), checked above.
+        unsafe {
+            for c0 in (0..c4).step_by(4) {
+                for i in (0..r4).step_by(4) {
+                    let z = _mm256_setzero_pd();
+                    let mut acc = [(z, z); 4];
+                    for (k, &r) in rows.iter().enumerate() {
+                        let (xh, xl) = load(xp, r * n + i);
+                        for (u, a) in acc.iter_mut().enumerate() {
+                            let (ah, al) = splat(*t.get_unchecked(k * n + c0 + u));
+                            *a = madd4(a.0, a.1, ah, al, xh, xl);
+                        }
+                    }
+                    if !xbm.is_empty() {
+                        for (k, &r) in rows.iter().enumerate() {
+                            let (xh, xl) = load(bp, k * n + i);
+                            for (u, a) in acc.iter_mut().enumerate() {
+                                let (ah, al) = splat(*w.get_unchecked((c0 + u) * n + r));
+                                *a = madd4(a.0, a.1, ah, al, xh, xl);
+                            }
+                        }
+                    }
+                    for (u, a) in acc.iter().enumerate() {
+                        let o = 2 * ((c0 + u) * n + i);
+                        _mm256_storeu_pd(gp.add(o), _mm256_unpacklo_pd(a.0, a.1));
+                        _mm256_storeu_pd(gp.add(o + 4), _mm256_unpackhi_pd(a.0, a.1));
+                    }
+                }
+            }
+        }
+        // SAFETY: as above; the columns `c4..n` and rows `r4..n` are the remainders.
+        unsafe {
+            // Columns past the last four: four rows at a time, one column.
+            for c in c4..n {
+                for i in (0..r4).step_by(4) {
+                    let z = _mm256_setzero_pd();
+                    let mut a = (z, z);
+                    for (k, &r) in rows.iter().enumerate() {
+                        let (xh, xl) = load(xp, r * n + i);
+                        let (ah, al) = splat(*t.get_unchecked(k * n + c));
+                        a = madd4(a.0, a.1, ah, al, xh, xl);
+                    }
+                    if !xbm.is_empty() {
+                        for (k, &r) in rows.iter().enumerate() {
+                            let (xh, xl) = load(bp, k * n + i);
+                            let (ah, al) = splat(*w.get_unchecked(c * n + r));
+                            a = madd4(a.0, a.1, ah, al, xh, xl);
+                        }
+                    }
+                    let o = 2 * (c * n + i);
+                    _mm256_storeu_pd(gp.add(o), _mm256_unpacklo_pd(a.0, a.1));
+                    _mm256_storeu_pd(gp.add(o + 4), _mm256_unpackhi_pd(a.0, a.1));
+                }
+            }
+            // Rows past the last four: four columns at a time in the lanes, the coefficients
+            // `T[k, c..c + 4]` (contiguous) and `W[r, c..c + 4]` as the lanes' `a` and the
+            // entry of `X` (or `X B`) broadcast as their `x`, as in `madd(acc, a, x)`.
+            let tp = t.as_ptr() as *const f64;
+            for i in r4..n {
+                let mut out = [D::ZERO; 4];
+                for c0 in (0..c4).step_by(4) {
+                    let z = _mm256_setzero_pd();
+                    let mut a = (z, z);
+                    for (k, &r) in rows.iter().enumerate() {
+                        let (ah, al) = load(tp, k * n + c0);
+                        let (xh, xl) = splat(*x.get_unchecked(r * n + i));
+                        a = madd4(a.0, a.1, ah, al, xh, xl);
+                    }
+                    if !xbm.is_empty() {
+                        for (k, &r) in rows.iter().enumerate() {
+                            let wv = |u: usize| *w.get_unchecked((c0 + u) * n + r);
+                            let (w0, w1, w2, w3) = (wv(0), wv(1), wv(2), wv(3));
+                            // In the lane order of `load` (0, 2, 1, 3: `unpacklo` and
+                            // `unpackhi` work within 128-bit halves), which the stores undo.
+                            let ah = _mm256_set_pd(w3.0, w1.0, w2.0, w0.0);
+                            let al = _mm256_set_pd(w3.1, w1.1, w2.1, w0.1);
+                            let (xh, xl) = splat(*xbm.get_unchecked(k * n + i));
+                            a = madd4(a.0, a.1, ah, al, xh, xl);
+                        }
+                    }
+                    let op = out.as_mut_ptr() as *mut f64;
+                    _mm256_storeu_pd(op, _mm256_unpacklo_pd(a.0, a.1));
+                    _mm256_storeu_pd(op.add(4), _mm256_unpackhi_pd(a.0, a.1));
+                    for (u, v) in out.iter().enumerate() {
+                        *g.get_unchecked_mut((c0 + u) * n + i) = *v;
+                    }
+                }
+            }
+        }
+        // The corner past both, one entry at a time.
+        for c in c4..n {
+            for i in r4..n {
+                g[c * n + i] = schur_g_entry(terms, (i, c));
+            }
+        }
+    }
+
     /// Columns [`cholesky_blocked`] updates together from each column before them.
     const COLUMN_BLOCK: usize = 4;
 
@@ -3262,6 +3504,50 @@ mod tests {
             }
         }
         assert!(worst < 1e-28, "‖L Lᵀ − A‖ = {worst:e}");
+    }
+
+    /// `G = X[:, R] T + (X B) W[R, :]` of the blocked kernel ([`kernel::schur_g_blocked`])
+    /// is the `axpy` loop's to the last bit: every order from 1 to 13 (every remainder of the
+    /// groups of four rows and columns) and 37, with and without the `X B` term, rows of `R`
+    /// in any order and repeated; every entry of `G` is written.
+    #[test]
+    fn schur_g_is_the_axpy_loop_to_the_last_bit() {
+        let mut next = crate::testing::uniform();
+        let mut draw = move || {
+            let h = next() * 10f64.powi((next() * 8.0) as i32);
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            double::Double(s, l - (s - h))
+        };
+        let b = |v: &[D]| -> Vec<(u64, u64)> {
+            v.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
+        };
+        for n in (1..=13).chain([37]) {
+            let x: Vec<D> = (0..n * n).map(|_| draw()).collect();
+            let w: Vec<D> = (0..n * n).map(|_| draw()).collect();
+            let rows: Vec<usize> = (0..n.min(6))
+                .map(|k| (k * 7 + 3) % n)
+                .chain([0, n - 1])
+                .collect();
+            let t: Vec<D> = (0..rows.len() * n).map(|_| draw()).collect();
+            let xb: Vec<D> = (0..rows.len() * n).map(|_| draw()).collect();
+            for xbm in [&[][..], &xb[..]] {
+                let mut want = vec![D::ZERO; n * n];
+                let terms = GTerms {
+                    x: &x,
+                    w: &w,
+                    rows: &rows,
+                    t: &t,
+                    xbm,
+                    n,
+                };
+                schur_g_axpys(&mut want, terms);
+                // Every entry written: `g` starts with garbage.
+                let mut got = vec![D::ONE; n * n];
+                D::schur_g(&mut got, terms);
+                assert_eq!(b(&got), b(&want), "order {n}, X B term {}", !xbm.is_empty());
+            }
+        }
     }
 
     /// The blocked double-double Cholesky factor ([`kernel::cholesky_blocked`], used from
