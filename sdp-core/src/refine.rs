@@ -106,6 +106,14 @@ pub(crate) trait Real:
         }
         acc
     }
+    /// `C ← A B` of [`dd::product_into`] (order `n`, column-major, every entry of `c`
+    /// written) as [`dd::matmul_into`] from zero computes it; a type's own kernel must give
+    /// the same bits.
+    #[inline(always)]
+    fn product(c: &mut [Self], a: &[Self], b: &[Self], n: usize) {
+        c.fill(Self::ZERO);
+        dd::matmul_into(c, a, b, n);
+    }
     /// `G ← X[:, R] T + (X B) W[R, :]` of [`schur_column`], every entry of `g` written
     /// ([`schur_g_axpys`]); a type's own kernel must give the same bits.
     #[inline(always)]
@@ -238,6 +246,14 @@ impl Real for D {
     #[inline(always)]
     fn dot(s: Self, a: &[Self], b: &[Self]) -> Self {
         kernel::dot(s, a, b)
+    }
+    /// Four rows by four columns at a time in registers ([`kernel::product_blocked`]).
+    #[inline(always)]
+    fn product(c: &mut [Self], a: &[Self], b: &[Self], n: usize) {
+        if !kernel::product_blocked(c, a, b, n) {
+            c.fill(Self::ZERO);
+            dd::matmul_into(c, a, b, n);
+        }
     }
     /// Four rows by four columns of `G` at a time in registers
     /// ([`kernel::schur_g_blocked`]).
@@ -651,11 +667,9 @@ fn triple_into<T: Real>(
     match (p, q, r, out) {
         (DBlock::Dense(p), DBlock::Dense(q), DBlock::Dense(r), DBlock::Dense(out)) => {
             let n = p.nrows();
-            tmp.clear();
             tmp.resize(n * n, T::ZERO);
-            dd::matmul_into(tmp, &q.a, &r.a, n);
-            out.a.fill(T::ZERO);
-            dd::matmul_into(&mut out.a, &p.a, tmp, n);
+            dd::product_into(tmp, &q.a, &r.a, n);
+            dd::product_into(&mut out.a, &p.a, tmp, n);
         }
         (DBlock::Diag(p), DBlock::Diag(q), DBlock::Diag(r), DBlock::Diag(out)) => {
             for (o, ((a, b), c)) in out.iter_mut().zip(p.iter().zip(q).zip(r)) {
@@ -2675,6 +2689,115 @@ mod kernel {
         }
     }
 
+    /// [`super::Real::product`] for double-doubles with AVX2 (`false` without, or with
+    /// AVX-512, as [`cholesky_blocked`]): `C = A B`, each group of four rows and four
+    /// columns summed in registers over `l` (`madd(·, B[l, j], A[i, l])` from zero, the terms
+    /// with `B[l, j] = 0` skipped, as the `axpy`s of [`super::dd::matmul_into`] do) and
+    /// stored once; columns past the last four by four rows at a time, rows past the last
+    /// four one entry at a time. The same bits as the `axpy`s
+    /// (`product_is_the_axpy_loop_to_the_last_bit`).
+    #[inline(always)]
+    pub fn product_blocked(c: &mut [D], a: &[D], b: &[D], n: usize) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if level() == AVX2 {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            unsafe { product_avx2(c, a, b, n) };
+            return true;
+        }
+        let _ = (c, a, b, n);
+        false
+    }
+
+    /// The body of [`product_blocked`].
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 and FMA; inlined into code compiled with them, as [`axpy4`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn product_avx2(c: &mut [D], a: &[D], b: &[D], n: usize) {
+        use std::arch::x86_64::*;
+        assert!(
+            c.len() == n * n && a.len() == n * n && b.len() == n * n,
+            "order n"
+        );
+        let r4 = n / 4 * 4;
+        let ap = a.as_ptr() as *const f64;
+        let cp = c.as_mut_ptr() as *mut f64;
+        // Four entries of a column at `o` (a `D` offset) as high and low lanes, and back.
+        // (Functions, not closures: a closure is compiled without the target features.)
+        #[inline(always)]
+        unsafe fn load(p: *const f64, o: usize) -> (__m256d, __m256d) {
+            // SAFETY: the caller's four `D` at `o`.
+            unsafe {
+                let (x, y) = (
+                    _mm256_loadu_pd(p.add(2 * o)),
+                    _mm256_loadu_pd(p.add(2 * o + 4)),
+                );
+                (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y))
+            }
+        }
+        #[inline(always)]
+        unsafe fn store(p: *mut f64, o: usize, (h, l): (__m256d, __m256d)) {
+            // SAFETY: the caller's four `D` at `o`.
+            unsafe {
+                _mm256_storeu_pd(p.add(2 * o), _mm256_unpacklo_pd(h, l));
+                _mm256_storeu_pd(p.add(2 * o + 4), _mm256_unpackhi_pd(h, l));
+            }
+        }
+        // SAFETY: rows `< r4 ≤ n` and columns `< n` of the `n × n` arrays (checked above);
+        // AVX2 and FMA (the contract).
+        unsafe {
+            let z = _mm256_setzero_pd();
+            let mut j0 = 0;
+            while j0 + 4 <= n {
+                for i in (0..r4).step_by(4) {
+                    let mut acc = [(z, z); 4];
+                    for l in 0..n {
+                        let (xh, xl) = load(ap, l * n + i);
+                        for (u, acc) in acc.iter_mut().enumerate() {
+                            let v = *b.get_unchecked((j0 + u) * n + l);
+                            if v.0 != 0.0 {
+                                let (vh, vl) = (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1));
+                                *acc = madd4(acc.0, acc.1, vh, vl, xh, xl);
+                            }
+                        }
+                    }
+                    for (u, &acc) in acc.iter().enumerate() {
+                        store(cp, (j0 + u) * n + i, acc);
+                    }
+                }
+                j0 += 4;
+            }
+            for j in j0..n {
+                for i in (0..r4).step_by(4) {
+                    let mut acc = (z, z);
+                    for l in 0..n {
+                        let v = *b.get_unchecked(j * n + l);
+                        if v.0 != 0.0 {
+                            let (xh, xl) = load(ap, l * n + i);
+                            let (vh, vl) = (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1));
+                            acc = madd4(acc.0, acc.1, vh, vl, xh, xl);
+                        }
+                    }
+                    store(cp, j * n + i, acc);
+                }
+            }
+        }
+        for j in 0..n {
+            for i in r4..n {
+                let mut acc = D::ZERO;
+                for l in 0..n {
+                    let v = b[j * n + l];
+                    if v.0 != 0.0 {
+                        acc = madd(acc, v, a[l * n + i]);
+                    }
+                }
+                c[j * n + i] = acc;
+            }
+        }
+    }
+
     /// Columns [`cholesky_blocked`] updates together from each column before them.
     const COLUMN_BLOCK: usize = 4;
 
@@ -2995,8 +3118,16 @@ mod dd {
         }
     }
 
+    /// `C ← A B` for column-major `A`, `B`, `C` of order `n` (every entry of `c` written),
+    /// by the type's own kernel where it has one ([`Real::product`]), else [`matmul_into`]
+    /// from zero.
+    #[inline(always)]
+    pub fn product_into<T: Real>(c: &mut [T], a: &[T], b: &[T], n: usize) {
+        T::product(c, a, b, n);
+    }
+
     /// `C ← C + A B` for column-major `A`, `B`, `C` of order `n`, column by column
-    /// (`C[:, j] += B[l, j] A[:, l]`); `C` starts at zero for the product.
+    /// (`C[:, j] += B[l, j] A[:, l]`, the terms with `B[l, j] = 0` skipped).
     #[inline(always)]
     pub fn matmul_into<T: Real>(c: &mut [T], a: &[T], b: &[T], n: usize) {
         for j in 0..n {
@@ -3504,6 +3635,34 @@ mod tests {
             }
         }
         assert!(worst < 1e-28, "‖L Lᵀ − A‖ = {worst:e}");
+    }
+
+    /// `C = A B` of the blocked kernel ([`kernel::product_blocked`]) is the `axpy` loop's
+    /// ([`dd::matmul_into`] from zero) to the last bit, on every order from 1 to 13 and 37,
+    /// with zeros in `B` (skipped) and a `C` that starts with garbage.
+    #[test]
+    fn product_is_the_axpy_loop_to_the_last_bit() {
+        let mut next = crate::testing::uniform();
+        let mut draw = move || {
+            let h = next() * 10f64.powi((next() * 8.0) as i32);
+            let l = h * next() * 1e-16;
+            let s = h + l;
+            double::Double(s, l - (s - h))
+        };
+        let bits = |v: &[D]| -> Vec<(u64, u64)> {
+            v.iter().map(|d| (d.0.to_bits(), d.1.to_bits())).collect()
+        };
+        for n in (1..=13).chain([37]) {
+            let a: Vec<D> = (0..n * n).map(|_| draw()).collect();
+            let b: Vec<D> = (0..n * n)
+                .map(|k| if k % 5 == 2 { D::ZERO } else { draw() })
+                .collect();
+            let mut want = vec![D::ZERO; n * n];
+            dd::matmul_into(&mut want, &a, &b, n);
+            let mut got = vec![D::ONE; n * n];
+            dd::product_into(&mut got, &a, &b, n);
+            assert_eq!(bits(&got), bits(&want), "order {n}");
+        }
     }
 
     /// `G = X[:, R] T + (X B) W[R, :]` of the blocked kernel ([`kernel::schur_g_blocked`])
