@@ -2501,6 +2501,63 @@ mod kernel {
         gather_body::<SYMMETRISED>(upper, g, n)
     }
 
+    /// Four double-doubles at `p + 2 o` (`o` a `D` offset) as high and low lanes (in the
+    /// order 0, 2, 1, 3: `unpacklo` and `unpackhi` work within 128-bit halves), as [`axpy4`]
+    /// splits them; [`store4`] undoes it.
+    ///
+    /// # Safety
+    ///
+    /// Four `D` at `o`; AVX2 (inlined into code compiled with it, as [`axpy4`]).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn load4(
+        p: *const f64,
+        o: usize,
+    ) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract.
+        unsafe {
+            let (x, y) = (
+                _mm256_loadu_pd(p.add(2 * o)),
+                _mm256_loadu_pd(p.add(2 * o + 4)),
+            );
+            (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y))
+        }
+    }
+
+    /// The inverse of [`load4`]: high and low lanes stored as four double-doubles.
+    ///
+    /// # Safety
+    ///
+    /// As for [`load4`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn store4(
+        p: *mut f64,
+        o: usize,
+        (h, l): (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d),
+    ) {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's contract.
+        unsafe {
+            _mm256_storeu_pd(p.add(2 * o), _mm256_unpacklo_pd(h, l));
+            _mm256_storeu_pd(p.add(2 * o + 4), _mm256_unpackhi_pd(h, l));
+        }
+    }
+
+    /// `v` in every lane, high and low parts.
+    ///
+    /// # Safety
+    ///
+    /// As for [`load4`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn splat(v: D) -> (std::arch::x86_64::__m256d, std::arch::x86_64::__m256d) {
+        use std::arch::x86_64::*;
+        // SAFETY: register operations only (AVX, the caller's contract).
+        unsafe { (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1)) }
+    }
+
     /// [`super::Real::schur_g`] for double-doubles with AVX2 (`false` without, or with
     /// AVX-512, as [`cholesky_blocked`]; the caller then runs the `axpy` loop). Each group of
     /// four rows and four columns of `G` is summed in registers over all `k` and stored once,
@@ -2574,23 +2631,6 @@ mod kernel {
         let xp = x.as_ptr() as *const f64;
         let bp = xbm.as_ptr() as *const f64;
         let gp = g.as_mut_ptr() as *mut f64;
-        // Four entries of a column starting at `o` (a `D` offset) as high and low lanes.
-        #[inline(always)]
-        unsafe fn load(p: *const f64, o: usize) -> (__m256d, __m256d) {
-            // SAFETY: the caller's four `D` at `o`.
-            unsafe {
-                let (a, b) = (
-                    _mm256_loadu_pd(p.add(2 * o)),
-                    _mm256_loadu_pd(p.add(2 * o + 4)),
-                );
-                (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
-            }
-        }
-        #[inline(always)]
-        unsafe fn splat(v: D) -> (__m256d, __m256d) {
-            // SAFETY: plain register operations (AVX, the caller's contract).
-            unsafe { (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1)) }
-        }
         // SAFETY: every offset below is an entry of `x`, `xbm` (when not empty), `t`, `w` or
         // `g` (rows `< r4 ≤ n`, columns `< c4 ≤ n`, `r < n`, `k < |R|`), checked above.
         unsafe {
@@ -2599,7 +2639,7 @@ mod kernel {
                     let z = _mm256_setzero_pd();
                     let mut acc = [(z, z); 4];
                     for (k, &r) in rows.iter().enumerate() {
-                        let (xh, xl) = load(xp, r * n + i);
+                        let (xh, xl) = load4(xp, r * n + i);
                         for (u, a) in acc.iter_mut().enumerate() {
                             let (ah, al) = splat(*t.get_unchecked(k * n + c0 + u));
                             *a = madd4(a.0, a.1, ah, al, xh, xl);
@@ -2607,7 +2647,7 @@ mod kernel {
                     }
                     if !xbm.is_empty() {
                         for (k, &r) in rows.iter().enumerate() {
-                            let (xh, xl) = load(bp, k * n + i);
+                            let (xh, xl) = load4(bp, k * n + i);
                             for (u, a) in acc.iter_mut().enumerate() {
                                 let (ah, al) = splat(*w.get_unchecked((c0 + u) * n + r));
                                 *a = madd4(a.0, a.1, ah, al, xh, xl);
@@ -2615,9 +2655,7 @@ mod kernel {
                         }
                     }
                     for (u, a) in acc.iter().enumerate() {
-                        let o = 2 * ((c0 + u) * n + i);
-                        _mm256_storeu_pd(gp.add(o), _mm256_unpacklo_pd(a.0, a.1));
-                        _mm256_storeu_pd(gp.add(o + 4), _mm256_unpackhi_pd(a.0, a.1));
+                        store4(gp, (c0 + u) * n + i, *a);
                     }
                 }
             }
@@ -2630,20 +2668,18 @@ mod kernel {
                     let z = _mm256_setzero_pd();
                     let mut a = (z, z);
                     for (k, &r) in rows.iter().enumerate() {
-                        let (xh, xl) = load(xp, r * n + i);
+                        let (xh, xl) = load4(xp, r * n + i);
                         let (ah, al) = splat(*t.get_unchecked(k * n + c));
                         a = madd4(a.0, a.1, ah, al, xh, xl);
                     }
                     if !xbm.is_empty() {
                         for (k, &r) in rows.iter().enumerate() {
-                            let (xh, xl) = load(bp, k * n + i);
+                            let (xh, xl) = load4(bp, k * n + i);
                             let (ah, al) = splat(*w.get_unchecked(c * n + r));
                             a = madd4(a.0, a.1, ah, al, xh, xl);
                         }
                     }
-                    let o = 2 * (c * n + i);
-                    _mm256_storeu_pd(gp.add(o), _mm256_unpacklo_pd(a.0, a.1));
-                    _mm256_storeu_pd(gp.add(o + 4), _mm256_unpackhi_pd(a.0, a.1));
+                    store4(gp, c * n + i, a);
                 }
             }
             // Rows past the last four: four columns at a time in the lanes, the coefficients
@@ -2656,7 +2692,7 @@ mod kernel {
                     let z = _mm256_setzero_pd();
                     let mut a = (z, z);
                     for (k, &r) in rows.iter().enumerate() {
-                        let (ah, al) = load(tp, k * n + c0);
+                        let (ah, al) = load4(tp, k * n + c0);
                         let (xh, xl) = splat(*x.get_unchecked(r * n + i));
                         a = madd4(a.0, a.1, ah, al, xh, xl);
                     }
@@ -2724,27 +2760,6 @@ mod kernel {
         let r4 = n / 4 * 4;
         let ap = a.as_ptr() as *const f64;
         let cp = c.as_mut_ptr() as *mut f64;
-        // Four entries of a column at `o` (a `D` offset) as high and low lanes, and back.
-        // (Functions, not closures: a closure is compiled without the target features.)
-        #[inline(always)]
-        unsafe fn load(p: *const f64, o: usize) -> (__m256d, __m256d) {
-            // SAFETY: the caller's four `D` at `o`.
-            unsafe {
-                let (x, y) = (
-                    _mm256_loadu_pd(p.add(2 * o)),
-                    _mm256_loadu_pd(p.add(2 * o + 4)),
-                );
-                (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y))
-            }
-        }
-        #[inline(always)]
-        unsafe fn store(p: *mut f64, o: usize, (h, l): (__m256d, __m256d)) {
-            // SAFETY: the caller's four `D` at `o`.
-            unsafe {
-                _mm256_storeu_pd(p.add(2 * o), _mm256_unpacklo_pd(h, l));
-                _mm256_storeu_pd(p.add(2 * o + 4), _mm256_unpackhi_pd(h, l));
-            }
-        }
         // SAFETY: rows `< r4 ≤ n` and columns `< n` of the `n × n` arrays (checked above);
         // AVX2 and FMA (the contract).
         unsafe {
@@ -2754,17 +2769,17 @@ mod kernel {
                 for i in (0..r4).step_by(4) {
                     let mut acc = [(z, z); 4];
                     for l in 0..n {
-                        let (xh, xl) = load(ap, l * n + i);
+                        let (xh, xl) = load4(ap, l * n + i);
                         for (u, acc) in acc.iter_mut().enumerate() {
                             let v = *b.get_unchecked((j0 + u) * n + l);
                             if v.0 != 0.0 {
-                                let (vh, vl) = (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1));
+                                let (vh, vl) = splat(v);
                                 *acc = madd4(acc.0, acc.1, vh, vl, xh, xl);
                             }
                         }
                     }
                     for (u, &acc) in acc.iter().enumerate() {
-                        store(cp, (j0 + u) * n + i, acc);
+                        store4(cp, (j0 + u) * n + i, acc);
                     }
                 }
                 j0 += 4;
@@ -2775,12 +2790,12 @@ mod kernel {
                     for l in 0..n {
                         let v = *b.get_unchecked(j * n + l);
                         if v.0 != 0.0 {
-                            let (xh, xl) = load(ap, l * n + i);
-                            let (vh, vl) = (_mm256_set1_pd(v.0), _mm256_set1_pd(v.1));
+                            let (xh, xl) = load4(ap, l * n + i);
+                            let (vh, vl) = splat(v);
                             acc = madd4(acc.0, acc.1, vh, vl, xh, xl);
                         }
                     }
-                    store(cp, j * n + i, acc);
+                    store4(cp, j * n + i, acc);
                 }
             }
         }
