@@ -20,7 +20,7 @@
 //! for blocks of order 2–6 the padding and the bookkeeping, not the `n²` entries, are most of
 //! the memory (2,000 blocks of order 2: 16.8 MB, 8.4 kB a block, against 5.2 MB estimated
 //! from `32 n²` entries alone before). The end game keeps about 22 double-double matrices
-//! per dense block (counted as 24) and three of order `m`. Peak resident memory
+//! per dense block (counted as 24) and four of order `m`. Peak resident memory
 //! (`/usr/bin/time -f %M`, `lmi solve`, 2026-12-19): one dense block of order 800 or 1,600
 //! with m = 1 took 152 and 546 MB; a diagonal block with m = 2,000 or 4,000 constraints 70
 //! and 263 MB, 2.1–2.2 `m×m` matrices (counted here as 4).
@@ -37,9 +37,11 @@ const DD_BLOCK_MATRICES: u64 = 24;
 /// Dense `m×m` matrices counted for the Schur complement and its companions.
 const SCHUR_MATRICES: u64 = 4;
 
-/// Double-double `m×m` matrices counted for the end game's Schur complement, its factor and
-/// its refinement.
-const DD_SCHUR_MATRICES: u64 = 3;
+/// Double-double `m×m` matrices counted for the end game's Schur complement, its factor, the
+/// regularised copy a failed factorisation makes, and the split high and low parts of the
+/// blocked factorisation (`refine`'s `kernel::cholesky_blocked`, rows padded to groups of
+/// four: one more matrix's worth, kept with the factor from one iteration to the next).
+const DD_SCHUR_MATRICES: u64 = 4;
 
 /// Vectors of the block's order counted per diagonal block (in each precision).
 const DIAG_BLOCK_VECTORS: u64 = 40;
@@ -382,7 +384,7 @@ mod tests {
         let f64_part =
             (64 << 10) + 4 * 8 * 9 + (32 * (128 + 64) + 2048) + (32 * (16 * 8 * 10 + 64) + 2048);
         let dd_part =
-            (64 << 10) + 3 * 16 * 9 + (24 * (16 * 4 + 96) + 2048) + (24 * (16 * 100 + 96) + 2048);
+            (64 << 10) + 4 * 16 * 9 + (24 * (16 * 4 + 96) + 2048) + (24 * (16 * 100 + 96) + 2048);
         assert_eq!(e.extended_bytes, dd_part);
         assert_eq!(e.bytes, f64_part + dd_part);
         // Scalar blocks count as the one diagonal block they are merged into.
