@@ -107,18 +107,18 @@ pub(crate) trait Real:
         acc
     }
     /// `C ← A B` of [`dd::product_into`] (order `n`, column-major, every entry of `c`
-    /// written) as [`dd::matmul_into`] from zero computes it; a type's own kernel must give
-    /// the same bits.
+    /// written) by this type's own kernel: `true` if it ran, `false` where the type has none
+    /// and [`dd::matmul_into`] from zero runs. It must give that loop's bits.
     #[inline(always)]
-    fn product(c: &mut [Self], a: &[Self], b: &[Self], n: usize) {
-        c.fill(Self::ZERO);
-        dd::matmul_into(c, a, b, n);
+    fn product(_c: &mut [Self], _a: &[Self], _b: &[Self], _n: usize) -> bool {
+        false
     }
-    /// `G ← X[:, R] T + (X B) W[R, :]` of [`schur_column`], every entry of `g` written
-    /// ([`schur_g_axpys`]); a type's own kernel must give the same bits.
+    /// `G ← X[:, R] T + (X B) W[R, :]` of [`schur_column`] (every entry of `g` written) by
+    /// this type's own kernel: `true` if it ran, `false` where the type has none and
+    /// [`schur_g_axpys`] runs. It must give that loop's bits.
     #[inline(always)]
-    fn schur_g(g: &mut [Self], terms: GTerms<'_, Self>) {
-        schur_g_axpys(g, terms);
+    fn schur_g(_g: &mut [Self], _terms: GTerms<'_, Self>) -> bool {
+        false
     }
     /// The sequential Cholesky factor of [`dd::cholesky_into`] by this type's own kernel
     /// (`buf` the lower triangle of `A` in column-major order `n`, zeros above; written
@@ -249,19 +249,14 @@ impl Real for D {
     }
     /// Four rows by four columns at a time in registers ([`kernel::product_blocked`]).
     #[inline(always)]
-    fn product(c: &mut [Self], a: &[Self], b: &[Self], n: usize) {
-        if !kernel::product_blocked(c, a, b, n) {
-            c.fill(Self::ZERO);
-            dd::matmul_into(c, a, b, n);
-        }
+    fn product(c: &mut [Self], a: &[Self], b: &[Self], n: usize) -> bool {
+        kernel::product_blocked(c, a, b, n)
     }
     /// Four rows by four columns of `G` at a time in registers
     /// ([`kernel::schur_g_blocked`]).
     #[inline(always)]
-    fn schur_g(g: &mut [Self], terms: GTerms<'_, Self>) {
-        if !kernel::schur_g_blocked(g, terms) {
-            schur_g_axpys(g, terms);
-        }
+    fn schur_g(g: &mut [Self], terms: GTerms<'_, Self>) -> bool {
+        kernel::schur_g_blocked(g, terms)
     }
     /// The blocked kernel from order [`dd::BLOCKED_MIN_ORDER`] on
     /// ([`kernel::cholesky_blocked`]).
@@ -1109,7 +1104,9 @@ fn schur_column<T: Real>(
                     xbm,
                     n,
                 };
-                T::schur_g(g, terms);
+                if !T::schur_g(g, terms) {
+                    schur_g_axpys(g, terms);
+                }
                 // `⟨Aᵢ, G⟩` for the later constraints: from `G` as it is (two products per
                 // off-diagonal nonzero), or, in blocks of order ≥ SYMMETRIC_GATHER_MIN_ORDER
                 // where they have more nonzeros than `G` has entries above its diagonal, from
@@ -3138,7 +3135,10 @@ mod dd {
     /// from zero.
     #[inline(always)]
     pub fn product_into<T: Real>(c: &mut [T], a: &[T], b: &[T], n: usize) {
-        T::product(c, a, b, n);
+        if !T::product(c, a, b, n) {
+            c.fill(T::ZERO);
+            matmul_into(c, a, b, n);
+        }
     }
 
     /// `C ← C + A B` for column-major `A`, `B`, `C` of order `n`, column by column
@@ -3718,7 +3718,10 @@ mod tests {
                 schur_g_axpys(&mut want, terms);
                 // Every entry written: `g` starts with garbage.
                 let mut got = vec![D::ONE; n * n];
-                D::schur_g(&mut got, terms);
+                // (As `schur_column` calls it: the loop where the CPU has no kernel.)
+                if !D::schur_g(&mut got, terms) {
+                    schur_g_axpys(&mut got, terms);
+                }
                 assert_eq!(b(&got), b(&want), "order {n}, X B term {}", !xbm.is_empty());
             }
         }
